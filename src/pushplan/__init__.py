@@ -1,0 +1,41 @@
+"""pushplan: plan robot pushes that carry a 3D object to a goal pose, with a physics simulator as the model.
+
+The two-level RRT of Zito et al. (IROS 2012) on MuJoCo. Build a `Problem`, `plan` it,
+`replay` the `Plan`:
+
+    >>> import pushplan
+    >>> result = pushplan.plan(pushplan.Problem(seed=1))
+    >>> pushplan.replay(result).agrees
+    True
+"""
+
+from pushplan.errors import PushplanError
+from pushplan.local_planner import LocalPushPlanner, Outcome
+from pushplan.plan import Plan, PlannedPush, Replay, replay
+from pushplan.poses import Pose, rho
+from pushplan.problem import Placement, PlannerConfig, Problem, SceneConfig
+from pushplan.pushes import Push
+from pushplan.rrt import TwoLevelRRT, plan
+from pushplan.world import World
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "LocalPushPlanner",
+    "Outcome",
+    "Placement",
+    "Plan",
+    "PlannedPush",
+    "PlannerConfig",
+    "Pose",
+    "Problem",
+    "Push",
+    "PushplanError",
+    "Replay",
+    "SceneConfig",
+    "TwoLevelRRT",
+    "World",
+    "plan",
+    "replay",
+    "rho",
+]

@@ -1,0 +1,202 @@
+"""The `pushplan` command: plan, replay and simulate (tyro over plain functions)."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import sys
+from pathlib import Path
+from typing import Annotated, Literal
+
+import numpy as np
+import tyro
+from rich.console import Console
+
+from pushplan import pushes as push_ops
+from pushplan.errors import PushplanError
+from pushplan.plan import Plan, replay
+from pushplan.poses import rotation_error_deg, translation_error
+from pushplan.problem import Placement, PlannerConfig, Problem, SceneConfig, parse_placement
+from pushplan.rrt import Progress, TwoLevelRRT
+from pushplan.world import World
+
+console = Console(stderr=True)
+
+
+def plan(
+    problem: Path | None = None,
+    robot: Literal["finger"] | None = None,
+    pushes: int | None = None,
+    seed: int | None = None,
+    time_limit: float | None = None,
+    max_nodes: int | None = None,
+    start: Annotated[str | None, tyro.conf.arg(metavar="X,Y,YAW_DEG[,FACE]")] = None,
+    goal: Annotated[str | None, tyro.conf.arg(metavar="X,Y,YAW_DEG[,FACE]")] = None,
+    out: Path = Path("pushplan-out"),
+) -> int:
+    """Plan pushes from start to goal and write OUT/plan.json.
+
+    With no options: the paper's flip problem (polyflap on flange a, goal 28 cm away on flange b).
+    Exit 0 when the goal is reached, 1 when the budget ran out (the best plan is still written).
+
+    Args:
+        problem: TOML problem file (see examples/); options below override it.
+        robot: The pusher.
+        pushes: N, random pushes tried per local-planner iteration.
+        seed: Seed of every random draw.
+        time_limit: Wall-clock budget [s].
+        max_nodes: Most nodes in the RRT.
+        start: Start placement: centre of mass at X, Y [m], turned YAW_DEG, resting on FACE.
+        goal: Goal placement, as for start.
+        out: Output folder for plan.json.
+    """
+    prob = Problem.load(problem) if problem is not None else Problem()
+    scene_changes = {"robot": robot} if robot is not None else {}
+    planner_changes = {
+        k: v for k, v in (("pushes", pushes), ("time_limit", time_limit), ("max_nodes", max_nodes)) if v is not None
+    }
+    prob = dataclasses.replace(
+        prob,
+        scene=dataclasses.replace(prob.scene, **scene_changes),
+        planner=dataclasses.replace(prob.planner, **planner_changes),
+        start=parse_placement(start, "start") if start is not None else prob.start,
+        goal=parse_placement(goal, "goal") if goal is not None else prob.goal,
+        seed=seed if seed is not None else prob.seed,
+    ).validated()
+    target = _writable(out) / "plan.json"
+
+    with console.status("planning ...") as status:
+
+        def show(p: Progress) -> None:
+            status.update(
+                f"planning: {p.nodes} nodes, best {p.best_translation_m * 100:.1f} cm / "
+                f"{p.best_rotation_deg:.1f} deg from the goal (rho {p.best_rho:.3f}), {p.elapsed_s:.0f} s"
+            )
+
+        result = TwoLevelRRT(prob, progress=show).plan()
+    result.save(target)
+    s = result.stats
+    word = "reached the goal" if result.success else f"did not reach the goal ({s['stop_reason']})"
+    print(
+        f"{word}: {result.translation_error_m * 100:.2f} cm and {result.rotation_error_deg:.2f} deg from it "
+        f"(rho {result.goal_distance:.4f}); {len(result.pushes)} pushes, {s['nodes']} nodes, "
+        f"{s['iterations']} iterations, {s['wall_time_s']:.1f} s; wrote {target}"
+    )
+    return 0 if result.success else 1
+
+
+def replay_plan(plan: Annotated[Path, tyro.conf.Positional]) -> int:
+    """Re-execute a plan open loop on a fresh simulator and compare with its final pose.
+
+    Exit 0 when the replay ends within 1e-6 m and 1e-4 deg of the plan's final_pose, 1 otherwise.
+
+    Args:
+        plan: A plan.json written by `pushplan plan`.
+    """
+    loaded = Plan.load(plan)
+    result = replay(loaded)
+    print(
+        json.dumps(
+            {
+                "final_pose": result.final_pose.tolist(),
+                "planned_final_pose": loaded.final_pose.tolist(),
+                "translation_diff_m": result.translation_diff_m,
+                "rotation_diff_deg": result.rotation_diff_deg,
+                "agrees": result.agrees,
+            }
+        )
+    )
+    return 0 if result.agrees else 1
+
+
+def simulate(
+    push: Annotated[str, tyro.conf.arg(metavar="X0,Y0,Z0:X1,Y1,Z1")],
+    object: Literal["polyflap", "box", "cylinder"] = "polyflap",
+    size: Annotated[str | None, tyro.conf.arg(metavar="SX,SY,SZ")] = None,
+    friction: float = SceneConfig.friction,
+    face: str | None = None,
+    speed: float = PlannerConfig.push_speed,
+) -> int:
+    """Simulate one straight finger push on an object at rest at the origin, and print the outcome as JSON.
+
+    Args:
+        push: The finger centre's line, from X0,Y0,Z0 to X1,Y1,Z1 (world frame, metres; table top at z = 0).
+        object: The object, at rest with its centre above x = y = 0, yaw 0.
+        size: Full extents [m] (polyflap: flange length, width, thickness; cylinder: diameter, diameter, height).
+        friction: Object-table friction coefficient.
+        face: The face it rests on (default: the object's first).
+        speed: Finger speed [m/s].
+    """
+    scene = SceneConfig(
+        object=object, size=tuple(_numbers(size, 3, "--size").tolist()) if size else None, friction=friction
+    )
+    cfg = dataclasses.replace(PlannerConfig(), push_speed=speed)
+    prob = dataclasses.replace(
+        Problem(), scene=scene, planner=cfg, start=Placement(0.0, 0.0, 0.0, face), goal=Placement(0.0, 0.0, 0.0, face)
+    )
+    prob.validated()
+    ends = push.split(":")
+    if len(ends) != 2:
+        raise PushplanError(f"--push must be X0,Y0,Z0:X1,Y1,Z1, got {push!r}")
+    line = push_ops.Push(_numbers(ends[0], 3, "--push start"), _numbers(ends[1], 3, "--push end"), speed)
+    if line.length < 1e-6:
+        raise PushplanError("--push start and end are the same point")
+    if min(line.start[2], line.end[2]) < push_ops.TABLE_CLEARANCE:
+        raise PushplanError(f"--push must keep the finger centre at least {push_ops.TABLE_CLEARANCE} m above the table")
+    world = World(scene)
+    before = world.place_at_rest(prob.start, cfg.settle_time)
+    if not push_ops.begin(world, line):
+        raise PushplanError("--push starts with the finger inside the object")
+    rested = push_ops.execute(world, line, line.periods(cfg.dt), cfg.dt, cfg.settle_time)
+    after = world.object_pose()
+    print(
+        json.dumps(
+            {
+                "pose": after.tolist(),
+                "translation_m": float(translation_error(after, before)),
+                "rotation_deg": float(rotation_error_deg(after, before)),
+                "resting_face": world.resting_face(),
+                "at_rest": rested,
+            }
+        )
+    )
+    return 0
+
+
+def _numbers(text: str, n: int, name: str) -> np.ndarray:
+    try:
+        values = np.array([float(v) for v in text.split(",")])
+    except ValueError:
+        raise PushplanError(f"{name} must be {n} comma-separated numbers, got {text!r}") from None
+    if values.shape != (n,) or not np.all(np.isfinite(values)):
+        raise PushplanError(f"{name} must be {n} finite comma-separated numbers, got {text!r}")
+    return values
+
+
+def _writable(folder: Path) -> Path:
+    """Create `folder` if needed and check that a file can be written there, before any work."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        probe = folder / ".pushplan-write-test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as err:
+        raise PushplanError(f"cannot write to output folder {folder}: {err.strerror or err}") from None
+    return folder
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the `pushplan` console script."""
+    commands = {"plan": plan, "replay": replay_plan, "simulate": simulate}
+    try:
+        return int(tyro.extras.subcommand_cli_from_dict(commands, args=argv, prog="pushplan"))
+    except PushplanError as err:
+        print(f"pushplan: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("pushplan: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

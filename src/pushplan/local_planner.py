@@ -1,0 +1,142 @@
+"""The local push planner: Algorithms 2-4 of the paper (LOCAL PUSH PLANNER, SELECT ACTION, SIMULATE ACTION).
+
+From a tree node it chains pushes towards a target pose: each iteration samples N
+random pushes, simulates each while rho to the target keeps falling, keeps the best
+settled outcome, and carries on from there (a randomised depth-first search).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from pushplan import pushes as push_ops
+from pushplan.poses import Pose, rho_to, rotation_error_deg, translation_error
+from pushplan.problem import PlannerConfig
+from pushplan.pushes import Push, sample_pushes_inplace
+from pushplan.world import World
+
+RHO_FALL = 1e-4
+"""rho has started falling once it is this far below its value before the push."""
+RHO_RISE = 1e-6
+"""Once rho has been falling, a rise by more than this interrupts the push."""
+RHO_WORSE = 1e-3
+"""A push that raises rho this far above its start before it ever falls is abandoned."""
+MOVED_M = 1e-3
+"""A push that moves the object less than this [m] ..."""
+MOVED_DEG = 0.5
+"""... and turns it less than this [deg] left it where it was, and is discarded."""
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """A simulated push and the settled pose it leads to."""
+
+    push: Push
+    periods: int
+    """Control periods of dt the finger moved before the push was interrupted."""
+    pose: Pose
+    """The settled object pose after the push, `(7,)`."""
+    state: np.ndarray
+    """The simulator state at that settled pose."""
+    rho: float
+    """rho from the settled pose to the target."""
+
+
+class LocalPushPlanner:
+    """Chains best-of-N pushes from a node towards a target pose on one World."""
+
+    def __init__(self, world: World, config: PlannerConfig, rng: np.random.Generator) -> None:
+        self.world = world
+        self.config = config
+        self.rng = rng
+        self.pushes_simulated = 0
+        self.pushes_rejected = 0
+        """Pushes whose finger would start inside the object, or that left it off the table."""
+
+    def extend(
+        self, state: np.ndarray, pose: Pose, target: Pose, done: Callable[[Pose], bool] | None = None
+    ) -> list[Outcome]:
+        """LOCAL PUSH PLANNER: pushes from (`state`, `pose`) towards `target`, in order.
+
+        Stops when rho < epsilon, at `max_pushes_per_edge`, after `max_failures`
+        iterations with no improving push, or as soon as `done(pose)` holds.
+        """
+        cfg = self.config
+        zeta = rho_to(target, self.world.diameter)(pose)
+        chain: list[Outcome] = []
+        failures = 0
+        while len(chain) < cfg.max_pushes_per_edge and failures < cfg.max_failures:
+            self.world.restore(state)
+            candidates = sample_pushes_inplace(
+                self.world, pose, self.rng, cfg.pushes, cfg.push_distance, cfg.push_speed
+            )
+            best = self.select_action(state, candidates, target)
+            if best is None or best.rho >= zeta:
+                failures += 1
+                continue
+            chain.append(best)
+            state, pose, zeta = best.state, best.pose, best.rho
+            if zeta < cfg.epsilon or (done is not None and done(pose)):
+                break
+        return chain
+
+    def select_action(self, state: np.ndarray, candidates: list[Push], target: Pose) -> Outcome | None:
+        """SELECT ACTION: the candidate whose settled outcome is nearest the target."""
+        best: Outcome | None = None
+        for push in candidates:
+            outcome = self.simulate_action(state, push, target)
+            if outcome is not None and (best is None or outcome.rho < best.rho):
+                best = outcome
+        return best
+
+    def simulate_action(self, state: np.ndarray, push: Push, target: Pose) -> Outcome | None:
+        """SIMULATE ACTION: push while rho to `target` falls, then withdraw and settle.
+
+        Returns None for a push that cannot start, leaves the table, does not come to
+        rest, or leaves the object where it was.
+        """
+        world, cfg = self.world, self.config
+        self.pushes_simulated += 1
+        world.restore(state)
+        start = world.object_pose()
+        if not push_ops.begin(world, push):
+            self.pushes_rejected += 1
+            return None
+        nsteps = world.steps_for(cfg.dt)
+        distance = rho_to(target, world.diameter)
+        initial = best = distance(start)
+        kept, periods, touched, interrupted = state, 0, False, False
+        for period in range(push.periods(cfg.dt)):
+            world.step(nsteps)
+            # Until the finger reaches the object, rho only drifts: keep approaching.
+            touched = touched or world.finger_touches_object()
+            now = world.object_pose()
+            zeta = distance(now)
+            if not world.on_table(now):
+                interrupted = True
+                break
+            if best < initial - RHO_FALL:
+                # rho has been falling: the first rise interrupts the push (the paper's closed loop).
+                if zeta > best + RHO_RISE:
+                    interrupted = True
+                    break
+            elif touched and zeta > initial + RHO_WORSE:
+                return None  # it only makes matters worse
+            best = min(best, zeta)
+            kept, periods = world.snapshot(), period + 1
+        if periods == 0:
+            return None
+        if interrupted:
+            world.restore(kept)
+        if not push_ops.finish(world, cfg.settle_time):
+            return None
+        pose = world.object_pose()
+        if not world.on_table(pose):
+            self.pushes_rejected += 1
+            return None
+        if translation_error(pose, start) < MOVED_M and rotation_error_deg(pose, start) < MOVED_DEG:
+            return None
+        return Outcome(push, periods, pose, world.snapshot(), distance(pose))

@@ -1,0 +1,255 @@
+"""What to solve: the scene, the start and goal placements, the planner's settings and the seed.
+
+A `Problem` is plain data: it can be built, validated, saved to TOML and loaded again
+without planning. Defaults are the paper's set-up (section III) where it gives one.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import tomli_w
+
+from pushplan.errors import PushplanError
+from pushplan.scene.objects import ObjectKind, make_object
+
+FINGER_RADIUS = 0.015
+"""Radius of the spherical finger tip [m] (shared/FACTS.md)."""
+
+
+@dataclass(frozen=True)
+class SceneConfig:
+    """The table, the object and the robot."""
+
+    object: ObjectKind = "polyflap"
+    """Which object is pushed."""
+    size: tuple[float, float, float] | None = None
+    """Full extents [m]: polyflap (flange length, width, thickness); box (x, y, z);
+    cylinder (diameter, diameter, height). None: the object's default."""
+    mass: float | None = None
+    """Object mass [kg]; None: the object's default."""
+    friction: float = 0.5
+    """Sliding friction coefficient between object and table."""
+    finger_friction: float = 0.3
+    """Sliding friction coefficient between finger and object."""
+    robot: Literal["finger"] = "finger"
+    """`finger`: a free-flying sphere of radius 0.015 m."""
+    workspace: tuple[float, float, float, float] = (-0.25, 0.25, -0.30, 0.30)
+    """Where the object may be: x_min, x_max, y_min, y_max [m] on the table top (z = 0)."""
+    timestep: float = 0.002
+    """Physics time step [s]."""
+
+    @property
+    def diameter(self) -> float:
+        """L of eq. (4): the diagonal of the workspace [m]."""
+        x0, x1, y0, y1 = self.workspace
+        return math.hypot(x1 - x0, y1 - y0)
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Settings of the two-level RRT (Algorithms 1-4)."""
+
+    pushes: int = 8
+    """N: random pushes tried per local-planner iteration (the paper: 4, 8, 12)."""
+    push_distance: float = 0.05
+    """d: how far the push line is extended beyond each surface point [m]."""
+    push_speed: float = 0.1
+    """Finger speed along the push line [m/s]."""
+    dt: float = 0.05
+    """Control period: rho is checked every dt of simulated time [s]."""
+    epsilon: float = 0.05
+    """The local planner stops once rho to its target is below this."""
+    max_pushes_per_edge: int = 5
+    """Most pushes chained into one tree edge (the paper: typically 2-5)."""
+    max_failures: int = 2
+    """Local-planner iterations in a row with no improving push before it gives up."""
+    goal_bias: float = 0.1
+    """Probability that RANDOM STATE returns the goal."""
+    sampling: Literal["stable", "uniform"] = "stable"
+    """RANDOM STATE: `stable` resting poses on the table, or the paper's `uniform` SE(3)."""
+    goal_tolerance_m: float = 0.02
+    """The goal is reached within this translation [m] ..."""
+    goal_tolerance_deg: float = 10.0
+    """... and this rotation [deg]."""
+    time_limit: float = 300.0
+    """Wall-clock budget [s]."""
+    max_nodes: int = 1000
+    """Most nodes in the tree."""
+    max_iterations: int = 100_000
+    """Most RRT iterations (candidate poses drawn)."""
+    settle_time: float = 3.0
+    """Longest simulated time allowed for the object to come to rest after a push [s]."""
+
+
+@dataclass(frozen=True)
+class Placement:
+    """An object at rest on the table: centre of mass at (x, y), turned by yaw, on a face."""
+
+    x: float
+    y: float
+    yaw_deg: float = 0.0
+    face: str | None = None
+    """The face on the table (`a` or `b` for the polyflap); None: the object's first face."""
+
+
+@dataclass(frozen=True)
+class Problem:
+    """A full planning problem."""
+
+    scene: SceneConfig = field(default_factory=SceneConfig)
+    start: Placement = field(default_factory=lambda: Placement(0.0, -0.14, 0.0, "a"))
+    goal: Placement = field(default_factory=lambda: Placement(0.0, 0.14, 0.0, "b"))
+    planner: PlannerConfig = field(default_factory=PlannerConfig)
+    seed: int = 0
+
+    def validated(self) -> Problem:
+        """Check every field; return self, or raise PushplanError naming the bad one."""
+        validate_scene(self.scene)
+        validate_planner(self.planner)
+        shape = make_object(self.scene.object, self.scene.size, self.scene.mass)
+        for name, place in (("start", self.start), ("goal", self.goal)):
+            _check_placement(name, place, self.scene, [f.name for f in shape.faces])
+        if not isinstance(self.seed, int) or isinstance(self.seed, bool) or self.seed < 0:
+            raise PushplanError(f"seed must be a non-negative integer, got {self.seed!r}")
+        return self
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain nested dict (the TOML and plan.json form); None fields are left out."""
+        return _drop_none(dataclasses.asdict(self))
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], source: str = "problem") -> Problem:
+        """Build from the nested dict form, naming unknown keys and wrong types."""
+        if not isinstance(data, dict):
+            raise PushplanError(f"{source}: expected a table of settings")
+        _check_keys(data, {"scene", "start", "goal", "planner", "seed"}, source)
+        kwargs: dict[str, Any] = {}
+        for key, kind in (
+            ("scene", SceneConfig),
+            ("start", Placement),
+            ("goal", Placement),
+            ("planner", PlannerConfig),
+        ):
+            if key in data:
+                kwargs[key] = _build(kind, data[key], f"{source}: [{key}]")
+        if "seed" in data:
+            kwargs["seed"] = data["seed"]
+        return cls(**kwargs)
+
+    def save(self, path: str | Path) -> None:
+        """Write as TOML."""
+        Path(path).write_text(tomli_w.dumps(self.to_dict()))
+
+    @classmethod
+    def load(cls, path: str | Path) -> Problem:
+        """Read a TOML problem file and validate it."""
+        path = Path(path)
+        try:
+            data = tomllib.loads(path.read_text())
+        except FileNotFoundError:
+            raise PushplanError(f"problem file not found: {path}") from None
+        except (OSError, UnicodeDecodeError) as err:
+            raise PushplanError(f"cannot read problem file {path}: {err}") from None
+        except tomllib.TOMLDecodeError as err:
+            raise PushplanError(f"{path} is not valid TOML: {err}") from None
+        return cls.from_dict(data, str(path)).validated()
+
+
+def parse_placement(text: str, name: str) -> Placement:
+    """Parse `X,Y,YAW_DEG[,FACE]` as given on the command line."""
+    parts = [p.strip() for p in text.split(",")]
+    if len(parts) not in (3, 4):
+        raise PushplanError(f"--{name} must be X,Y,YAW_DEG[,FACE], got {text!r}")
+    try:
+        x, y, yaw = (float(p) for p in parts[:3])
+    except ValueError:
+        raise PushplanError(f"--{name} must be X,Y,YAW_DEG[,FACE] with numbers, got {text!r}") from None
+    return Placement(x, y, yaw, parts[3] if len(parts) == 4 else None)
+
+
+def validate_scene(scene: SceneConfig) -> None:
+    make_object(scene.object, scene.size, scene.mass)
+    _positive("scene.friction", scene.friction, upper=5.0, allow_zero=True)
+    _positive("scene.finger_friction", scene.finger_friction, upper=5.0, allow_zero=True)
+    _positive("scene.timestep", scene.timestep, upper=0.01)
+    if scene.robot != "finger":
+        raise PushplanError(f"unknown robot {scene.robot!r}; choose finger")
+    ws = scene.workspace
+    if len(ws) != 4 or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in ws):
+        raise PushplanError(f"scene.workspace must be 4 finite numbers x_min, x_max, y_min, y_max, got {ws}")
+    if not (ws[0] < ws[1] and ws[2] < ws[3]) or max(abs(v) for v in ws) > 2.0:
+        raise PushplanError(f"scene.workspace must have x_min < x_max and y_min < y_max within 2 m, got {list(ws)}")
+
+
+def validate_planner(cfg: PlannerConfig) -> None:
+    for name in ("pushes", "max_pushes_per_edge", "max_failures", "max_nodes", "max_iterations"):
+        value = getattr(cfg, name)
+        if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+            raise PushplanError(f"planner.{name} must be a positive integer, got {value!r}")
+    _positive("planner.push_distance", cfg.push_distance, upper=1.0, allow_zero=True)
+    _positive("planner.push_speed", cfg.push_speed, upper=2.0)
+    _positive("planner.dt", cfg.dt, upper=1.0)
+    _positive("planner.epsilon", cfg.epsilon, upper=1.0)
+    _positive("planner.goal_tolerance_m", cfg.goal_tolerance_m, upper=1.0)
+    _positive("planner.goal_tolerance_deg", cfg.goal_tolerance_deg, upper=180.0)
+    _positive("planner.time_limit", cfg.time_limit, upper=1e7)
+    _positive("planner.settle_time", cfg.settle_time, upper=60.0)
+    _positive("planner.goal_bias", cfg.goal_bias, upper=1.0, allow_zero=True)
+    if cfg.sampling not in ("stable", "uniform"):
+        raise PushplanError(f"planner.sampling must be stable or uniform, got {cfg.sampling!r}")
+
+
+def _positive(name: str, value: Any, upper: float, allow_zero: bool = False) -> None:
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    if not ok or value < 0 or (value == 0 and not allow_zero) or value > upper:
+        low = "0" if allow_zero else "above 0"
+        raise PushplanError(f"{name} must be a number from {low} to {upper}, got {value!r}")
+
+
+def _check_placement(name: str, place: Placement, scene: SceneConfig, faces: list[str]) -> None:
+    values = (place.x, place.y, place.yaw_deg)
+    if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in values):
+        raise PushplanError(f"{name} pose must have finite numbers x, y, yaw_deg, got {list(values)}")
+    x0, x1, y0, y1 = scene.workspace
+    if not (x0 <= place.x <= x1 and y0 <= place.y <= y1):
+        raise PushplanError(
+            f"{name} position ({place.x}, {place.y}) is off the workspace x [{x0}, {x1}], y [{y0}, {y1}] on the table"
+        )
+    if place.face is not None and place.face not in faces:
+        raise PushplanError(f"unknown {name} face {place.face!r} for a {scene.object}; faces: {', '.join(faces)}")
+
+
+def _check_keys(data: dict, allowed: set[str], where: str) -> None:
+    unknown = sorted(set(data) - allowed)
+    if unknown:
+        raise PushplanError(f"{where}: unknown key {unknown[0]!r}; allowed: {', '.join(sorted(allowed))}")
+
+
+def _build(kind: type, data: Any, where: str) -> Any:
+    if not isinstance(data, dict):
+        raise PushplanError(f"{where}: expected a table of settings, got {data!r}")
+    fields = {f.name: f for f in dataclasses.fields(kind)}
+    _check_keys(data, set(fields), where)
+    kwargs = {}
+    for key, value in data.items():
+        if isinstance(value, list):
+            value = tuple(value)
+        kwargs[key] = value
+    try:
+        return kind(**kwargs)
+    except TypeError as err:
+        raise PushplanError(f"{where}: {err}") from None
+
+
+def _drop_none(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _drop_none(v) for k, v in value.items() if v is not None}
+    if isinstance(value, tuple):
+        return list(value)
+    return value

@@ -1,0 +1,146 @@
+"""Pushes: straight finger lines, drawn on the object's free surfaces (SAMPLE RANDOM ACTIONS).
+
+A push is plain data: where the finger centre starts, where its line ends, and its
+speed. Executing one is `begin` (put the finger at the start, moving), some number of
+control periods, then `finish` (withdraw the finger, let the object settle): the planner
+and `replay` both go through these, so a replay repeats the planner's physics exactly.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pushplan.poses import Pose, quat_to_mat
+from pushplan.problem import FINGER_RADIUS
+from pushplan.world import World
+
+CONTACT_NORMAL_Z = -0.9
+"""A flat surface whose outward normal has a z below this ..."""
+CONTACT_HEIGHT = 0.003
+"""... and that lies this close to the table top [m] is in contact with the table."""
+TABLE_CLEARANCE = FINGER_RADIUS + 0.001
+"""The finger's centre keeps at least this high above the table top along a push [m]."""
+
+
+@dataclass(frozen=True)
+class Push:
+    """A straight-line finger motion: centre from `start` towards `end` `(3,)` [m] at `speed` [m/s]."""
+
+    start: np.ndarray
+    end: np.ndarray
+    speed: float
+
+    @property
+    def length(self) -> float:
+        return float(np.linalg.norm(self.end - self.start))
+
+    @property
+    def velocity(self) -> np.ndarray:
+        return (self.end - self.start) * (self.speed / self.length)
+
+    def periods(self, dt: float) -> int:
+        """How many control periods of `dt` [s] take the finger to the end of the line."""
+        return max(1, int(np.ceil(self.length / (self.speed * dt))))
+
+    def to_dict(self) -> dict:
+        return {"start": self.start.tolist(), "end": self.end.tolist(), "speed": self.speed}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> Push:
+        return cls(np.asarray(data["start"], float), np.asarray(data["end"], float), float(data["speed"]))
+
+
+def free_surfaces(world: World, pose: Pose) -> list[int]:
+    """Indices of the object's surfaces at `pose` that do not touch the table."""
+    rot = quat_to_mat(pose[3:])
+    free = []
+    for i, surface in enumerate(world.shape.surfaces):
+        if surface.kind != "tube":
+            normal_z = rot[2] @ surface.normal
+            height = rot[2] @ surface.center + pose[2]
+            if normal_z < CONTACT_NORMAL_Z and height < CONTACT_HEIGHT:
+                continue
+        free.append(i)
+    return free
+
+
+def sample_pushes_inplace(
+    world: World, pose: Pose, rng: np.random.Generator, n: int, distance: float, speed: float, tries: int = 50
+) -> list[Push]:
+    """Up to `n` random pushes on the object at `pose` (the paper's SAMPLE RANDOM ACTIONS).
+
+    Two points are drawn uniformly on the free surface area, on two different surfaces;
+    the line through them, extended by `distance` [m] beyond each, is the push
+    (`push_through`). A line that would start the finger inside the object is drawn
+    again, at most `tries` times a push. `world` must hold the object at `pose`; the
+    finger is moved about to check start positions (hence in place).
+    """
+    surfaces = world.shape.surfaces
+    free = free_surfaces(world, pose)
+    if len(free) < 2:
+        return []
+    rot, origin = quat_to_mat(pose[3:]), pose[:3]
+    areas = np.array([surfaces[i].area for i in free])
+    pushes: list[Push] = []
+    for _ in range(n):
+        for _ in range(tries):
+            first = _pick(rng, areas)
+            others = areas.copy()
+            others[first] = 0.0
+            second = _pick(rng, others)
+            p1 = rot @ surfaces[free[first]].sample(rng) + origin
+            p2 = rot @ surfaces[free[second]].sample(rng) + origin
+            push = push_through(p1, p2, distance, speed)
+            if push is not None and begin(world, push):
+                pushes.append(push)
+                break
+    world.park_finger()
+    return pushes
+
+
+def push_through(p1: np.ndarray, p2: np.ndarray, distance: float, speed: float) -> Push | None:
+    """The push along the line through surface points `p1` then `p2` `(3,)`, extended by `distance` [m].
+
+    The finger's centre cannot go lower than TABLE_CLEARANCE, so points below it are
+    lifted to it (the sphere's lower side still meets them), and an extension that
+    would dip below it is cut where it crosses it.
+    """
+    p1, p2 = p1.copy(), p2.copy()
+    p1[2], p2[2] = max(p1[2], TABLE_CLEARANCE), max(p2[2], TABLE_CLEARANCE)
+    span = float(np.linalg.norm(p2 - p1))
+    if span < 1e-3:
+        return None
+    u = (p2 - p1) / span
+    back = min(distance, (p1[2] - TABLE_CLEARANCE) / u[2]) if u[2] > 0 else distance
+    ahead = min(distance, (p2[2] - TABLE_CLEARANCE) / -u[2]) if u[2] < 0 else distance
+    return Push(p1 - back * u, p2 + ahead * u, speed)
+
+
+def _pick(rng: np.random.Generator, weights: np.ndarray) -> int:
+    """An index drawn with probability proportional to `weights`."""
+    cumulative = np.cumsum(weights)
+    return int(min(np.searchsorted(cumulative, rng.random() * cumulative[-1], side="right"), len(weights) - 1))
+
+
+def begin(world: World, push: Push) -> bool:
+    """Put the finger at the push's start, moving along it; False if it would start inside the object."""
+    world.set_finger(push.start, push.velocity)
+    return not world.finger_overlaps_object()
+
+
+def finish(world: World, settle_time: float) -> bool:
+    """Withdraw the finger and let the object come to rest; True if it did within `settle_time` [s]."""
+    world.park_finger()
+    return world.settle(settle_time)
+
+
+def execute(world: World, push: Push, periods: int, dt: float, settle_time: float) -> bool:
+    """Run a push open loop for `periods` control periods of `dt` [s], then withdraw and settle."""
+    if not begin(world, push):
+        return False
+    nsteps = world.steps_for(dt)
+    for _ in range(periods):
+        world.step(nsteps)
+    return finish(world, settle_time)

@@ -1,0 +1,161 @@
+"""The global planner: BUILD RRT (Algorithm 1) over object poses, extended by the local push planner."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from pushplan.local_planner import LocalPushPlanner, Outcome
+from pushplan.plan import Plan, PlannedPush
+from pushplan.poses import Pose, quat_mul, random_poses, rho, rotation_error_deg, translation_error, yaw_quat
+from pushplan.problem import Problem
+from pushplan.world import World
+
+UNIFORM_HEIGHT = 0.2
+"""Uniform SE(3) sampling draws heights from the table top up to this [m]."""
+
+
+@dataclass(frozen=True)
+class Progress:
+    """What the planner reports after every iteration."""
+
+    iteration: int
+    nodes: int
+    best_rho: float
+    best_translation_m: float
+    best_rotation_deg: float
+    elapsed_s: float
+
+
+class TwoLevelRRT:
+    """The paper's two-level planner on one problem; `plan()` runs it."""
+
+    def __init__(self, problem: Problem, progress: Callable[[Progress], None] | None = None) -> None:
+        self.problem = problem.validated()
+        self.progress = progress
+        self.world = World(problem.scene)
+
+    def satisfied(self, pose: Pose) -> bool:
+        """SATISFIED: within the goal's translation and rotation tolerances."""
+        cfg = self.problem.planner
+        return bool(
+            translation_error(pose, self.goal) <= cfg.goal_tolerance_m
+            and rotation_error_deg(pose, self.goal) <= cfg.goal_tolerance_deg
+        )
+
+    def random_state(self, rng: np.random.Generator) -> Pose:
+        """RANDOM STATE: the goal with probability goal_bias, else a stable (or uniform SE(3)) pose."""
+        cfg, world = self.problem.planner, self.world
+        if rng.random() < cfg.goal_bias:
+            return self.goal
+        x0, x1, y0, y1 = self.problem.scene.workspace
+        if cfg.sampling == "uniform":
+            return random_poses(rng, 1, np.array([x0, y0, 0.0]), np.array([x1, y1, UNIFORM_HEIGHT]))[0]
+        faces = list(world.rest)
+        z, quat = world.rest[faces[rng.integers(len(faces))]]
+        yaw = rng.uniform(-math.pi, math.pi)
+        x, y = rng.uniform(x0, x1), rng.uniform(y0, y1)
+        return np.concatenate([[x, y, z], quat_mul(yaw_quat(yaw), quat)])
+
+    def plan(self) -> Plan:
+        """BUILD RRT until the goal is reached or a limit is hit; the best plan found so far.
+
+        Ctrl-C stops the search and returns the best plan so far, marked as interrupted.
+        """
+        problem, cfg, world = self.problem, self.problem.planner, self.world
+        clock = time.perf_counter()
+        rng = np.random.default_rng(problem.seed)
+        start = world.place_at_rest(problem.start, cfg.settle_time)
+        self.goal = world.placement_pose(problem.goal)
+        local = LocalPushPlanner(world, cfg, rng)
+
+        poses = [start]
+        states = [world.snapshot()]
+        parents = [-1]
+        edges: list[list[Outcome]] = [[]]
+        iterations_at = [0]
+        time_at = [0.0]
+        distances = [float(rho(start, self.goal, world.diameter))]
+        best = 0
+        stop_reason = "goal" if self.satisfied(start) else "max_iterations"
+        iteration = 0
+        try:
+            while stop_reason != "goal" and iteration < cfg.max_iterations:
+                if len(poses) >= cfg.max_nodes:
+                    stop_reason = "max_nodes"
+                    break
+                if time.perf_counter() - clock >= cfg.time_limit:
+                    stop_reason = "time_limit"
+                    break
+                iteration += 1
+                target = self.random_state(rng)
+                near = int(np.argmin(rho(np.array(poses), target, world.diameter)))
+                chain = local.extend(states[near], poses[near], target, done=self.satisfied)
+                if chain:
+                    # An intermediate push that already reaches the goal ends the edge there.
+                    reached = next((k for k, o in enumerate(chain) if self.satisfied(o.pose)), None)
+                    if reached is not None:
+                        chain = chain[: reached + 1]
+                    poses.append(chain[-1].pose)
+                    states.append(chain[-1].state)
+                    parents.append(near)
+                    edges.append(chain)
+                    iterations_at.append(iteration)
+                    time_at.append(time.perf_counter() - clock)
+                    distances.append(float(rho(chain[-1].pose, self.goal, world.diameter)))
+                    if distances[-1] < distances[best]:
+                        best = len(poses) - 1
+                    if reached is not None:
+                        best, stop_reason = len(poses) - 1, "goal"
+                if self.progress is not None:
+                    b = poses[best]
+                    self.progress(
+                        Progress(
+                            iteration,
+                            len(poses),
+                            distances[best],
+                            float(translation_error(b, self.goal)),
+                            float(rotation_error_deg(b, self.goal)),
+                            time.perf_counter() - clock,
+                        )
+                    )
+        except KeyboardInterrupt:
+            stop_reason = "interrupted"
+
+        path = [best]
+        while parents[path[-1]] != -1:
+            path.append(parents[path[-1]])
+        path.reverse()
+        planned = [
+            PlannedPush(o.push, o.periods, o.pose, world.resting_face(o.pose), node)
+            for node in path[1:]
+            for o in edges[node]
+        ]
+        wall = time.perf_counter() - clock
+        stats = {
+            "wall_time_s": wall,
+            "sim_steps": world.sim_steps,
+            "sim_steps_per_s": world.sim_steps / wall if wall > 0 else 0.0,
+            "nodes": len(poses),
+            "iterations": iteration,
+            "pushes_simulated": local.pushes_simulated,
+            "pushes_rejected": local.pushes_rejected,
+            "settle_cap_hits": world.settle_cap_hits,
+            "stop_reason": stop_reason,
+        }
+        tree = {
+            "poses": [p.tolist() for p in poses],
+            "parents": parents,
+            "iterations": iterations_at,
+            "time_s": time_at,
+        }
+        return Plan(problem, start, self.goal, planned, stop_reason == "goal", tree, path, stats)
+
+
+def plan(problem: Problem, progress: Callable[[Progress], None] | None = None) -> Plan:
+    """Plan pushes for `problem` with the two-level RRT."""
+    return TwoLevelRRT(problem, progress).plan()

@@ -1,0 +1,1 @@
+"""Scene description: object shapes (`objects`) and the MuJoCo model built from them (`build`)."""

@@ -1,0 +1,237 @@
+"""Object shapes: their collision geoms, the surfaces pushes are drawn on, and the faces they rest on.
+
+Everything is in the object's body frame, whose origin is the centre of mass, so that
+an object's pose is the pose of its centre of mass.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from pushplan.errors import PushplanError
+
+ObjectKind = Literal["polyflap", "box", "cylinder"]
+
+PINK = (0.91, 0.42, 0.62, 1.0)
+GREY = (0.55, 0.57, 0.60, 1.0)
+
+
+@dataclass(frozen=True)
+class Geom:
+    """One collision geom: `box` half-extents or `cylinder` (radius, half-height) [m]."""
+
+    name: str
+    type: Literal["box", "cylinder"]
+    size: tuple[float, ...]
+    pos: tuple[float, float, float]
+    rgba: tuple[float, float, float, float]
+
+
+@dataclass(frozen=True)
+class Surface:
+    """A patch of the object's surface that a push point can be drawn on.
+
+    `rect`: centre + u*a + v*b for u, v in [-1, 1] (a, b half-edge vectors).
+    `disc`: centre + radius inside the plane normal to `normal`.
+    `tube`: the lateral surface of a cylinder of axis `a` (half-height vector) and `radius`.
+    """
+
+    name: str
+    kind: Literal["rect", "disc", "tube"]
+    center: np.ndarray
+    normal: np.ndarray
+    a: np.ndarray
+    b: np.ndarray
+    radius: float = 0.0
+
+    @property
+    def area(self) -> float:
+        if self.kind == "rect":
+            return 4.0 * float(np.linalg.norm(self.a) * np.linalg.norm(self.b))
+        if self.kind == "disc":
+            return float(np.pi * self.radius**2)
+        return float(2 * np.pi * self.radius * 2 * np.linalg.norm(self.a))
+
+    def sample(self, rng: np.random.Generator) -> np.ndarray:
+        """A point drawn uniformly on the patch, body frame `(3,)`."""
+        if self.kind == "rect":
+            u, v = rng.uniform(-1.0, 1.0, size=2)
+            return self.center + u * self.a + v * self.b
+        e1, e2 = _perpendicular_basis(self.normal if self.kind == "disc" else self.a)
+        angle = rng.uniform(0.0, 2 * np.pi)
+        radial = np.cos(angle) * e1 + np.sin(angle) * e2
+        if self.kind == "disc":
+            return self.center + self.radius * np.sqrt(rng.random()) * radial
+        return self.center + rng.uniform(-1.0, 1.0) * self.a + self.radius * radial
+
+
+@dataclass(frozen=True)
+class Face:
+    """A way of resting on the table: the body-frame outward normal that points down.
+
+    For a `round` face (a cylinder's side) `normal` is the axis, which lies horizontal.
+    """
+
+    name: str
+    normal: np.ndarray
+    round: bool = False
+
+
+@dataclass(frozen=True)
+class ObjectShape:
+    """The geometry of one object, in its centre-of-mass body frame."""
+
+    kind: ObjectKind
+    size: tuple[float, float, float]
+    mass: float
+    geoms: tuple[Geom, ...]
+    surfaces: tuple[Surface, ...]
+    faces: tuple[Face, ...]
+    hull: np.ndarray
+    """`(n, 3)` points whose convex hull is the object: for lowest-point checks."""
+
+    def face(self, name: str) -> Face:
+        for face in self.faces:
+            if face.name == name:
+                return face
+        names = ", ".join(f.name for f in self.faces)
+        raise PushplanError(f"unknown face {name!r} for a {self.kind}; faces: {names}")
+
+    @property
+    def radius(self) -> float:
+        """Distance from the centre of mass to the farthest point [m]."""
+        return float(np.max(np.linalg.norm(self.hull, axis=1)))
+
+
+DEFAULT_SIZES: dict[str, tuple[float, float, float]] = {
+    "polyflap": (0.14, 0.14, 0.006),  # flange length, flange width (along the fold), thickness
+    "box": (0.10, 0.10, 0.10),  # full extents x, y, z
+    "cylinder": (0.08, 0.08, 0.12),  # diameter, diameter, height
+}
+DEFAULT_MASSES = {"polyflap": 0.25, "box": 0.5, "cylinder": 0.4}
+
+
+def make_object(
+    kind: ObjectKind, size: tuple[float, float, float] | None = None, mass: float | None = None
+) -> ObjectShape:
+    """Build the shape of a `polyflap`, `box` or `cylinder`; sizes are full extents [m]."""
+    builders = {"polyflap": _polyflap, "box": _box, "cylinder": _cylinder}
+    if kind not in builders:
+        raise PushplanError(f"unknown object {kind!r}; choose polyflap, box or cylinder")
+    size = DEFAULT_SIZES[kind] if size is None else tuple(float(s) for s in size)
+    mass = DEFAULT_MASSES[kind] if mass is None else float(mass)
+    if len(size) != 3 or not all(np.isfinite(s) and 0.005 <= s <= 1.0 for s in size):
+        raise PushplanError(f"object size must be 3 extents between 0.005 and 1 m, got {list(size)}")
+    if not (np.isfinite(mass) and 0.001 <= mass <= 100.0):
+        raise PushplanError(f"object mass must be between 0.001 and 100 kg, got {mass}")
+    return builders[kind](size, mass)
+
+
+def _rect(name: str, center, normal, a, b) -> Surface:
+    return Surface(
+        name, "rect", np.array(center, float), np.array(normal, float), np.array(a, float), np.array(b, float)
+    )
+
+
+def _box_corners(center, half) -> np.ndarray:
+    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
+    return np.asarray(center, float) + signs * np.asarray(half, float)
+
+
+def _box_surfaces(prefix: str, center, half) -> list[Surface]:
+    c, h = np.asarray(center, float), np.asarray(half, float)
+    surfaces = []
+    for axis, label in enumerate("xyz"):
+        u, v = [i for i in range(3) if i != axis]
+        for sign, s in ((1, "+"), (-1, "-")):
+            normal = np.zeros(3)
+            normal[axis] = sign
+            a, b = np.zeros(3), np.zeros(3)
+            a[u], b[v] = h[u], h[v]
+            surfaces.append(_rect(f"{prefix}{s}{label}", c + normal * h[axis], normal, a, b))
+    return surfaces
+
+
+def _box(size, mass) -> ObjectShape:
+    half = np.array(size) / 2
+    geoms = (Geom("box", "box", tuple(half), (0.0, 0.0, 0.0), PINK),)
+    # The first face is the default resting face: the box as built, on its bottom.
+    faces = tuple(
+        sorted((Face(s.name, s.normal) for s in _box_surfaces("", (0, 0, 0), half)), key=lambda f: f.name != "-z")
+    )
+    return ObjectShape(
+        "box", size, mass, geoms, tuple(_box_surfaces("", (0, 0, 0), half)), faces, _box_corners((0, 0, 0), half)
+    )
+
+
+def _cylinder(size, mass) -> ObjectShape:
+    if abs(size[0] - size[1]) > 1e-9:
+        raise PushplanError(f"a cylinder's first two sizes are its diameter and must be equal, got {list(size)}")
+    radius, half_height = size[0] / 2, size[2] / 2
+    geoms = (Geom("cylinder", "cylinder", (radius, half_height), (0.0, 0.0, 0.0), PINK),)
+    z = np.array([0.0, 0.0, 1.0])
+    surfaces = (
+        Surface("top", "disc", z * half_height, z, np.zeros(3), np.zeros(3), radius),
+        Surface("bottom", "disc", -z * half_height, -z, np.zeros(3), np.zeros(3), radius),
+        Surface("side", "tube", np.zeros(3), np.zeros(3), z * half_height, np.zeros(3), radius),
+    )
+    faces = (Face("bottom", -z), Face("top", z), Face("side", z, round=True))
+    angles = np.linspace(0, 2 * np.pi, 48, endpoint=False)
+    rim = np.stack([radius * np.cos(angles), radius * np.sin(angles), np.zeros_like(angles)], axis=1)
+    hull = np.concatenate([rim + z * half_height, rim - z * half_height])
+    return ObjectShape("cylinder", size, mass, geoms, surfaces, faces, hull)
+
+
+def _polyflap(size, mass) -> ObjectShape:
+    """Two flanges joined at 90 degrees along the body y axis: `a` lies along +x, `b` rises along +z.
+
+    Built in a fold frame (the outer fold edge on the y axis), then shifted to the centre of mass.
+    """
+    s, w, t = size
+    if t >= s / 2:
+        raise PushplanError(f"polyflap thickness {t} m must be under half its flange length {s} m")
+    # Flange b starts above flange a so that the two boxes do not overlap.
+    a_center, a_half = np.array([s / 2, 0, t / 2]), np.array([s / 2, w / 2, t / 2])
+    b_center, b_half = np.array([t / 2, 0, (s + t) / 2]), np.array([t / 2, w / 2, (s - t) / 2])
+    vol_a, vol_b = np.prod(a_half), np.prod(b_half)
+    com = (a_center * vol_a + b_center * vol_b) / (vol_a + vol_b)
+    a_center, b_center = a_center - com, b_center - com
+
+    def keep(surfaces: list[Surface], names: set[str]) -> list[Surface]:
+        return [x for x in surfaces if x.name in names]
+
+    surfaces = keep(_box_surfaces("a", a_center, a_half), {"a-z", "a+z", "a+x", "a+y", "a-y"})
+    surfaces += keep(_box_surfaces("b", b_center, b_half), {"b+x", "b+z", "b+y", "b-y"})
+    # b's outer face runs down over the end of flange a, to the table.
+    outer_center = np.array([0.0, 0.0, s / 2]) - com
+    surfaces.append(_rect("b-x", outer_center, (-1, 0, 0), (0, w / 2, 0), (0, 0, s / 2)))
+    # The inner face of a stops where b begins.
+    surfaces = [
+        _rect("a+z", a_center + [t / 2, 0, t / 2], (0, 0, 1), ((s - t) / 2, 0, 0), (0, w / 2, 0))
+        if x.name == "a+z"
+        else x
+        for x in surfaces
+    ]
+    geoms = (
+        Geom("flange_a", "box", tuple(a_half), tuple(a_center), PINK),
+        Geom("flange_b", "box", tuple(b_half), tuple(b_center), GREY),
+    )
+    faces = (
+        Face("a", np.array([0.0, 0.0, -1.0])),
+        Face("b", np.array([-1.0, 0.0, 0.0])),
+        # Upside down, standing on the free edges of both flanges (an inverted V).
+        Face("ab", np.array([1.0, 0.0, 1.0]) / np.sqrt(2)),
+    )
+    hull = np.concatenate([_box_corners(a_center, a_half), _box_corners(b_center, b_half)])
+    return ObjectShape("polyflap", size, mass, geoms, tuple(surfaces), faces, hull)
+
+
+def _perpendicular_basis(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    axis = np.asarray(axis, float) / np.linalg.norm(axis)
+    other = np.array([1.0, 0.0, 0.0]) if abs(axis[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    e1 = np.cross(axis, other)
+    e1 /= np.linalg.norm(e1)
+    return e1, np.cross(axis, e1)

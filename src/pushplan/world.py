@@ -1,0 +1,195 @@
+"""World: the one owner of MuJoCo's `MjModel` and `MjData`.
+
+Simulator state is an explicit value: `snapshot()` returns the `mjSTATE_INTEGRATION`
+vector and `restore()` sets it back, so that a push tried twice from the same snapshot
+gives bit-identical results. (`mjSTATE_FULLPHYSICS` alone leaves out the solver's warm
+start and the controls, and a restored run would then differ in the last bits.)
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import mujoco
+import numpy as np
+
+from pushplan.errors import PushplanError
+from pushplan.poses import Pose, quat_between, quat_mul, rotate, transform_points, yaw_quat
+from pushplan.problem import Placement, SceneConfig
+from pushplan.scene.build import FINGER_PARK, build_model
+from pushplan.scene.objects import ObjectShape, make_object
+
+STATE = mujoco.mjtState.mjSTATE_INTEGRATION
+REST_SPEED = 2e-3
+"""The object is at rest below this linear speed [m/s] ..."""
+REST_SPIN = 2e-2
+"""... and this angular speed [rad/s]."""
+FACE_TOLERANCE_DEG = 15.0
+"""A face rests on the table when its normal is within this angle of straight down."""
+
+
+class World:
+    """A MuJoCo scene of table, object and finger, with exact save and restore."""
+
+    def __init__(self, scene: SceneConfig) -> None:
+        self.scene = scene
+        self.shape: ObjectShape = make_object(scene.object, scene.size, scene.mass)
+        self.model = build_model(scene, self.shape)
+        self.data = mujoco.MjData(self.model)
+        self.diameter = scene.diameter
+        self.sim_steps = 0
+        """Physics steps taken so far."""
+        self.settle_cap_hits = 0
+        """How often `settle` ran out of time before the object came to rest."""
+        self._object_geoms = np.array(
+            [mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, g.name) for g in self.shape.geoms]
+        )
+        self._finger_geom = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, "finger_tip")
+        self._state_size = mujoco.mj_stateSize(self.model, STATE)
+        self.park_finger()
+        mujoco.mj_forward(self.model, self.data)
+        self.rest = rest_configurations(scene)
+        """Stable faces: name -> (height of the centre of mass [m], orientation at yaw 0)."""
+
+    # --- state -----------------------------------------------------------------------------
+    def snapshot(self) -> np.ndarray:
+        """The full simulator state, `(nstate,)`."""
+        state = np.empty(self._state_size)
+        mujoco.mj_getState(self.model, self.data, state, STATE)
+        return state
+
+    def restore(self, state: np.ndarray) -> None:
+        """Set the simulator back to a `snapshot()` (in place)."""
+        mujoco.mj_setState(self.model, self.data, state, STATE)
+
+    def object_pose(self) -> Pose:
+        """The object's pose, `(7,)` [x y z qw qx qy qz]."""
+        return self.data.qpos[:7].copy()
+
+    def place_object(self, pose: Pose) -> None:
+        """Teleport the object to `pose` at rest, with the finger parked."""
+        pose = np.asarray(pose, dtype=float)
+        self.data.qpos[:7] = pose
+        self.data.qvel[:6] = 0.0
+        self.park_finger()
+        mujoco.mj_forward(self.model, self.data)
+
+    # --- stepping --------------------------------------------------------------------------
+    def steps_for(self, duration: float) -> int:
+        return max(1, round(duration / self.model.opt.timestep))
+
+    def step(self, nsteps: int) -> None:
+        """Advance `nsteps` physics steps in one C call."""
+        mujoco.mj_step(self.model, self.data, nstep=nsteps)
+        self.sim_steps += nsteps
+
+    def at_rest(self) -> bool:
+        v = self.data.qvel
+        return bool(np.linalg.norm(v[:3]) < REST_SPEED and np.linalg.norm(v[3:6]) < REST_SPIN)
+
+    def settle(self, max_time: float, check_every: float = 0.05) -> bool:
+        """Simulate until the object is at rest, at most `max_time` [s]; True if it came to rest."""
+        nsteps = self.steps_for(check_every)
+        for _ in range(max(1, math.ceil(max_time / check_every))):
+            self.step(nsteps)
+            if self.at_rest():
+                return True
+        self.settle_cap_hits += 1
+        return False
+
+    # --- finger ----------------------------------------------------------------------------
+    def park_finger(self) -> None:
+        """Lift the finger instantly to its parking place above the table, still."""
+        self.set_finger(FINGER_PARK, np.zeros(3))
+
+    def set_finger(self, position: np.ndarray, velocity: np.ndarray) -> None:
+        """Teleport the finger to `position` [m], commanded to move at `velocity` [m/s]."""
+        self.data.qpos[7:10] = position
+        self.data.qvel[6:9] = 0.0
+        self.data.act[:3] = position
+        self.data.ctrl[:3] = velocity
+
+    def finger_overlaps_object(self) -> bool:
+        """Does the finger, where it is now, penetrate the object?"""
+        mujoco.mj_forward(self.model, self.data)
+        ncon = self.data.ncon
+        finger = np.any(self.data.contact.geom[:ncon] == self._finger_geom, axis=1)
+        return bool(np.any(finger & (self.data.contact.dist[:ncon] < 0.0)))
+
+    def finger_touches_object(self) -> bool:
+        """Did the last physics step find the finger in contact with the object?"""
+        ncon = self.data.ncon
+        return bool(ncon and np.any(self.data.contact.geom[:ncon] == self._finger_geom))
+
+    # --- geometry --------------------------------------------------------------------------
+    def lowest_point(self, pose: Pose) -> float:
+        """Height of the object's lowest point at `pose` [m]."""
+        return float(np.min(transform_points(pose, self.shape.hull)[:, 2]))
+
+    def on_table(self, pose: Pose) -> bool:
+        """Is the object's centre above the table top and inside the workspace?"""
+        x0, x1, y0, y1 = self.scene.workspace
+        return bool(x0 <= pose[0] <= x1 and y0 <= pose[1] <= y1 and pose[2] > -0.01)
+
+    def resting_face(self, pose: Pose | None = None) -> str | None:
+        """The name of the face on the table at `pose` (now, if None), or None if none is."""
+        return resting_face(self.shape, self.object_pose() if pose is None else pose)
+
+    def place_at_rest(self, place: Placement, settle_time: float) -> Pose:
+        """Put the object down on the table at `place` and let it settle; the settled pose."""
+        self.place_object(self.placement_pose(place))
+        self.settle(settle_time)
+        return self.object_pose()
+
+    def placement_pose(self, place: Placement) -> Pose:
+        """The resting pose of a placement: the face's stable orientation turned by yaw."""
+        face = place.face or self.shape.faces[0].name
+        if face not in self.rest:
+            stable = ", ".join(self.rest)
+            raise PushplanError(f"the {self.shape.kind} does not rest stably on face {face!r}; stable faces: {stable}")
+        z, quat = self.rest[face]
+        q = quat_mul(yaw_quat(math.radians(place.yaw_deg)), quat)
+        return np.concatenate([[place.x, place.y, z], q / np.linalg.norm(q)])
+
+
+def resting_face(shape: ObjectShape, pose: Pose) -> str | None:
+    """Which of the shape's faces points down at `pose`, within FACE_TOLERANCE_DEG."""
+    down = np.array([0.0, 0.0, -1.0])
+    best, best_score = None, math.cos(math.radians(FACE_TOLERANCE_DEG))
+    for face in shape.faces:
+        n = rotate(pose[3:], face.normal)
+        score = math.sqrt(max(0.0, 1.0 - n[2] ** 2)) if face.round else float(n @ down)
+        if score >= best_score:
+            best, best_score = face.name, score
+    return best
+
+
+@functools.lru_cache(maxsize=16)
+def rest_configurations(scene: SceneConfig) -> dict[str, tuple[float, np.ndarray]]:
+    """Find each face's stable resting orientation by dropping the object on it and letting it settle.
+
+    A face on which the object does not stay (it topples onto another) is left out.
+    """
+    world = World.__new__(World)
+    world.scene = scene
+    world.shape = make_object(scene.object, scene.size, scene.mass)
+    world.model = build_model(scene, world.shape)
+    world.data = mujoco.MjData(world.model)
+    world.sim_steps, world.settle_cap_hits = 0, 0
+    rest: dict[str, tuple[float, np.ndarray]] = {}
+    for face in world.shape.faces:
+        target = np.array([1.0, 0.0, 0.0]) if face.round else np.array([0.0, 0.0, -1.0])
+        quat = quat_between(face.normal, target)
+        pose = np.concatenate([[0.0, 0.0, 0.0], quat])
+        pose[2] = 0.001 - world.lowest_point(pose)
+        mujoco.mj_resetData(world.model, world.data)
+        world.place_object(pose)
+        if not world.settle(max_time=5.0):
+            continue
+        final = world.object_pose()
+        if resting_face(world.shape, final) == face.name and np.linalg.norm(final[:2]) < 0.02:
+            rest[face.name] = (float(final[2]), final[3:] / np.linalg.norm(final[3:]))
+    if not rest:
+        raise PushplanError(f"the {scene.object} has no stable resting face on the table")
+    return rest

@@ -1,0 +1,107 @@
+import dataclasses
+import itertools
+import json
+
+import numpy as np
+import pytest
+
+from conftest import easy_problem
+from pushplan import LocalPushPlanner, Plan, World, plan, replay
+from pushplan.poses import rho, rotation_error_deg, translation_error
+
+TIMINGS = {"wall_time_s", "sim_steps_per_s"}
+
+
+def without_timings(data: dict) -> dict:
+    data = json.loads(json.dumps(data))
+    data["stats"] = {k: v for k, v in data["stats"].items() if k not in TIMINGS}
+    data["tree"].pop("time_s")
+    return data
+
+
+def test_easy_problem_is_solved_and_replays_to_its_final_pose(easy_plan):
+    assert easy_plan.success
+    goal = easy_plan.goal_pose
+    assert translation_error(easy_plan.final_pose, goal) <= 0.02
+    assert rotation_error_deg(easy_plan.final_pose, goal) <= 10.0
+    result = replay(Plan.from_dict(json.loads(json.dumps(easy_plan.to_dict()))))
+    assert result.agrees
+    assert np.array_equal(result.final_pose, easy_plan.final_pose)
+    # Every intermediate prediction is met too, push by push.
+    assert all(np.array_equal(a, p.pose) for a, p in zip(result.poses, easy_plan.pushes, strict=True))
+
+
+def test_same_seed_gives_the_same_plan(easy_plan):
+    again = plan(easy_problem())
+    assert without_timings(again.to_dict()) == without_timings(easy_plan.to_dict())
+
+
+def test_plan_json_has_the_documented_keys(easy_plan, tmp_path):
+    easy_plan.save(tmp_path / "plan.json")
+    data = json.loads((tmp_path / "plan.json").read_text())
+    assert {
+        "success",
+        "goal_distance",
+        "translation_error_m",
+        "rotation_error_deg",
+        "final_pose",
+        "pushes",
+        "seed",
+        "problem",
+        "stats",
+        "tree",
+        "path",
+    } <= set(data)
+    assert {"wall_time_s", "sim_steps", "nodes", "iterations", "pushes_simulated"} <= set(data["stats"])
+    assert len(data["final_pose"]) == 7 and data["seed"] == easy_plan.problem.seed
+    push = data["pushes"][0]
+    assert {"start", "end", "speed", "periods", "duration_s", "pose", "resting_face", "node"} <= set(push)
+    tree = data["tree"]
+    assert len(tree["poses"]) == len(tree["parents"]) == data["stats"]["nodes"]
+    assert data["path"][0] == 0 and all(tree["parents"][b] == a for a, b in itertools.pairwise(data["path"]))
+
+
+def test_a_flip_goal_is_reached_by_tipping_the_polyflap():
+    problem = easy_problem(seed=0, max_iterations=400)
+    problem = dataclasses.replace(problem, goal=dataclasses.replace(problem.goal, face="b"))
+    result = plan(problem)
+    assert result.success
+    assert result.pushes[-1].face == "b"
+    assert replay(result).agrees
+
+
+def test_budget_exhausted_returns_the_best_plan_so_far():
+    problem = easy_problem(seed=1, max_iterations=5)
+    result = plan(problem)
+    assert not result.success and result.stats["stop_reason"] == "max_iterations"
+    distances = rho(np.array(result.tree["poses"]), result.goal_pose, problem.scene.diameter)
+    assert result.goal_distance == pytest.approx(distances.min())
+    assert replay(result).agrees
+
+
+def test_ctrl_c_returns_the_best_plan_so_far():
+    calls = []
+
+    def interrupt(progress):
+        calls.append(progress)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+
+    from pushplan import TwoLevelRRT
+
+    result = TwoLevelRRT(easy_problem(seed=1), progress=interrupt).plan()
+    assert result.stats["stop_reason"] == "interrupted" and result.stats["iterations"] == 3
+    assert replay(result).agrees
+
+
+def test_local_planner_chain_brings_the_object_closer_to_its_target():
+    problem = easy_problem()
+    world = World(problem.scene)
+    start = world.place_at_rest(problem.start, 3.0)
+    target = world.placement_pose(problem.goal)
+    local = LocalPushPlanner(world, problem.planner, np.random.default_rng(0))
+    chain = local.extend(world.snapshot(), start, target)
+    assert 1 <= len(chain) <= problem.planner.max_pushes_per_edge
+    distances = [rho(start, target, world.diameter)] + [o.rho for o in chain]
+    assert all(b < a for a, b in itertools.pairwise(distances))  # each push improves on the last
+    assert local.pushes_simulated >= len(chain) * problem.planner.pushes

@@ -1,0 +1,50 @@
+import numpy as np
+
+from pushplan import Placement, SceneConfig, World
+from pushplan.pushes import TABLE_CLEARANCE, free_surfaces, push_through, sample_pushes_inplace
+
+
+def surface_names(world, face):
+    pose = world.placement_pose(Placement(0.0, 0.0, 40.0, face))
+    return {world.shape.surfaces[i].name for i in free_surfaces(world, pose)}
+
+
+def test_surfaces_on_the_table_are_not_pushed():
+    world = World(SceneConfig())
+    all_names = {s.name for s in world.shape.surfaces}
+    assert surface_names(world, "a") == all_names - {"a-z"}
+    assert surface_names(world, "b") == all_names - {"b-x"}
+    box = World(SceneConfig(object="box"))
+    assert surface_names(box, "+y") == {s.name for s in box.shape.surfaces} - {"+y"}
+
+
+def test_sampled_pushes_start_outside_the_object_and_stay_above_the_table():
+    world = World(SceneConfig())
+    pose = world.place_at_rest(Placement(0.0, 0.0, 0.0, "a"), 3.0)
+    state = world.snapshot()
+    pushes = sample_pushes_inplace(world, pose, np.random.default_rng(0), 40, 0.05, 0.1)
+    assert len(pushes) == 40
+    for push in pushes:
+        assert min(push.start[2], push.end[2]) >= TABLE_CLEARANCE - 1e-12
+        world.restore(state)
+        world.set_finger(push.start, push.velocity)
+        assert not world.finger_overlaps_object()
+        # The line passes through the object: it comes within the object's reach of its centre.
+        u = (push.end - push.start) / push.length
+        closest = push.start + np.clip((pose[:3] - push.start) @ u, 0, push.length) * u
+        assert np.linalg.norm(closest - pose[:3]) < world.shape.radius + 0.02
+
+
+def test_sampling_is_deterministic_for_a_seed():
+    world = World(SceneConfig())
+    pose = world.place_at_rest(Placement(0.0, 0.0, 0.0, "b"), 3.0)
+    a = sample_pushes_inplace(world, pose, np.random.default_rng(7), 8, 0.05, 0.1)
+    b = sample_pushes_inplace(world, pose, np.random.default_rng(7), 8, 0.05, 0.1)
+    assert [p.to_dict() for p in a] == [p.to_dict() for p in b]
+
+
+def test_push_line_is_extended_by_d_and_kept_above_the_table():
+    push = push_through(np.array([0.0, 0.0, 0.05]), np.array([0.1, 0.0, 0.05]), 0.04, 0.1)
+    assert np.allclose(push.start, [-0.04, 0, 0.05]) and np.allclose(push.end, [0.14, 0, 0.05])
+    low = push_through(np.array([0.0, 0.0, 0.1]), np.array([0.1, 0.0, 0.0]), 0.05, 0.1)
+    assert low.end[2] >= TABLE_CLEARANCE - 1e-12 and low.start[2] > 0.1
