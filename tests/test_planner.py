@@ -9,7 +9,7 @@ from conftest import easy_problem
 from pushplan import LocalPushPlanner, Plan, World, plan, replay
 from pushplan.poses import rho, rotation_error_deg, translation_error
 
-TIMINGS = {"wall_time_s", "sim_steps_per_s"}
+TIMINGS = {"wall_time_s", "sim_steps_per_s", "workers"}
 
 
 def without_timings(data: dict) -> dict:
@@ -31,9 +31,15 @@ def test_easy_problem_is_solved_and_replays_to_its_final_pose(easy_plan):
     assert all(np.array_equal(a, p.pose) for a, p in zip(result.poses, easy_plan.pushes, strict=True))
 
 
-def test_same_seed_gives_the_same_plan(easy_plan):
-    again = plan(easy_problem())
-    assert without_timings(again.to_dict()) == without_timings(easy_plan.to_dict())
+def test_same_seed_gives_the_same_plan_serial_or_parallel(easy_plan):
+    assert easy_plan.stats["workers"] == 2
+    serial = plan(easy_problem(), workers=1)
+    assert serial.stats["workers"] == 1
+    assert without_timings(serial.to_dict()) == without_timings(easy_plan.to_dict())
+    three = plan(easy_problem(seed=0, max_iterations=6), workers=3)
+    assert without_timings(three.to_dict()) == without_timings(
+        plan(easy_problem(seed=0, max_iterations=6), workers=1).to_dict()
+    )
 
 
 def test_plan_json_has_the_documented_keys(easy_plan, tmp_path):
@@ -105,3 +111,4 @@ def test_local_planner_chain_brings_the_object_closer_to_its_target():
     distances = [rho(start, target, world.diameter)] + [o.rho for o in chain]
     assert all(b < a for a, b in itertools.pairwise(distances))  # each push improves on the last
     assert local.pushes_simulated >= len(chain) * problem.planner.pushes
+    local.close()

@@ -33,6 +33,7 @@ def plan(
     start: Annotated[str | None, tyro.conf.arg(metavar="X,Y,YAW_DEG[,FACE]")] = None,
     goal: Annotated[str | None, tyro.conf.arg(metavar="X,Y,YAW_DEG[,FACE]")] = None,
     out: Path = Path("pushplan-out"),
+    workers: int = 0,
 ) -> int:
     """Plan pushes from start to goal and write OUT/plan.json.
 
@@ -49,6 +50,7 @@ def plan(
         start: Start placement: centre of mass at X, Y [m], turned YAW_DEG, resting on FACE.
         goal: Goal placement, as for start.
         out: Output folder for plan.json.
+        workers: Threads simulating candidate pushes in parallel; 0: all cores. The plan does not depend on it.
     """
     prob = Problem.load(problem) if problem is not None else Problem()
     scene_changes = {"robot": robot} if robot is not None else {}
@@ -63,6 +65,8 @@ def plan(
         goal=parse_placement(goal, "goal") if goal is not None else prob.goal,
         seed=seed if seed is not None else prob.seed,
     ).validated()
+    if workers < 0:
+        raise PushplanError(f"--workers must be 0 (all cores) or more, got {workers}")
     target = _writable(out) / "plan.json"
 
     with console.status("planning ...") as status:
@@ -73,7 +77,7 @@ def plan(
                 f"{p.best_rotation_deg:.1f} deg from the goal (rho {p.best_rho:.3f}), {p.elapsed_s:.0f} s"
             )
 
-        result = TwoLevelRRT(prob, progress=show).plan()
+        result = TwoLevelRRT(prob, progress=show, workers=workers or None).plan()
     result.save(target)
     s = result.stats
     word = "reached the goal" if result.success else f"did not reach the goal ({s['stop_reason']})"

@@ -7,7 +7,9 @@ settled outcome, and carries on from there (a randomised depth-first search).
 
 from __future__ import annotations
 
+import queue
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -46,15 +48,38 @@ class Outcome:
 
 
 class LocalPushPlanner:
-    """Chains best-of-N pushes from a node towards a target pose on one World."""
+    """Chains best-of-N pushes from a node towards a target pose.
 
-    def __init__(self, world: World, config: PlannerConfig, rng: np.random.Generator) -> None:
+    With `workers` > 1 the N candidates of an iteration are simulated in parallel
+    threads, each on a World of its own (MuJoCo releases the GIL while it steps). Every
+    candidate is simulated from the same saved state, so the outcome does not depend on
+    which World ran it: the plan is the same for any number of workers.
+    """
+
+    def __init__(self, world: World, config: PlannerConfig, rng: np.random.Generator, workers: int = 1) -> None:
         self.world = world
         self.config = config
         self.rng = rng
+        self.worlds = [world] + [World(world.scene) for _ in range(workers - 1)]
+        self._idle: queue.SimpleQueue[World] = queue.SimpleQueue()
+        for w in self.worlds:
+            self._idle.put(w)
+        self._pool = ThreadPoolExecutor(workers, thread_name_prefix="push") if workers > 1 else None
         self.pushes_simulated = 0
-        self.pushes_rejected = 0
-        """Pushes whose finger would start inside the object, or that left it off the table."""
+
+    def close(self) -> None:
+        """Stop the worker threads."""
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
+
+    @property
+    def sim_steps(self) -> int:
+        return sum(w.sim_steps for w in self.worlds)
+
+    @property
+    def settle_cap_hits(self) -> int:
+        return sum(w.settle_cap_hits for w in self.worlds)
 
     def extend(
         self, state: np.ndarray, pose: Pose, target: Pose, done: Callable[[Pose], bool] | None = None
@@ -84,26 +109,35 @@ class LocalPushPlanner:
         return chain
 
     def select_action(self, state: np.ndarray, candidates: list[Push], target: Pose) -> Outcome | None:
-        """SELECT ACTION: the candidate whose settled outcome is nearest the target."""
+        """SELECT ACTION: the candidate whose settled outcome is nearest the target (the first, on a tie)."""
+        self.pushes_simulated += len(candidates)
+        if self._pool is None:
+            outcomes = [self.simulate_action(self.world, state, push, target) for push in candidates]
+        else:
+            outcomes = list(self._pool.map(lambda push: self._simulate_on_idle(state, push, target), candidates))
         best: Outcome | None = None
-        for push in candidates:
-            outcome = self.simulate_action(state, push, target)
+        for outcome in outcomes:
             if outcome is not None and (best is None or outcome.rho < best.rho):
                 best = outcome
         return best
 
-    def simulate_action(self, state: np.ndarray, push: Push, target: Pose) -> Outcome | None:
+    def _simulate_on_idle(self, state: np.ndarray, push: Push, target: Pose) -> Outcome | None:
+        world = self._idle.get()
+        try:
+            return self.simulate_action(world, state, push, target)
+        finally:
+            self._idle.put(world)
+
+    def simulate_action(self, world: World, state: np.ndarray, push: Push, target: Pose) -> Outcome | None:
         """SIMULATE ACTION: push while rho to `target` falls, then withdraw and settle.
 
-        Returns None for a push that cannot start, leaves the table, does not come to
-        rest, or leaves the object where it was.
+        Runs on `world` (in place). Returns None for a push that cannot start, leaves the
+        table, does not come to rest, or leaves the object where it was.
         """
-        world, cfg = self.world, self.config
-        self.pushes_simulated += 1
+        cfg = self.config
         world.restore(state)
         start = world.object_pose()
         if not push_ops.begin(world, push):
-            self.pushes_rejected += 1
             return None
         nsteps = world.steps_for(cfg.dt)
         distance = rho_to(target, world.diameter)
@@ -135,7 +169,6 @@ class LocalPushPlanner:
             return None
         pose = world.object_pose()
         if not world.on_table(pose):
-            self.pushes_rejected += 1
             return None
         if translation_error(pose, start) < MOVED_M and rotation_error_deg(pose, start) < MOVED_DEG:
             return None

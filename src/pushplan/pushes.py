@@ -22,6 +22,10 @@ CONTACT_HEIGHT = 0.003
 """... and that lies this close to the table top [m] is in contact with the table."""
 TABLE_CLEARANCE = FINGER_RADIUS + 0.001
 """The finger's centre keeps at least this high above the table top along a push [m]."""
+APPROACH_GAP = 0.002
+"""A push starts with the finger this close to the object [m] ..."""
+APPROACH_ITERATIONS = 32
+"""... found within this many sphere-tracing steps, else the line is taken to miss it."""
 
 
 @dataclass(frozen=True)
@@ -73,7 +77,8 @@ def sample_pushes_inplace(
 
     Two points are drawn uniformly on the free surface area, on two different surfaces;
     the line through them, extended by `distance` [m] beyond each, is the push
-    (`push_through`). A line that would start the finger inside the object is drawn
+    (`push_through`), started where the finger meets the object (`approach_inplace`).
+    A line that would start the finger inside the object, or never meets it, is drawn
     again, at most `tries` times a push. `world` must hold the object at `pose`; the
     finger is moved about to check start positions (hence in place).
     """
@@ -93,6 +98,7 @@ def sample_pushes_inplace(
             p1 = rot @ surfaces[free[first]].sample(rng) + origin
             p2 = rot @ surfaces[free[second]].sample(rng) + origin
             push = push_through(p1, p2, distance, speed)
+            push = approach_inplace(world, push) if push is not None else None
             if push is not None and begin(world, push):
                 pushes.append(push)
                 break
@@ -116,6 +122,29 @@ def push_through(p1: np.ndarray, p2: np.ndarray, distance: float, speed: float) 
     back = min(distance, (p1[2] - TABLE_CLEARANCE) / u[2]) if u[2] > 0 else distance
     ahead = min(distance, (p2[2] - TABLE_CLEARANCE) / -u[2]) if u[2] < 0 else distance
     return Push(p1 - back * u, p2 + ahead * u, speed)
+
+
+def approach_inplace(world: World, push: Push) -> Push | None:
+    """The push started just short of where the finger first meets the object, or None if it never does.
+
+    The free-flying finger covers the free part of the line instantly instead of
+    simulating it, which is the same physics at a fraction of the steps. Found by
+    sphere tracing: the finger can always advance by its clearance without touching.
+    """
+    u = (push.end - push.start) / push.length
+    travelled = 0.0
+    for _ in range(APPROACH_ITERATIONS):
+        clearance = world.finger_clearance(push.start + travelled * u)
+        if clearance < 0.0 and travelled == 0.0:
+            return None  # it would start inside the object
+        if clearance <= APPROACH_GAP:
+            break
+        travelled += clearance - APPROACH_GAP / 2
+        if travelled >= push.length:
+            return None
+    else:
+        return None
+    return Push(push.start + travelled * u, push.end, push.speed)
 
 
 def _pick(rng: np.random.Generator, weights: np.ndarray) -> int:

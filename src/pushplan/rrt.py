@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import math
+import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
+from pushplan.errors import PushplanError
 from pushplan.local_planner import LocalPushPlanner, Outcome
 from pushplan.plan import Plan, PlannedPush
 from pushplan.poses import Pose, quat_mul, random_poses, rho, rotation_error_deg, translation_error, yaw_quat
@@ -34,9 +36,14 @@ class Progress:
 class TwoLevelRRT:
     """The paper's two-level planner on one problem; `plan()` runs it."""
 
-    def __init__(self, problem: Problem, progress: Callable[[Progress], None] | None = None) -> None:
+    def __init__(
+        self, problem: Problem, progress: Callable[[Progress], None] | None = None, workers: int | None = None
+    ) -> None:
         self.problem = problem.validated()
         self.progress = progress
+        self.workers = default_workers() if workers is None else workers
+        if not isinstance(self.workers, int) or self.workers < 1:
+            raise PushplanError(f"workers must be a positive integer, got {workers!r}")
         self.world = World(problem.scene)
 
     def satisfied(self, pose: Pose) -> bool:
@@ -71,7 +78,7 @@ class TwoLevelRRT:
         rng = np.random.default_rng(problem.seed)
         start = world.place_at_rest(problem.start, cfg.settle_time)
         self.goal = world.placement_pose(problem.goal)
-        local = LocalPushPlanner(world, cfg, rng)
+        local = LocalPushPlanner(world, cfg, rng, self.workers)
 
         poses = [start]
         states = [world.snapshot()]
@@ -125,6 +132,8 @@ class TwoLevelRRT:
                     )
         except KeyboardInterrupt:
             stop_reason = "interrupted"
+        finally:
+            local.close()
 
         path = [best]
         while parents[path[-1]] != -1:
@@ -138,14 +147,14 @@ class TwoLevelRRT:
         wall = time.perf_counter() - clock
         stats = {
             "wall_time_s": wall,
-            "sim_steps": world.sim_steps,
-            "sim_steps_per_s": world.sim_steps / wall if wall > 0 else 0.0,
+            "sim_steps": local.sim_steps,
+            "sim_steps_per_s": local.sim_steps / wall if wall > 0 else 0.0,
             "nodes": len(poses),
             "iterations": iteration,
             "pushes_simulated": local.pushes_simulated,
-            "pushes_rejected": local.pushes_rejected,
-            "settle_cap_hits": world.settle_cap_hits,
+            "settle_cap_hits": local.settle_cap_hits,
             "stop_reason": stop_reason,
+            "workers": self.workers,
         }
         tree = {
             "poses": [p.tolist() for p in poses],
@@ -156,6 +165,11 @@ class TwoLevelRRT:
         return Plan(problem, start, self.goal, planned, stop_reason == "goal", tree, path, stats)
 
 
-def plan(problem: Problem, progress: Callable[[Progress], None] | None = None) -> Plan:
-    """Plan pushes for `problem` with the two-level RRT."""
-    return TwoLevelRRT(problem, progress).plan()
+def default_workers() -> int:
+    """All the cores this process may use."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+
+
+def plan(problem: Problem, progress: Callable[[Progress], None] | None = None, workers: int | None = None) -> Plan:
+    """Plan pushes for `problem` with the two-level RRT on `workers` threads (default: all cores)."""
+    return TwoLevelRRT(problem, progress, workers).plan()

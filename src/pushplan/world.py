@@ -117,6 +117,16 @@ class World:
         finger = np.any(self.data.contact.geom[:ncon] == self._finger_geom, axis=1)
         return bool(np.any(finger & (self.data.contact.dist[:ncon] < 0.0)))
 
+    def finger_clearance(self, position: np.ndarray) -> float:
+        """Signed distance [m] from the finger, moved to `position`, to the object (negative: inside)."""
+        self.data.qpos[7:10] = position
+        # Distances need only the geoms' placement: mj_kinematics is the least that updates it.
+        mujoco.mj_kinematics(self.model, self.data)
+        return min(
+            mujoco.mj_geomDistance(self.model, self.data, self._finger_geom, int(g), 1.0, None)
+            for g in self._object_geoms
+        )
+
     def finger_touches_object(self) -> bool:
         """Did the last physics step find the finger in contact with the object?"""
         ncon = self.data.ncon
