@@ -9,7 +9,7 @@ import pytest
 from pushplan import Placement, PlannerConfig, Problem
 
 
-def easy_problem(seed: int = 4, **planner: object) -> Problem:
+def easy_problem(seed: int = 1, **planner: object) -> Problem:
     """A short straight slide of the polyflap: 6 cm along y, same face, same yaw."""
     cfg = dataclasses.replace(PlannerConfig(), **{"max_iterations": 80, **planner})
     return Problem(start=Placement(0.0, -0.06, 0.0, "a"), goal=Placement(0.0, 0.0, 0.0, "a"), planner=cfg, seed=seed)

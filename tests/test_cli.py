@@ -96,6 +96,10 @@ def test_bad_problem_file_is_one_line_exit_2_and_no_plan(name, tmp_path):
         ["simulate", "--push=0,0,0.03:0.1,0,0.03", "--object", "box"],
         ["simulate", "--push=-0.2,0,0.03:0.1,0,0.03", "--size", "0.1,0.1"],
         ["simulate", "--push=-0.2,0,0.03:0.1,0,0.03", "--friction", "-1"],
+        ["experiment", "--out", "exp", "--trials", "0"],
+        ["experiment", "--out", "exp", "--pushes", "0"],
+        ["experiment", "--out", "exp", "--time-limit", "nan"],
+        ["plots", "."],
     ],
 )
 def test_bad_arguments_are_one_line_exit_2(args, tmp_path):
@@ -103,6 +107,27 @@ def test_bad_arguments_are_one_line_exit_2(args, tmp_path):
     assert result.returncode == 2, result.stderr
     assert_one_line_error(result)
     assert not list(tmp_path.rglob("plan.json"))
+
+
+def test_replay_renders_frames_and_a_video(easy_file, tmp_path):
+    assert run("plan", "--problem", str(easy_file), "--out", str(tmp_path)).returncode == 0
+    result = run(
+        "replay",
+        str(tmp_path / "plan.json"),
+        "--frames",
+        str(tmp_path / "frames"),
+        "--video",
+        str(tmp_path / "plan.mp4"),
+        "--width",
+        "160",
+        "--height",
+        "120",
+    )
+    assert result.returncode == 0, result.stderr
+    assert (tmp_path / "plan.mp4").stat().st_size > 0 and len(list((tmp_path / "frames").glob("*.png"))) >= 3
+    bad = run("replay", str(tmp_path / "plan.json"), "--video", str(tmp_path / "plan.txt"))
+    assert bad.returncode == 2
+    assert_one_line_error(bad)
 
 
 def test_unwritable_output_folder_is_refused_before_planning(tmp_path):

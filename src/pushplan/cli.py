@@ -10,17 +10,21 @@ from typing import Annotated, Literal
 
 import numpy as np
 import tyro
+from rich import progress as rich_progress
 from rich.console import Console
 
 from pushplan import pushes as push_ops
 from pushplan.errors import PushplanError
+from pushplan.experiments import ExperimentConfig
 from pushplan.plan import Plan, replay
 from pushplan.poses import rotation_error_deg, translation_error
 from pushplan.problem import Placement, PlannerConfig, Problem, SceneConfig, parse_placement
 from pushplan.rrt import Progress, TwoLevelRRT
+from pushplan.viz.render import CameraConfig
 from pushplan.world import World
 
 console = Console(stderr=True)
+DEFAULT_CAMERA = CameraConfig()
 
 
 def plan(
@@ -89,15 +93,40 @@ def plan(
     return 0 if result.success else 1
 
 
-def replay_plan(plan: Annotated[Path, tyro.conf.Positional]) -> int:
+def replay_plan(
+    plan: Annotated[Path, tyro.conf.Positional],
+    video: Path | None = None,
+    frames: Path | None = None,
+    fps: int = 30,
+    width: int = 640,
+    height: int = 480,
+    camera: CameraConfig = DEFAULT_CAMERA,
+) -> int:
     """Re-execute a plan open loop on a fresh simulator and compare with its final pose.
 
     Exit 0 when the replay ends within 1e-6 m and 1e-4 deg of the plan's final_pose, 1 otherwise.
 
     Args:
         plan: A plan.json written by `pushplan plan`.
+        video: Also write the replay as a video (e.g. out.mp4), with the goal as a green phantom.
+        frames: Also write PNG key frames here: the start, the end of every push, the final pose.
+        fps: Video frame rate (real time).
+        width: Frame width [pixels].
+        height: Frame height [pixels].
+        camera: Where the fixed camera looks from.
     """
     loaded = Plan.load(plan)
+    if video is not None or frames is not None:
+        from pushplan.viz.render import render_plan
+
+        if video is not None and video.suffix.lower() not in (".mp4", ".mkv", ".avi", ".mov", ".gif"):
+            raise PushplanError(f"--video must end in .mp4, .mkv, .avi, .mov or .gif, got {video}")
+        with rich_progress.Progress(console=console, transient=True) as bar:
+            task = bar.add_task("rendering", total=len(loaded.pushes))
+            written = render_plan(
+                loaded, video, frames, width, height, fps, camera, lambda done, _: bar.update(task, completed=done)
+            )
+        console.print(f"wrote {len(written)} files" + (f" (video {video})" if video is not None else ""))
     result = replay(loaded)
     print(
         json.dumps(
@@ -167,6 +196,60 @@ def simulate(
     return 0
 
 
+def experiment(
+    out: Path,
+    pushes: tuple[int, ...] = ExperimentConfig.pushes,
+    trials: int = ExperimentConfig.trials,
+    time_limit: float = ExperimentConfig.time_limit,
+    workers: int = 0,
+    preset: Literal["paper", "random"] = ExperimentConfig.preset,
+    robot: Literal["finger"] = ExperimentConfig.robot,
+    seed: int = ExperimentConfig.seed,
+) -> int:
+    """The paper's experiment (section III): T trials for every N, then plots and OUT/report.md.
+
+    Each trial is appended to OUT/results.jsonl as it finishes; a rerun skips the trials already there.
+
+    Args:
+        out: Output folder.
+        pushes: The values of N to compare.
+        trials: Trials per N.
+        time_limit: Planning budget per trial [s].
+        workers: Trials planned at once, in worker processes; 0: all cores.
+        preset: paper: the 28 cm + 90 degree flip in every trial; random: start and goal drawn per trial.
+        robot: The pusher.
+        seed: Seed of the experiment; each trial's seed derives from it.
+    """
+    from pushplan.experiments import run_experiment
+    from pushplan.viz.plots import make_plots, success_table, table_markdown
+
+    if workers < 0:
+        raise PushplanError(f"--workers must be 0 (all cores) or more, got {workers}")
+    cfg = ExperimentConfig(tuple(pushes), trials, time_limit, preset, robot, seed)
+    _writable(out)
+    with rich_progress.Progress(console=console, transient=True) as bar:
+        task = bar.add_task("trials", total=None)
+        rows = run_experiment(
+            cfg, out, workers or None, lambda done, total: bar.update(task, completed=done, total=total)
+        )
+    report = make_plots(out)
+    print(table_markdown(success_table(list(rows.values()))))
+    print(f"wrote {out / 'results.jsonl'} and {report}")
+    return 0
+
+
+def plots(folder: Annotated[Path, tyro.conf.Positional]) -> int:
+    """Figures 1-4 (PNG and PDF), the success table and report.md for an experiment folder.
+
+    Args:
+        folder: An experiment's output folder (with results.jsonl).
+    """
+    from pushplan.viz.plots import make_plots
+
+    print(f"wrote {make_plots(folder)}")
+    return 0
+
+
 def _numbers(text: str, n: int, name: str) -> np.ndarray:
     try:
         values = np.array([float(v) for v in text.split(",")])
@@ -191,7 +274,7 @@ def _writable(folder: Path) -> Path:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the `pushplan` console script."""
-    commands = {"plan": plan, "replay": replay_plan, "simulate": simulate}
+    commands = {"plan": plan, "replay": replay_plan, "simulate": simulate, "experiment": experiment, "plots": plots}
     try:
         return int(tyro.extras.subcommand_cli_from_dict(commands, args=argv, prog="pushplan"))
     except PushplanError as err:

@@ -69,7 +69,7 @@ class PlannerConfig:
     """Most pushes chained into one tree edge (the paper: typically 2-5)."""
     max_failures: int = 2
     """Local-planner iterations in a row with no improving push before it gives up."""
-    goal_bias: float = 0.1
+    goal_bias: float = 0.5
     """Probability that RANDOM STATE returns the goal."""
     sampling: Literal["stable", "uniform"] = "stable"
     """RANDOM STATE: `stable` resting poses on the table, or the paper's `uniform` SE(3)."""

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Callable
 
 import mujoco
 import numpy as np
@@ -42,6 +43,9 @@ class World:
         """Physics steps taken so far."""
         self.settle_cap_hits = 0
         """How often `settle` ran out of time before the object came to rest."""
+        self.observer: Callable[[World], None] | None = None
+        """Called every `observe_every` physics steps (for rendering); it must not change the state."""
+        self.observe_every = 0
         self._object_geoms = np.array(
             [mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, g.name) for g in self.shape.geoms]
         )
@@ -49,8 +53,11 @@ class World:
         self._state_size = mujoco.mj_stateSize(self.model, STATE)
         self.park_finger()
         mujoco.mj_forward(self.model, self.data)
-        self.rest = rest_configurations(scene)
+
+    @functools.cached_property
+    def rest(self) -> dict[str, tuple[float, np.ndarray]]:
         """Stable faces: name -> (height of the centre of mass [m], orientation at yaw 0)."""
+        return rest_configurations(self.scene)
 
     # --- state -----------------------------------------------------------------------------
     def snapshot(self) -> np.ndarray:
@@ -80,9 +87,19 @@ class World:
         return max(1, round(duration / self.model.opt.timestep))
 
     def step(self, nsteps: int) -> None:
-        """Advance `nsteps` physics steps in one C call."""
-        mujoco.mj_step(self.model, self.data, nstep=nsteps)
-        self.sim_steps += nsteps
+        """Advance `nsteps` physics steps in one C call (split where an observer looks on)."""
+        if self.observer is None:
+            mujoco.mj_step(self.model, self.data, nstep=nsteps)
+            self.sim_steps += nsteps
+            return
+        # The same physics steps, cut where the observer is due: stepping is unchanged by it.
+        while nsteps > 0:
+            chunk = min(nsteps, self.observe_every - self.sim_steps % self.observe_every)
+            mujoco.mj_step(self.model, self.data, nstep=chunk)
+            self.sim_steps += chunk
+            nsteps -= chunk
+            if self.sim_steps % self.observe_every == 0:
+                self.observer(self)
 
     def at_rest(self) -> bool:
         v = self.data.qvel
@@ -181,19 +198,13 @@ def rest_configurations(scene: SceneConfig) -> dict[str, tuple[float, np.ndarray
 
     A face on which the object does not stay (it topples onto another) is left out.
     """
-    world = World.__new__(World)
-    world.scene = scene
-    world.shape = make_object(scene.object, scene.size, scene.mass)
-    world.model = build_model(scene, world.shape)
-    world.data = mujoco.MjData(world.model)
-    world.sim_steps, world.settle_cap_hits = 0, 0
+    world = World(scene)
     rest: dict[str, tuple[float, np.ndarray]] = {}
     for face in world.shape.faces:
         target = np.array([1.0, 0.0, 0.0]) if face.round else np.array([0.0, 0.0, -1.0])
         quat = quat_between(face.normal, target)
         pose = np.concatenate([[0.0, 0.0, 0.0], quat])
         pose[2] = 0.001 - world.lowest_point(pose)
-        mujoco.mj_resetData(world.model, world.data)
         world.place_object(pose)
         if not world.settle(max_time=5.0):
             continue

@@ -31,6 +31,18 @@ def build_model(scene: SceneConfig, shape: ObjectShape) -> mujoco.MjModel:
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     spec.visual.global_.offwidth = 1920
     spec.visual.global_.offheight = 1080
+    # Looks only: a sky, softer shadows and ambient light so that faces turned from the light stay readable.
+    spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
+    spec.visual.headlight.diffuse = [0.3, 0.3, 0.3]
+    spec.add_texture(
+        name="sky",
+        type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
+        builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+        rgb1=[0.75, 0.82, 0.92],
+        rgb2=[0.25, 0.30, 0.38],
+        width=256,
+        height=256,
+    )
 
     x0, x1, y0, y1 = scene.workspace
     margin = 0.15
@@ -44,7 +56,7 @@ def build_model(scene: SceneConfig, shape: ObjectShape) -> mujoco.MjModel:
         pos=[(x0 + x1) / 2, (y0 + y1) / 2, 0.0],
         size=[(x1 - x0) / 2 + margin, (y1 - y0) / 2 + margin, 0.01],
         friction=[scene.friction, 0.0, 0.0],
-        rgba=[0.82, 0.74, 0.62, 1.0],
+        rgba=[0.72, 0.64, 0.54, 1.0],
         contype=TABLE_BITS,
         conaffinity=TABLE_BITS,
     )

@@ -1,0 +1,128 @@
+"""Where planning time goes: MuJoCo's raw step rate on the scene against the planner's.
+
+    python benchmarks/throughput.py [--seeds 3] [--robot finger]
+
+(a) raw step rate: the default problem's planned pushes re-run from their start states by
+    `mujoco.rollout` (a C loop: no Python per step), one thread;
+(b) the planner's simulated steps per second of wall time, with 1 and 2 workers;
+(c) their ratio, and the shares of wall time in physics (inside `mj_step`), in IK and
+    OMPL (none for the finger), and in the planner's own Python code.
+Figures are medians over the seeds.
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+from typing import Literal
+
+import mujoco
+import numpy as np
+import tyro
+from mujoco import rollout
+
+from pushplan import Plan, Problem, World, plan
+from pushplan import pushes as push_ops
+
+ROLLOUT_STEPS = 500
+
+
+class PhysicsClock:
+    """Adds up the wall time spent inside World.step, across threads."""
+
+    def __init__(self) -> None:
+        self.seconds = 0.0
+        self._step = World.step
+
+    def __enter__(self) -> PhysicsClock:
+        clock, step = self, self._step
+
+        def timed(world: World, nsteps: int) -> None:
+            start = time.perf_counter()
+            step(world, nsteps)
+            clock.seconds += time.perf_counter() - start
+
+        World.step = timed
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        World.step = self._step
+
+
+def raw_step_rate(result: Plan) -> float:
+    """Steps/s of `mujoco.rollout` from the start state of every push in the plan, pushing along it."""
+    cfg = result.problem.planner
+    world = World(result.problem.scene)
+    world.place_at_rest(result.problem.start, cfg.settle_time)
+    starts, controls = [], []
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    for planned in result.pushes:
+        push_ops.begin(world, planned.push)
+        state = np.empty(mujoco.mj_stateSize(world.model, spec))
+        mujoco.mj_getState(world.model, world.data, state, spec)
+        starts.append(state)
+        controls.append(np.tile(planned.push.velocity, (ROLLOUT_STEPS, 1)))
+        push_ops.execute(world, planned.push, planned.periods, cfg.dt, cfg.settle_time)
+    starts, controls = np.array(starts), np.array(controls)
+    data = mujoco.MjData(world.model)
+    rollout.rollout(world.model, data, starts[:1], controls[:1])  # warm up
+    begin = time.perf_counter()
+    rollout.rollout(world.model, data, starts, controls)
+    return len(starts) * ROLLOUT_STEPS / (time.perf_counter() - begin)
+
+
+def main(seeds: int = 3, first_seed: int = 0, robot: Literal["finger"] = "finger") -> None:
+    """Args:
+    seeds: How many seeds of the default problem.
+    first_seed: The first seed.
+    robot: The pusher.
+    """
+    rows = []
+    for seed in range(first_seed, first_seed + seeds):
+        problem = Problem(seed=seed)
+        runs = {}
+        for workers in (1, 2):
+            with PhysicsClock() as clock:
+                result = plan(problem, workers=workers)
+            runs[workers] = (result, clock.seconds)
+        one, physics = runs[1]
+        two, _ = runs[2]
+        wall = one.stats["wall_time_s"]
+        raw = raw_step_rate(one)
+        row = {
+            "raw": raw,
+            "planner1": one.stats["sim_steps_per_s"],
+            "planner2": two.stats["sim_steps_per_s"],
+            "physics": physics / wall,
+            "wall1": wall,
+            "wall2": two.stats["wall_time_s"],
+            "same": one.pushes == two.pushes
+            or [p.to_dict(1) for p in one.pushes] == [p.to_dict(1) for p in two.pushes],
+        }
+        rows.append(row)
+        print(
+            f"seed {seed}: raw {raw:8.0f} steps/s | planner {row['planner1']:8.0f} steps/s (1 worker), "
+            f"{row['planner2']:8.0f} (2 workers) | wall {wall:5.1f} s -> {row['wall2']:5.1f} s | "
+            f"physics {row['physics']:.0%} of wall time | same plan: {row['same']}",
+            flush=True,
+        )
+
+    def med(key: str) -> float:
+        return statistics.median(r[key] for r in rows)
+
+    print(f"robot: {robot}, seeds: {seeds}")
+    print(f"(a) raw MuJoCo step rate (mujoco.rollout, 1 thread): {med('raw'):.0f} steps/s")
+    print(f"(b) planner steps/s: 1 worker {med('planner1'):.0f}, 2 workers {med('planner2'):.0f}")
+    print(
+        f"(c) planner / raw: {med('planner1') / med('raw'):.0%} with 1 worker; 2 workers / 1 worker: "
+        f"{statistics.median(r['planner2'] / r['planner1'] for r in rows):.2f}x"
+    )
+    print(
+        f"wall time shares (1 worker): physics {med('physics'):.0%}, IK 0%, OMPL 0%, "
+        f"planner Python {1 - med('physics'):.0%}"
+    )
+    print(f"time to solution: median {med('wall1'):.1f} s (1 worker), {med('wall2'):.1f} s (2 workers)")
+
+
+if __name__ == "__main__":
+    tyro.cli(main)

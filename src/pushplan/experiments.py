@@ -1,0 +1,224 @@
+"""The paper's experiment (section III): trials for several N, in parallel, into a resumable results file.
+
+Every trial is one line of `DIR/results.jsonl`, appended as soon as it finishes, and its
+plan is kept in `DIR/plans/KEY.json`. A rerun skips the trials already in the file (a
+half-written last line is dropped), so an interrupted experiment resumes where it was.
+Each trial is deterministic from its own seed, whichever worker runs it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+from collections.abc import Callable
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from pushplan.errors import PushplanError
+from pushplan.plan import write_json_atomic
+from pushplan.poses import rotation_distance
+from pushplan.problem import Placement, PlannerConfig, Problem, SceneConfig
+from pushplan.rrt import default_workers, plan
+from pushplan.world import World
+
+RESULTS = "results.jsonl"
+MIN_SEPARATION = 0.10
+"""Random start and goal positions are at least this far apart [m]."""
+EDGE_MARGIN = 0.05
+"""Random positions keep this far inside the workspace [m]."""
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    """An experiment: `trials` trials for every N in `pushes`."""
+
+    pushes: tuple[int, ...] = (4, 8, 12)
+    """The values of N (random pushes tried per local iteration)."""
+    trials: int = 10
+    """Trials per N."""
+    time_limit: float = 120.0
+    """Planning budget per trial [s]."""
+    preset: Literal["paper", "random"] = "paper"
+    """`paper`: the 28 cm + 90 degree flip for every trial; `random`: start and goal drawn per trial."""
+    robot: Literal["finger"] = "finger"
+    """The pusher."""
+    seed: int = 0
+    """Seed of the whole experiment; each trial's seed derives from it."""
+
+    def validated(self) -> ExperimentConfig:
+        if not self.pushes or any(not isinstance(n, int) or n < 1 for n in self.pushes):
+            raise PushplanError(f"--pushes must be positive integers, got {list(self.pushes)}")
+        if not isinstance(self.trials, int) or self.trials < 1:
+            raise PushplanError(f"--trials must be a positive integer, got {self.trials}")
+        if not (isinstance(self.seed, int) and self.seed >= 0):
+            raise PushplanError(f"--seed must be a non-negative integer, got {self.seed}")
+        trial_problem(self, self.pushes[0], 0).validated()
+        return self
+
+    def settings(self) -> dict[str, Any]:
+        """What must match for a rerun to resume the same experiment."""
+        return {"preset": self.preset, "time_limit": self.time_limit, "robot": self.robot, "seed": self.seed}
+
+
+def trial_key(n: int, trial: int) -> str:
+    return f"N{n:02d}-t{trial:03d}"
+
+
+def trial_problem(cfg: ExperimentConfig, n: int, trial: int) -> Problem:
+    """The problem of trial `trial` for N = `n`: the same start and goal for every N."""
+    planner = dataclasses.replace(PlannerConfig(), pushes=n, time_limit=cfg.time_limit)
+    scene = dataclasses.replace(SceneConfig(), robot=cfg.robot)
+    problem = Problem(scene=scene, planner=planner, seed=(cfg.seed * 1000 + n) * 1000 + trial)
+    if cfg.preset == "random":
+        start, goal = random_placements(scene, np.random.default_rng([cfg.seed, trial]))
+        problem = dataclasses.replace(problem, start=start, goal=goal)
+    return problem
+
+
+def random_placements(scene: SceneConfig, rng: np.random.Generator) -> tuple[Placement, Placement]:
+    """A random start and goal at rest on the table, at least MIN_SEPARATION apart."""
+    faces = list(World(scene).rest)
+    x0, x1, y0, y1 = scene.workspace
+    low, high = np.array([x0, y0]) + EDGE_MARGIN, np.array([x1, y1]) - EDGE_MARGIN
+
+    def draw() -> Placement:
+        x, y = rng.uniform(low, high)
+        return Placement(float(x), float(y), float(rng.uniform(-180.0, 180.0)), faces[rng.integers(len(faces))])
+
+    start = draw()
+    while True:
+        goal = draw()
+        if np.hypot(goal.x - start.x, goal.y - start.y) >= MIN_SEPARATION:
+            return start, goal
+
+
+def run_trial(key: str, n: int, trial: int, problem: Problem, plans_dir: str) -> dict[str, Any]:
+    """Plan one trial (one thread) and return its results line; its plan goes to `plans_dir`."""
+    result = plan(problem, workers=1)
+    write_json_atomic(Path(plans_dir) / f"{key}.json", result.to_dict())
+    tree = result.tree
+    poses = np.array(tree["poses"])[result.path]
+    goal = result.goal_pose
+    trans = np.linalg.norm(poses[:, :3] - goal[:3], axis=1)
+    rot = rotation_distance(poses[:, 3:], goal[3:])
+    diameter = problem.scene.diameter
+    path = [
+        {
+            "node": node,
+            "rho": float(0.5 * r + 0.5 * t / diameter),
+            "rotation_error": float(r),
+            "rotation_error_deg": float(np.degrees(r * np.pi)),
+            "translation_error_m": float(t),
+            "time_s": float(tree["time_s"][node]),
+        }
+        for node, r, t in zip(result.path, rot, trans, strict=True)
+    ]
+    s = result.stats
+    return {
+        "key": key,
+        "pushes": n,
+        "trial": trial,
+        "seed": problem.seed,
+        "start": dataclasses.asdict(problem.start),
+        "goal": dataclasses.asdict(problem.goal),
+        "success": result.success,
+        "goal_distance": result.goal_distance,
+        "translation_error_m": result.translation_error_m,
+        "rotation_error_deg": result.rotation_error_deg,
+        "plan_pushes": len(result.pushes),
+        "wall_time_s": s["wall_time_s"],
+        "iterations": s["iterations"],
+        "nodes": s["nodes"],
+        "sim_steps": s["sim_steps"],
+        "stop_reason": s["stop_reason"],
+        "path": path,
+    }
+
+
+def load_results(path: Path) -> dict[str, dict[str, Any]]:
+    """The trials in a results file by key; a line that does not parse (a half-written last one) is dropped."""
+    rows: dict[str, dict[str, Any]] = {}
+    if not path.exists():
+        return rows
+    for line in path.read_text().splitlines():
+        try:
+            row = json.loads(line)
+        except json.JSONDecodeError:
+            continue
+        if isinstance(row, dict) and "key" in row:
+            rows[row["key"]] = row
+    return rows
+
+
+def run_experiment(
+    cfg: ExperimentConfig,
+    out: Path,
+    workers: int | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> dict[str, dict[str, Any]]:
+    """Run every trial not yet in `out/results.jsonl`, `workers` at a time; all the trials' rows.
+
+    `progress(done, total)` is told after every trial.
+    """
+    cfg = cfg.validated()
+    workers = default_workers() if workers is None else workers
+    if workers < 1:
+        raise PushplanError(f"workers must be a positive integer, got {workers}")
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "plans").mkdir(exist_ok=True)
+    settings_file = out / "experiment.json"
+    if settings_file.exists():
+        previous = json.loads(settings_file.read_text())
+        if previous != cfg.settings():
+            raise PushplanError(f"{out} holds an experiment with other settings ({previous}); choose another --out")
+    else:
+        write_json_atomic(settings_file, cfg.settings())
+
+    results_path = out / RESULTS
+    rows = load_results(results_path)
+    # Rewrite the file with only whole lines, so that appending never extends a broken one.
+    _rewrite_lines(results_path, rows.values())
+    todo = [(trial_key(n, t), n, t) for n in cfg.pushes for t in range(cfg.trials) if trial_key(n, t) not in rows]
+    total, done = len(todo), 0
+    if progress is not None:
+        progress(0, total)
+    with results_path.open("a") as results:
+
+        def record(row: dict[str, Any]) -> None:
+            nonlocal done
+            rows[row["key"]] = row
+            results.write(json.dumps(row) + "\n")
+            results.flush()
+            os.fsync(results.fileno())
+            done += 1
+            if progress is not None:
+                progress(done, total)
+
+        jobs = [(key, n, t, trial_problem(cfg, n, t), str(out / "plans")) for key, n, t in todo]
+        if workers == 1 or len(jobs) <= 1:
+            for job in jobs:
+                record(run_trial(*job))
+        else:
+            with ProcessPoolExecutor(max_workers=min(workers, len(jobs))) as pool:
+                pending = {pool.submit(run_trial, *job) for job in jobs}
+                try:
+                    while pending:
+                        finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+                        for future in finished:
+                            record(future.result())
+                except BaseException:
+                    for future in pending:
+                        future.cancel()
+                    raise
+    return {key: rows[key] for key in sorted(rows)}
+
+
+def _rewrite_lines(path: Path, rows: Any) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text("".join(json.dumps(row) + "\n" for row in rows))
+    tmp.replace(path)
