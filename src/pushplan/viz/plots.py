@@ -7,6 +7,7 @@ rotational error, the translational error and the computation time.
 
 from __future__ import annotations
 
+import json
 import statistics
 from pathlib import Path
 from typing import Any
@@ -88,7 +89,8 @@ def plot_figures(rows: list[dict[str, Any]], folder: Path) -> list[Path]:
         for n in sorted({r["pushes"] for r in rows}):
             x, mean, std = curves([r for r in rows if r["pushes"] == n], key)
             (line,) = ax.plot(x, mean, marker="o", markersize=3, label=f"N = {n}")
-            ax.fill_between(x, mean - std, mean + std, color=line.get_color(), alpha=0.15)
+            # Errors and times are never negative: the band stops at zero.
+            ax.fill_between(x, np.maximum(mean - std, 0.0), mean + std, color=line.get_color(), alpha=0.15)
         ax.set_xlabel("number of RRT nodes in the solution path")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
@@ -152,7 +154,8 @@ def make_plots(folder: Path) -> Path:
     if solved and (folder / "plans" / f"{solved[0]['key']}.json").exists():
         plot_tree(Plan.load(folder / "plans" / f"{solved[0]['key']}.json"), figures / "tree.png")
         tree_note = f"\n## One plan's tree ({solved[0]['key']})\n\n![tree](figures/tree.png)\n"
-    settings = (folder / "experiment.json").read_text().strip() if (folder / "experiment.json").exists() else "{}"
+    settings_file = folder / "experiment.json"
+    settings = json.dumps(json.loads(settings_file.read_text())) if settings_file.exists() else "{}"
     figures_md = "\n".join(f"![{name}](figures/{name}.png)" for name, _, _ in FIGURES)
     report = f"""# pushplan experiment
 
