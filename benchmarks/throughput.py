@@ -3,7 +3,8 @@
     python benchmarks/throughput.py [--seeds 3] [--robot finger]
 
 (a) raw step rate: the default problem's planned pushes re-run from their start states by
-    `mujoco.rollout` (a C loop: no Python per step), one thread;
+    `mujoco.rollout` (a C loop: no Python per step), one thread, and MuJoCo's own rate
+    inside the planner (steps / time in `mj_step`);
 (b) the planner's simulated steps per second of wall time, with 1 and 2 workers;
 (c) their ratio, and the shares of wall time in physics (inside `mj_step`), in IK and
     OMPL (none for the finger), and in the planner's own Python code.
@@ -23,8 +24,6 @@ from mujoco import rollout
 
 from pushplan import Plan, Problem, World, plan
 from pushplan import pushes as push_ops
-
-ROLLOUT_STEPS = 500
 
 
 class PhysicsClock:
@@ -50,25 +49,33 @@ class PhysicsClock:
 
 
 def raw_step_rate(result: Plan) -> float:
-    """Steps/s of `mujoco.rollout` from the start state of every push in the plan, pushing along it."""
+    """Steps/s of `mujoco.rollout` (one thread) over the push phase of every push in the plan.
+
+    Each push is rolled out from the state the planner started it from, with its constant
+    finger velocity, for the steps it actually ran: the planner's own contact-rich work,
+    stepped by a C loop with no Python in it.
+    """
     cfg = result.problem.planner
     world = World(result.problem.scene)
     world.place_at_rest(result.problem.start, cfg.settle_time)
-    starts, controls = [], []
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    jobs = []
     for planned in result.pushes:
         push_ops.begin(world, planned.push)
         state = np.empty(mujoco.mj_stateSize(world.model, spec))
         mujoco.mj_getState(world.model, world.data, state, spec)
-        starts.append(state)
-        controls.append(np.tile(planned.push.velocity, (ROLLOUT_STEPS, 1)))
+        nstep = planned.periods * world.steps_for(cfg.dt)
+        jobs.append((state[None], np.tile(planned.push.velocity, (1, nstep, 1))))
         push_ops.execute(world, planned.push, planned.periods, cfg.dt, cfg.settle_time)
-    starts, controls = np.array(starts), np.array(controls)
     data = mujoco.MjData(world.model)
-    rollout.rollout(world.model, data, starts[:1], controls[:1])  # warm up
-    begin = time.perf_counter()
-    rollout.rollout(world.model, data, starts, controls)
-    return len(starts) * ROLLOUT_STEPS / (time.perf_counter() - begin)
+    rollout.rollout(world.model, data, *jobs[0])  # warm up
+    steps, seconds = 0, 0.0
+    for state, control in jobs:
+        begin = time.perf_counter()
+        rollout.rollout(world.model, data, state, control)
+        seconds += time.perf_counter() - begin
+        steps += control.shape[1]
+    return steps / seconds
 
 
 def main(seeds: int = 3, first_seed: int = 0, robot: Literal["finger"] = "finger") -> None:
@@ -94,10 +101,10 @@ def main(seeds: int = 3, first_seed: int = 0, robot: Literal["finger"] = "finger
             "planner1": one.stats["sim_steps_per_s"],
             "planner2": two.stats["sim_steps_per_s"],
             "physics": physics / wall,
+            "inside": one.stats["sim_steps"] / physics,
             "wall1": wall,
             "wall2": two.stats["wall_time_s"],
-            "same": one.pushes == two.pushes
-            or [p.to_dict(1) for p in one.pushes] == [p.to_dict(1) for p in two.pushes],
+            "same": [p.to_dict(1.0) for p in one.pushes] == [p.to_dict(1.0) for p in two.pushes],
         }
         rows.append(row)
         print(
@@ -111,7 +118,10 @@ def main(seeds: int = 3, first_seed: int = 0, robot: Literal["finger"] = "finger
         return statistics.median(r[key] for r in rows)
 
     print(f"robot: {robot}, seeds: {seeds}")
-    print(f"(a) raw MuJoCo step rate (mujoco.rollout, 1 thread): {med('raw'):.0f} steps/s")
+    print(
+        f"(a) raw MuJoCo step rate (mujoco.rollout, 1 thread): {med('raw'):.0f} steps/s; "
+        f"inside the planner's mj_step calls: {med('inside'):.0f} steps/s"
+    )
     print(f"(b) planner steps/s: 1 worker {med('planner1'):.0f}, 2 workers {med('planner2'):.0f}")
     print(
         f"(c) planner / raw: {med('planner1') / med('raw'):.0%} with 1 worker; 2 workers / 1 worker: "

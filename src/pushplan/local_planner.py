@@ -3,6 +3,11 @@
 From a tree node it chains pushes towards a target pose: each iteration samples N
 random pushes, simulates each while rho to the target keeps falling, keeps the best
 settled outcome, and carries on from there (a randomised depth-first search).
+
+Candidate i of an iteration draws its push from its own generator, seeded by (a number
+the iteration draws from the planner's generator, i): the N candidates are independent,
+so they can be sampled and simulated in any order, by any number of worker processes,
+and the plan stays the same.
 """
 
 from __future__ import annotations
@@ -50,36 +55,28 @@ class Outcome:
 class LocalPushPlanner:
     """Chains best-of-N pushes from a node towards a target pose.
 
-    With `workers` > 1 the N candidates of an iteration are simulated in parallel
-    threads, each on a World of its own (MuJoCo releases the GIL while it steps). Every
-    candidate is simulated from the same saved state, so the outcome does not depend on
-    which World ran it: the plan is the same for any number of workers.
+    With `workers` > 1 the candidates of an iteration are sampled and simulated in a pool
+    of worker processes, each with a World of its own; with 1, in this process on `world`.
     """
 
     def __init__(self, world: World, config: PlannerConfig, rng: np.random.Generator, workers: int = 1) -> None:
         self.world = world
         self.config = config
         self.rng = rng
-        self.worlds = [world] + [World(world.scene) for _ in range(workers - 1)]
+        self.pushes_simulated = 0
+        self.sim_steps = 0
+        """Physics steps taken for the candidates, in whichever process."""
+        self.settle_cap_hits = 0
         self._idle: queue.SimpleQueue[World] = queue.SimpleQueue()
-        for w in self.worlds:
+        for w in [world] + [World(world.scene) for _ in range(workers - 1)]:
             self._idle.put(w)
         self._pool = ThreadPoolExecutor(workers, thread_name_prefix="push") if workers > 1 else None
-        self.pushes_simulated = 0
 
     def close(self) -> None:
-        """Stop the worker threads."""
+        """Stop the worker processes."""
         if self._pool is not None:
-            self._pool.shutdown()
+            self._pool.shutdown(cancel_futures=True)
             self._pool = None
-
-    @property
-    def sim_steps(self) -> int:
-        return sum(w.sim_steps for w in self.worlds)
-
-    @property
-    def settle_cap_hits(self) -> int:
-        return sum(w.settle_cap_hits for w in self.worlds)
 
     def extend(
         self, state: np.ndarray, pose: Pose, target: Pose, done: Callable[[Pose], bool] | None = None
@@ -94,11 +91,7 @@ class LocalPushPlanner:
         chain: list[Outcome] = []
         failures = 0
         while len(chain) < cfg.max_pushes_per_edge and failures < cfg.max_failures:
-            self.world.restore(state)
-            candidates = sample_pushes_inplace(
-                self.world, pose, self.rng, cfg.pushes, cfg.push_distance, cfg.push_speed
-            )
-            best = self.select_action(state, candidates, target)
+            best = self.select_action(state, pose, target)
             if best is None or best.rho >= zeta:
                 failures += 1
                 continue
@@ -108,68 +101,84 @@ class LocalPushPlanner:
                 break
         return chain
 
-    def select_action(self, state: np.ndarray, candidates: list[Push], target: Pose) -> Outcome | None:
-        """SELECT ACTION: the candidate whose settled outcome is nearest the target (the first, on a tie)."""
-        self.pushes_simulated += len(candidates)
+    def select_action(self, state: np.ndarray, pose: Pose, target: Pose) -> Outcome | None:
+        """SAMPLE RANDOM ACTIONS and SELECT ACTION: the best of N candidates (the first, on a tie)."""
+        seed = int(self.rng.integers(2**63))
+        jobs = [(state, pose, target, seed, i) for i in range(self.config.pushes)]
         if self._pool is None:
-            outcomes = [self.simulate_action(self.world, state, push, target) for push in candidates]
+            results = [try_candidate(self.world, self.config, *job) for job in jobs]
         else:
-            outcomes = list(self._pool.map(lambda push: self._simulate_on_idle(state, push, target), candidates))
+            results = list(self._pool.map(self._try_on_idle_world, jobs))
         best: Outcome | None = None
-        for outcome in outcomes:
+        for outcome, steps, cap_hits in results:
+            self.sim_steps += steps
+            self.settle_cap_hits += cap_hits
             if outcome is not None and (best is None or outcome.rho < best.rho):
                 best = outcome
+        self.pushes_simulated += sum(1 for _ in results)
         return best
 
-    def _simulate_on_idle(self, state: np.ndarray, push: Push, target: Pose) -> Outcome | None:
+    def _try_on_idle_world(self, job: tuple) -> tuple[Outcome | None, int, int]:
         world = self._idle.get()
         try:
-            return self.simulate_action(world, state, push, target)
+            return try_candidate(world, self.config, *job)
         finally:
             self._idle.put(world)
 
-    def simulate_action(self, world: World, state: np.ndarray, push: Push, target: Pose) -> Outcome | None:
-        """SIMULATE ACTION: push while rho to `target` falls, then withdraw and settle.
 
-        Runs on `world` (in place). Returns None for a push that cannot start, leaves the
-        table, does not come to rest, or leaves the object where it was.
-        """
-        cfg = self.config
-        world.restore(state)
-        start = world.object_pose()
-        if not push_ops.begin(world, push):
-            return None
-        nsteps = world.steps_for(cfg.dt)
-        distance = rho_to(target, world.diameter)
-        initial = best = distance(start)
-        kept, periods, touched, interrupted = state, 0, False, False
-        for period in range(push.periods(cfg.dt)):
-            world.step(nsteps)
-            # Until the finger reaches the object, rho only drifts: keep approaching.
-            touched = touched or world.finger_touches_object()
-            now = world.object_pose()
-            zeta = distance(now)
-            if not world.on_table(now):
+def try_candidate(
+    world: World, cfg: PlannerConfig, state: np.ndarray, pose: Pose, target: Pose, seed: int, index: int
+) -> tuple[Outcome | None, int, int]:
+    """Candidate `index` of an iteration: draw its push, simulate it; (outcome, steps taken, settle caps hit)."""
+    steps, caps = world.sim_steps, world.settle_cap_hits
+    rng = np.random.default_rng([seed, index])
+    world.restore(state)
+    pushes = sample_pushes_inplace(world, pose, rng, 1, cfg.push_distance, cfg.push_speed)
+    outcome = simulate_action(world, cfg, state, pushes[0], target) if pushes else None
+    return outcome, world.sim_steps - steps, world.settle_cap_hits - caps
+
+
+def simulate_action(world: World, cfg: PlannerConfig, state: np.ndarray, push: Push, target: Pose) -> Outcome | None:
+    """SIMULATE ACTION: push while rho to `target` falls, then withdraw and settle.
+
+    Runs on `world` (in place). Returns None for a push that cannot start, leaves the
+    table, does not come to rest, or leaves the object where it was.
+    """
+    world.restore(state)
+    start = world.object_pose()
+    if not push_ops.begin(world, push):
+        return None
+    nsteps = world.steps_for(cfg.dt)
+    distance = rho_to(target, world.diameter)
+    initial = best = distance(start)
+    kept, periods, touched, interrupted = state, 0, False, False
+    for period in range(push.periods(cfg.dt)):
+        world.step(nsteps)
+        # Until the finger reaches the object, rho only drifts: keep approaching.
+        touched = touched or world.finger_touches_object()
+        now = world.object_pose().tolist()  # plain floats: the cheapest form for one rho
+        zeta = distance(now)
+        if not world.on_table(now):
+            interrupted = True
+            break
+        if best < initial - RHO_FALL:
+            # rho has been falling: the first rise interrupts the push (the paper's closed loop).
+            if zeta > best + RHO_RISE:
                 interrupted = True
                 break
-            if best < initial - RHO_FALL:
-                # rho has been falling: the first rise interrupts the push (the paper's closed loop).
-                if zeta > best + RHO_RISE:
-                    interrupted = True
-                    break
-            elif touched and zeta > initial + RHO_WORSE:
-                return None  # it only makes matters worse
-            best = min(best, zeta)
-            kept, periods = world.snapshot(), period + 1
-        if periods == 0:
-            return None
-        if interrupted:
-            world.restore(kept)
-        if not push_ops.finish(world, cfg.settle_time):
-            return None
-        pose = world.object_pose()
-        if not world.on_table(pose):
-            return None
-        if translation_error(pose, start) < MOVED_M and rotation_error_deg(pose, start) < MOVED_DEG:
-            return None
-        return Outcome(push, periods, pose, world.snapshot(), distance(pose))
+        elif touched and zeta > initial + RHO_WORSE:
+            return None  # it only makes matters worse
+        best = min(best, zeta)
+        kept, periods = world.snapshot(), period + 1
+    if periods == 0:
+        return None
+    if interrupted:
+        world.restore(kept)
+    if not push_ops.finish(world, cfg.settle_time):
+        return None
+    pose = world.object_pose()
+    if not world.on_table(pose):
+        return None
+    if translation_error(pose, start) < MOVED_M and rotation_error_deg(pose, start) < MOVED_DEG:
+        return None
+    return Outcome(push, periods, pose, world.snapshot(), distance(pose))

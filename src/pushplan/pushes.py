@@ -99,7 +99,7 @@ def sample_pushes_inplace(
             p2 = rot @ surfaces[free[second]].sample(rng) + origin
             push = push_through(p1, p2, distance, speed)
             push = approach_inplace(world, push) if push is not None else None
-            if push is not None and begin(world, push):
+            if push is not None:
                 pushes.append(push)
                 break
     world.park_finger()

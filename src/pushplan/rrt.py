@@ -45,6 +45,8 @@ class TwoLevelRRT:
         if not isinstance(self.workers, int) or self.workers < 1:
             raise PushplanError(f"workers must be a positive integer, got {workers!r}")
         self.world = World(problem.scene)
+        self.goal = self.world.placement_pose(problem.goal)
+        """The goal pose, `(7,)`."""
 
     def satisfied(self, pose: Pose) -> bool:
         """SATISFIED: within the goal's translation and rotation tolerances."""
@@ -77,7 +79,6 @@ class TwoLevelRRT:
         clock = time.perf_counter()
         rng = np.random.default_rng(problem.seed)
         start = world.place_at_rest(problem.start, cfg.settle_time)
-        self.goal = world.placement_pose(problem.goal)
         local = LocalPushPlanner(world, cfg, rng, self.workers)
 
         poses = [start]

@@ -102,8 +102,9 @@ class World:
                 self.observer(self)
 
     def at_rest(self) -> bool:
-        v = self.data.qvel
-        return bool(np.linalg.norm(v[:3]) < REST_SPEED and np.linalg.norm(v[3:6]) < REST_SPIN)
+        """Is the object slower than REST_SPEED and REST_SPIN?"""
+        vx, vy, vz, wx, wy, wz = self.data.qvel[:6].tolist()
+        return vx * vx + vy * vy + vz * vz < REST_SPEED**2 and wx * wx + wy * wy + wz * wz < REST_SPIN**2
 
     def settle(self, max_time: float, check_every: float = 0.05) -> bool:
         """Simulate until the object is at rest, at most `max_time` [s]; True if it came to rest."""
@@ -145,9 +146,9 @@ class World:
         )
 
     def finger_touches_object(self) -> bool:
-        """Did the last physics step find the finger in contact with the object?"""
-        ncon = self.data.ncon
-        return bool(ncon and np.any(self.data.contact.geom[:ncon] == self._finger_geom))
+        """Does the finger press on the object (its touch sensor, as of the last step)?"""
+        # The finger collides with nothing but the object, so any touch is the object's.
+        return bool(self.data.sensordata[0] > 0.0)
 
     # --- geometry --------------------------------------------------------------------------
     def lowest_point(self, pose: Pose) -> float:

@@ -108,6 +108,14 @@ def build_model(scene: SceneConfig, shape: ObjectShape) -> mujoco.MjModel:
         contype=0,
         conaffinity=0,
     )
+    # A touch sensor around the tip: cheaper to read each control period than the contact list.
+    finger.add_site(name="finger_touch", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[FINGER_RADIUS * 1.1, 0, 0], group=4)
+    spec.add_sensor(
+        name="finger_touch",
+        type=mujoco.mjtSensor.mjSENS_TOUCH,
+        objtype=mujoco.mjtObj.mjOBJ_SITE,
+        objname="finger_touch",
+    )
     for label in "xyz":
         # The set-point integrates the commanded velocity: a constant control moves the
         # finger along a straight line at constant speed, with position feedback.
