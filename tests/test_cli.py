@@ -38,6 +38,27 @@ def test_budget_ran_out_exits_1_and_still_writes_the_plan(easy_file, tmp_path):
     assert json.loads((tmp_path / "plan.json").read_text())["success"] is False
 
 
+def test_ctrl_c_writes_the_best_plan_so_far(tmp_path):
+    import signal
+    import time
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "pushplan.cli", "plan", "--goal", "0.2,0.25,170,ab", "--out", str(tmp_path)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    time.sleep(6.0)  # long enough to be planning, far too short to solve this goal
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode in (0, 1), err
+    assert "Traceback" not in err
+    data = json.loads((tmp_path / "plan.json").read_text())
+    if proc.returncode == 1:
+        assert data["stats"]["stop_reason"] == "interrupted" and not data["success"]
+    assert run("replay", str(tmp_path / "plan.json")).returncode == 0
+
+
 def test_a_replay_that_disagrees_exits_1(easy_file, tmp_path):
     assert run("plan", "--problem", str(easy_file), "--out", str(tmp_path)).returncode == 0
     data = json.loads((tmp_path / "plan.json").read_text())

@@ -6,7 +6,7 @@ settled outcome, and carries on from there (a randomised depth-first search).
 
 Candidate i of an iteration draws its push from its own generator, seeded by (a number
 the iteration draws from the planner's generator, i): the N candidates are independent,
-so they can be sampled and simulated in any order, by any number of worker processes,
+so they can be sampled and simulated in any order, by any number of worker threads,
 and the plan stays the same.
 """
 
@@ -55,8 +55,9 @@ class Outcome:
 class LocalPushPlanner:
     """Chains best-of-N pushes from a node towards a target pose.
 
-    With `workers` > 1 the candidates of an iteration are sampled and simulated in a pool
-    of worker processes, each with a World of its own; with 1, in this process on `world`.
+    With `workers` > 1 the candidates of an iteration are sampled and simulated by a pool
+    of threads, each on a World of its own (MuJoCo releases the GIL while it steps);
+    with 1, in the calling thread on `world`.
     """
 
     def __init__(self, world: World, config: PlannerConfig, rng: np.random.Generator, workers: int = 1) -> None:
@@ -65,7 +66,7 @@ class LocalPushPlanner:
         self.rng = rng
         self.pushes_simulated = 0
         self.sim_steps = 0
-        """Physics steps taken for the candidates, in whichever process."""
+        """Physics steps taken for the candidates, on whichever World."""
         self.settle_cap_hits = 0
         self._idle: queue.SimpleQueue[World] = queue.SimpleQueue()
         for w in [world] + [World(world.scene) for _ in range(workers - 1)]:
@@ -73,7 +74,7 @@ class LocalPushPlanner:
         self._pool = ThreadPoolExecutor(workers, thread_name_prefix="push") if workers > 1 else None
 
     def close(self) -> None:
-        """Stop the worker processes."""
+        """Stop the worker threads."""
         if self._pool is not None:
             self._pool.shutdown(cancel_futures=True)
             self._pool = None
@@ -115,7 +116,7 @@ class LocalPushPlanner:
             self.settle_cap_hits += cap_hits
             if outcome is not None and (best is None or outcome.rho < best.rho):
                 best = outcome
-        self.pushes_simulated += sum(1 for _ in results)
+        self.pushes_simulated += len(results)
         return best
 
     def _try_on_idle_world(self, job: tuple) -> tuple[Outcome | None, int, int]:
