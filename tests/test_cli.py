@@ -50,7 +50,7 @@ def test_ctrl_c_writes_the_best_plan_so_far(tmp_path):
     )
     time.sleep(6.0)  # long enough to be planning, far too short to solve this goal
     proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=60)
+    _, err = proc.communicate(timeout=60)
     assert proc.returncode in (0, 1), err
     assert "Traceback" not in err
     data = json.loads((tmp_path / "plan.json").read_text())
@@ -121,6 +121,7 @@ def test_bad_problem_file_is_one_line_exit_2_and_no_plan(name, tmp_path):
         ["experiment", "--out", "exp", "--pushes", "0"],
         ["experiment", "--out", "exp", "--time-limit", "nan"],
         ["plots", "."],
+        ["execute", "missing.json"],
     ],
 )
 def test_bad_arguments_are_one_line_exit_2(args, tmp_path):
@@ -149,6 +150,20 @@ def test_replay_renders_frames_and_a_video(easy_file, tmp_path):
     bad = run("replay", str(tmp_path / "plan.json"), "--video", str(tmp_path / "plan.txt"))
     assert bad.returncode == 2
     assert_one_line_error(bad)
+
+
+def test_execute_writes_execution_json_beside_the_plan(easy_file, tmp_path):
+    assert run("plan", "--problem", str(easy_file), "--out", str(tmp_path)).returncode == 0
+    result = run("execute", str(tmp_path / "plan.json"), "--trials", "3")
+    assert result.returncode == 0, result.stderr
+    report = json.loads((tmp_path / "execution.json").read_text())
+    assert report["trials"] == 3 and report["success_rate"] == 1.0 and report["replans"] == 0
+    assert len(report["per_trial"]) == 3
+    for bad in ("friction=-0.1", "mass=5", "pose=0.5", "com=x"):
+        refused = run("execute", str(tmp_path / "plan.json"), "--perturb", bad)
+        assert refused.returncode == 2
+        assert_one_line_error(refused)
+    assert run("execute", str(tmp_path / "plan.json"), "--trials", "0").returncode == 2
 
 
 def test_unwritable_output_folder_is_refused_before_planning(tmp_path):

@@ -15,11 +15,12 @@ from rich.console import Console
 
 from pushplan import pushes as push_ops
 from pushplan.errors import PushplanError
+from pushplan.execution import ExecutionConfig
 from pushplan.experiments import ExperimentConfig
-from pushplan.plan import Plan, replay
+from pushplan.plan import Plan, replay, write_json_atomic
 from pushplan.poses import rotation_error_deg, translation_error
 from pushplan.problem import Placement, PlannerConfig, Problem, SceneConfig, parse_placement
-from pushplan.rrt import Progress, TwoLevelRRT
+from pushplan.rrt import Progress, TwoLevelRRT, default_workers
 from pushplan.viz.render import CameraConfig
 from pushplan.world import World
 
@@ -250,6 +251,54 @@ def plots(folder: Annotated[Path, tyro.conf.Positional]) -> int:
     return 0
 
 
+def execute(
+    plan: Annotated[Path, tyro.conf.Positional],
+    perturb: Annotated[str, tyro.conf.arg(metavar="friction=F,mass=M,com=C,pose=P")] = "",
+    trials: int = ExecutionConfig.trials,
+    seed: int = ExecutionConfig.seed,
+    closed_loop: bool = False,
+    replan_time: float = ExecutionConfig.replan_time,
+    workers: int = 0,
+) -> int:
+    """Execute a plan on perturbed "real" worlds and report how often it still reaches the goal.
+
+    Writes execution.json beside the plan. Exit 0 when every trial reached the goal, 1 otherwise.
+
+    Args:
+        plan: A plan.json written by `pushplan plan`.
+        perturb: Ranges: friction and mass scaled by factors within 1 +- F and 1 +- M, centre of mass
+            moved up to C [m], start moved up to P [m] and turned up to P [rad]. Empty: the model itself.
+        trials: How many perturbed worlds.
+        seed: Seed of the perturbations.
+        closed_loop: Observe the object after every push and replan from it when it drifted from the plan.
+        replan_time: Budget of one replanning [s].
+        workers: Threads for replanning; 0: all cores.
+    """
+    from pushplan.execution import Perturbation, execute_plan
+
+    loaded = Plan.load(plan)
+    perturbation = Perturbation.parse(perturb)
+    if workers < 0:
+        raise PushplanError(f"--workers must be 0 (all cores) or more, got {workers}")
+    if not (isinstance(seed, int) and seed >= 0):
+        raise PushplanError(f"--seed must be a non-negative integer, got {seed}")
+    if not (replan_time > 0 and replan_time < 1e6):
+        raise PushplanError(f"--replan-time must be a positive number of seconds, got {replan_time}")
+    cfg = ExecutionConfig(trials, seed, closed_loop, replan_time=replan_time, workers=workers or default_workers())
+    target = _writable(plan.parent) / "execution.json"
+    with console.status(f"executing on {trials} perturbed worlds ..."):
+        report = execute_plan(loaded, perturbation, cfg)
+    write_json_atomic(target, report)
+    t, r = report["translation_error_m"], report["rotation_error_deg"]
+    print(
+        f"{'closed' if closed_loop else 'open'} loop: {report['success_rate']:.0%} of {trials} reached the goal; "
+        f"error median {t['median'] * 100:.1f} cm / {r['median']:.1f} deg, 90th percentile {t['p90'] * 100:.1f} cm / "
+        f"{r['p90']:.1f} deg, max {t['max'] * 100:.1f} cm / {r['max']:.1f} deg; {report['replans']} replans "
+        f"({report['replan_time_s']:.1f} s); wrote {target}"
+    )
+    return 0 if report["success_rate"] == 1.0 else 1
+
+
 def _numbers(text: str, n: int, name: str) -> np.ndarray:
     try:
         values = np.array([float(v) for v in text.split(",")])
@@ -274,7 +323,14 @@ def _writable(folder: Path) -> Path:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the `pushplan` console script."""
-    commands = {"plan": plan, "replay": replay_plan, "simulate": simulate, "experiment": experiment, "plots": plots}
+    commands = {
+        "plan": plan,
+        "replay": replay_plan,
+        "simulate": simulate,
+        "execute": execute,
+        "experiment": experiment,
+        "plots": plots,
+    }
     try:
         return int(tyro.extras.subcommand_cli_from_dict(commands, args=argv, prog="pushplan"))
     except PushplanError as err:

@@ -13,7 +13,7 @@ import numpy as np
 from pushplan.errors import PushplanError
 from pushplan.local_planner import LocalPushPlanner, Outcome
 from pushplan.plan import Plan, PlannedPush
-from pushplan.poses import Pose, quat_mul, random_poses, rho, rotation_error_deg, translation_error, yaw_quat
+from pushplan.poses import Pose, as_pose, quat_mul, random_poses, rho, rotation_error_deg, translation_error, yaw_quat
 from pushplan.problem import Problem
 from pushplan.world import World
 
@@ -37,9 +37,15 @@ class TwoLevelRRT:
     """The paper's two-level planner on one problem; `plan()` runs it."""
 
     def __init__(
-        self, problem: Problem, progress: Callable[[Progress], None] | None = None, workers: int | None = None
+        self,
+        problem: Problem,
+        progress: Callable[[Progress], None] | None = None,
+        workers: int | None = None,
+        start_pose: Pose | None = None,
     ) -> None:
+        """`start_pose` `(7,)`, if given, replaces the problem's start placement (replanning from an observed pose)."""
         self.problem = problem.validated()
+        self.start_pose = None if start_pose is None else as_pose(start_pose, "start_pose")
         self.progress = progress
         self.workers = default_workers() if workers is None else workers
         if not isinstance(self.workers, int) or self.workers < 1:
@@ -78,7 +84,10 @@ class TwoLevelRRT:
         problem, cfg, world = self.problem, self.problem.planner, self.world
         clock = time.perf_counter()
         rng = np.random.default_rng(problem.seed)
-        start = world.place_at_rest(problem.start, cfg.settle_time)
+        if self.start_pose is None:
+            start = world.place_at_rest(problem.start, cfg.settle_time)
+        else:
+            start = world.settle_at(self.start_pose, cfg.settle_time)
         local = LocalPushPlanner(world, cfg, rng, self.workers)
 
         poses = [start]

@@ -50,6 +50,8 @@ class World:
             [mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, g.name) for g in self.shape.geoms]
         )
         self._finger_geom = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, "finger_tip")
+        self._table_geom = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, "table")
+        self._object_body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "object")
         self._state_size = mujoco.mj_stateSize(self.model, STATE)
         self.park_finger()
         mujoco.mj_forward(self.model, self.data)
@@ -81,6 +83,33 @@ class World:
         self.data.qvel[:6] = 0.0
         self.park_finger()
         mujoco.mj_forward(self.model, self.data)
+
+    def settle_at(self, pose: Pose, settle_time: float) -> Pose:
+        """Put the object down at `pose` and let it settle; the settled pose."""
+        self.place_object(pose)
+        self.settle(settle_time)
+        return self.object_pose()
+
+    def perturb_inplace(
+        self,
+        friction: float = 1.0,
+        finger_friction: float = 1.0,
+        mass: float = 1.0,
+        com_shift: np.ndarray | None = None,
+    ) -> None:
+        """Make this World's physics differ from the nominal model, as a real object's would.
+
+        Scales the object-table and finger-object friction and the object's mass (and
+        inertia, as for a denser material) by the given factors, and moves its centre of
+        mass by `com_shift` `(3,)` [m] in its body frame.
+        """
+        model = self.model
+        model.geom_friction[self._table_geom, 0] *= friction
+        model.geom_friction[self._finger_geom, 0] *= finger_friction
+        model.body_mass[self._object_body] *= mass
+        model.body_inertia[self._object_body] *= mass
+        if com_shift is not None:
+            model.body_ipos[self._object_body] += np.asarray(com_shift, dtype=float)
 
     # --- stepping --------------------------------------------------------------------------
     def steps_for(self, duration: float) -> int:
@@ -166,9 +195,7 @@ class World:
 
     def place_at_rest(self, place: Placement, settle_time: float) -> Pose:
         """Put the object down on the table at `place` and let it settle; the settled pose."""
-        self.place_object(self.placement_pose(place))
-        self.settle(settle_time)
-        return self.object_pose()
+        return self.settle_at(self.placement_pose(place), settle_time)
 
     def placement_pose(self, place: Placement) -> Pose:
         """The resting pose of a placement: the face's stable orientation turned by yaw."""

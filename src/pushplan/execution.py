@@ -1,0 +1,241 @@
+"""Executing a plan on worlds that differ from the planner's model, open or closed loop.
+
+A plan is computed on the nominal model; a real object's friction, mass and centre of
+mass, and where it really starts, are never exactly the modelled ones. `execute_plan`
+runs the plan on K "real" worlds perturbed at random within given ranges. Open loop,
+the pushes run as planned. Closed loop, the settled pose is observed after every push;
+when it has drifted from the plan's prediction the planner is asked again, from the
+observed pose, with a short budget, on its nominal model, and execution carries on
+with the new plan.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import statistics
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from pushplan import pushes as push_ops
+from pushplan.errors import PushplanError
+from pushplan.plan import Plan, PlannedPush
+from pushplan.poses import Pose, quat_mul, rotation_error_deg, translation_error, yaw_quat
+from pushplan.problem import SceneConfig
+from pushplan.pushes import Push
+from pushplan.rrt import TwoLevelRRT
+from pushplan.world import World
+
+BACK_OFF_STEP = 0.005
+"""A push whose finger would start inside the displaced object backs off along its line by this much at a time [m]."""
+
+
+@dataclass(frozen=True)
+class Perturbation:
+    """How far a real world may differ from the model: relative ranges and radii."""
+
+    friction: float = 0.0
+    """Friction coefficients are scaled by factors drawn from [1 - friction, 1 + friction]."""
+    mass: float = 0.0
+    """The mass is scaled by a factor drawn from [1 - mass, 1 + mass]."""
+    com: float = 0.0
+    """The centre of mass moves by up to this [m], in a direction drawn at random."""
+    pose: float = 0.0
+    """The start position moves by up to this [m], and the start yaw by up to this [rad]."""
+
+    @classmethod
+    def parse(cls, text: str) -> Perturbation:
+        """Parse `friction=0.3,mass=0.2,com=0.01,pose=0.005` (any subset)."""
+        values: dict[str, float] = {}
+        names = [f.name for f in dataclasses.fields(cls)]
+        for item in filter(None, (part.strip() for part in text.split(","))):
+            name, sep, value = item.partition("=")
+            if not sep or name.strip() not in names:
+                raise PushplanError(
+                    f"--perturb takes NAME=VALUE items with NAME one of {', '.join(names)}, got {item!r}"
+                )
+            try:
+                values[name.strip()] = float(value)
+            except ValueError:
+                raise PushplanError(f"--perturb {name.strip()} must be a number, got {value!r}") from None
+        return cls(**values).validated()
+
+    def validated(self) -> Perturbation:
+        limits = {"friction": 0.9, "mass": 0.9, "com": 0.05, "pose": 0.05}
+        for name, upper in limits.items():
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and 0.0 <= value <= upper):
+                raise PushplanError(f"perturbation {name} must be a number from 0 to {upper}, got {value!r}")
+        return self
+
+    def draw(self, rng: np.random.Generator) -> dict[str, Any]:
+        """One random real world within the ranges."""
+        direction = rng.normal(size=3)
+        direction /= np.linalg.norm(direction)
+        angle = rng.uniform(0.0, 2 * np.pi)
+        return {
+            "friction": float(rng.uniform(1 - self.friction, 1 + self.friction)),
+            "finger_friction": float(rng.uniform(1 - self.friction, 1 + self.friction)),
+            "mass": float(rng.uniform(1 - self.mass, 1 + self.mass)),
+            "com_shift": (direction * self.com * rng.random() ** (1 / 3)).tolist(),
+            "start_shift": (
+                self.pose * math.sqrt(rng.random()) * np.array([math.cos(angle), math.sin(angle)])
+            ).tolist(),
+            "start_yaw": float(rng.uniform(-self.pose, self.pose)),
+        }
+
+
+def real_world(scene: SceneConfig, factors: dict[str, Any]) -> World:
+    """A World whose physics is perturbed by `factors` (from `Perturbation.draw`)."""
+    world = World(scene)
+    world.perturb_inplace(
+        factors["friction"], factors["finger_friction"], factors["mass"], np.array(factors["com_shift"])
+    )
+    return world
+
+
+def displaced(pose: Pose, factors: dict[str, Any]) -> Pose:
+    """`pose` moved by the drawn start shift and turned by the drawn yaw about the vertical."""
+    out = np.array(pose, dtype=float)
+    out[:2] += factors["start_shift"]
+    out[3:] = quat_mul(yaw_quat(factors["start_yaw"]), out[3:])
+    return out
+
+
+def run_push(world: World, planned: PlannedPush, dt: float, settle_time: float) -> None:
+    """Execute one planned push on a world where the object may not be where the plan expects.
+
+    If the finger would start inside the object, it starts further back along the same
+    line instead, and runs longer by as much, to the same end point.
+    """
+    push, periods = planned.push, planned.periods
+    u = (push.end - push.start) / push.length
+    back = 0.0
+    while True:
+        start = push.start - back * u
+        trial = Push(start, push.end, push.speed)
+        if push_ops.begin(world, trial) or back > 0.2:
+            break
+        back += BACK_OFF_STEP
+    extra = math.ceil(back / (push.speed * dt)) if back > 0 else 0
+    push_ops.execute(world, trial, periods + extra, dt, settle_time)
+
+
+@dataclass(frozen=True)
+class ExecutionConfig:
+    """How plans are executed on perturbed worlds."""
+
+    trials: int = 20
+    """How many perturbed worlds."""
+    seed: int = 0
+    """Seed of the perturbations (and of replanning)."""
+    closed_loop: bool = False
+    """Observe after every push and replan when the object drifted from the plan."""
+    drift_m: float = 0.01
+    """Closed loop: replan when the observed pose is further than this from the prediction [m] ..."""
+    drift_deg: float = 5.0
+    """... or turned further than this [deg]."""
+    replan_time: float = 20.0
+    """Budget of one replanning [s]."""
+    max_replans: int = 10
+    """Most replannings in one execution."""
+    workers: int = 1
+    """Threads for replanning."""
+
+
+def execute_plan(plan: Plan, perturbation: Perturbation, cfg: ExecutionConfig) -> dict[str, Any]:
+    """Execute `plan` on `cfg.trials` perturbed worlds; the report (as written to execution.json)."""
+    perturbation = perturbation.validated()
+    if cfg.trials < 1:
+        raise PushplanError(f"--trials must be a positive integer, got {cfg.trials}")
+    results = [_execute_once(plan, perturbation, cfg, trial) for trial in range(cfg.trials)]
+    errors_m = [r["translation_error_m"] for r in results]
+    errors_deg = [r["rotation_error_deg"] for r in results]
+    return {
+        "plan_success": plan.success,
+        "perturbation": dataclasses.asdict(perturbation),
+        "closed_loop": cfg.closed_loop,
+        "seed": cfg.seed,
+        "trials": cfg.trials,
+        "success_rate": sum(r["success"] for r in results) / len(results),
+        "replans": sum(r["replans"] for r in results),
+        "replan_time_s": sum(r["replan_time_s"] for r in results),
+        "translation_error_m": _summary(errors_m),
+        "rotation_error_deg": _summary(errors_deg),
+        "per_trial": results,
+    }
+
+
+def _summary(values: list[float]) -> dict[str, float]:
+    ordered = sorted(values)
+    return {
+        "median": statistics.median(ordered),
+        "p90": ordered[min(len(ordered) - 1, math.ceil(0.9 * len(ordered)) - 1)],
+        "max": ordered[-1],
+    }
+
+
+def _execute_once(plan: Plan, perturbation: Perturbation, cfg: ExecutionConfig, trial: int) -> dict[str, Any]:
+    problem = plan.problem
+    pcfg = problem.planner
+    rng = np.random.default_rng([cfg.seed, trial])
+    factors = perturbation.draw(rng)
+    world = real_world(problem.scene, factors)
+    world.settle_at(displaced(world.placement_pose(problem.start), factors), pcfg.settle_time)
+
+    def reached(pose: Pose) -> bool:
+        return bool(
+            translation_error(pose, plan.goal_pose) <= pcfg.goal_tolerance_m
+            and rotation_error_deg(pose, plan.goal_pose) <= pcfg.goal_tolerance_deg
+        )
+
+    def drifted(pose: Pose, predicted: Pose) -> bool:
+        return bool(
+            translation_error(pose, predicted) > cfg.drift_m or rotation_error_deg(pose, predicted) > cfg.drift_deg
+        )
+
+    pushes, i, replans, replan_time, executed = list(plan.pushes), 0, 0, 0.0, 0
+    while True:
+        if i < len(pushes):
+            run_push(world, pushes[i], pcfg.dt, pcfg.settle_time)
+            i, executed = i + 1, executed + 1
+            if not cfg.closed_loop:
+                continue
+            observed = world.object_pose()
+            if reached(observed):
+                break
+            if not drifted(observed, pushes[i - 1].pose):
+                continue
+            # Reuse the plan where it still fits: a later node the object has landed near.
+            later = [j for j in range(i, len(pushes)) if not drifted(observed, pushes[j].pose)]
+            if later:
+                i = later[-1] + 1
+                continue
+        elif not cfg.closed_loop or reached(world.object_pose()):
+            break
+        if replans >= cfg.max_replans:
+            if i >= len(pushes):
+                break
+            continue
+        clock = time.perf_counter()
+        budget = dataclasses.replace(pcfg, time_limit=cfg.replan_time)
+        replan_problem = dataclasses.replace(problem, planner=budget, seed=problem.seed + 7919 * (trial + 1) + replans)
+        fresh = TwoLevelRRT(replan_problem, workers=cfg.workers, start_pose=world.object_pose()).plan()
+        replan_time += time.perf_counter() - clock
+        replans += 1
+        pushes, i = list(fresh.pushes), 0
+    final = world.object_pose()
+    return {
+        "trial": trial,
+        "success": reached(final),
+        "translation_error_m": float(translation_error(final, plan.goal_pose)),
+        "rotation_error_deg": float(rotation_error_deg(final, plan.goal_pose)),
+        "final_pose": final.tolist(),
+        "pushes_executed": executed,
+        "replans": replans,
+        "replan_time_s": replan_time,
+        "factors": factors,
+    }

@@ -1,0 +1,71 @@
+import numpy as np
+import pytest
+
+from pushplan import Placement, Push, PushplanError, SceneConfig
+from pushplan import pushes as push_ops
+from pushplan.execution import ExecutionConfig, Perturbation, execute_plan, real_world
+
+
+def test_zero_perturbation_reproduces_the_plan_exactly(easy_plan):
+    report = execute_plan(easy_plan, Perturbation(), ExecutionConfig(trials=3))
+    assert report["success_rate"] == 1.0 and report["replans"] == 0
+    for trial in report["per_trial"]:
+        assert trial["final_pose"] == easy_plan.final_pose.tolist()
+        assert trial["pushes_executed"] == len(easy_plan.pushes)
+
+
+def test_closed_loop_reaches_the_goal_where_open_loop_misses(easy_plan):
+    perturbation = Perturbation(friction=0.3, pose=0.01)
+    # Seed 3 draws a world in which the open-loop plan ends 7 cm from the goal.
+    cfg = ExecutionConfig(trials=1, seed=3, replan_time=60.0, workers=1)
+    open_loop = execute_plan(easy_plan, perturbation, cfg)
+    closed = execute_plan(easy_plan, perturbation, ExecutionConfig(**{**cfg.__dict__, "closed_loop": True}))
+    assert open_loop["success_rate"] == 0.0
+    assert closed["success_rate"] == 1.0 and closed["replans"] >= 1
+    assert closed["per_trial"][0]["factors"] == open_loop["per_trial"][0]["factors"]
+
+
+def test_lower_friction_moves_the_tipping_height_up():
+    # Tipping needs h > w / (2 mu): at mu = 0.5 a push at 0.12 m tips a 0.08 m wide box; at mu = 0.25 it slides.
+    faces = []
+    for factor in (1.0, 0.5):
+        scene = SceneConfig(object="box", size=(0.08, 0.08, 0.3), friction=0.5)
+        world = real_world(scene, {"friction": factor, "finger_friction": 1.0, "mass": 1.0, "com_shift": [0, 0, 0]})
+        world.place_at_rest(Placement(0.0, 0.0, 0.0, "-z"), 3.0)
+        push = Push(np.array([-0.1, 0.0, 0.12]), np.array([0.15, 0.0, 0.12]), 0.1)
+        push_ops.execute(world, push, push.periods(0.05), 0.05, 3.0)
+        faces.append(world.resting_face())
+    assert faces == ["+x", "-z"]
+
+
+def test_a_heavier_object_with_a_shifted_centre_of_mass_is_modelled():
+    world = real_world(
+        SceneConfig(object="box"), {"friction": 1.0, "finger_friction": 1.0, "mass": 1.5, "com_shift": [0.02, 0.0, 0.0]}
+    )
+    nominal = real_world(
+        SceneConfig(object="box"), {"friction": 1.0, "finger_friction": 1.0, "mass": 1.0, "com_shift": [0.0, 0.0, 0.0]}
+    )
+    body = world.model.body("object").id
+    assert world.model.body_mass[body] == pytest.approx(1.5 * nominal.model.body_mass[body])
+    assert world.model.body_ipos[body][0] == pytest.approx(nominal.model.body_ipos[body][0] + 0.02)
+
+
+def test_perturbation_draws_stay_in_their_ranges():
+    p = Perturbation(friction=0.3, mass=0.2, com=0.01, pose=0.005)
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        f = p.draw(rng)
+        assert 0.7 <= f["friction"] <= 1.3 and 0.7 <= f["finger_friction"] <= 1.3 and 0.8 <= f["mass"] <= 1.2
+        assert np.linalg.norm(f["com_shift"]) <= 0.01 + 1e-12 and np.linalg.norm(f["start_shift"]) <= 0.005 + 1e-12
+        assert abs(f["start_yaw"]) <= 0.005
+
+
+@pytest.mark.parametrize("text", ["friction=-0.3", "mass=2", "com=1", "pose=nan", "speed=1", "friction", "mass=heavy"])
+def test_bad_perturbations_are_refused(text):
+    with pytest.raises(PushplanError):
+        Perturbation.parse(text)
+
+
+def test_parse_reads_every_range():
+    assert Perturbation.parse("friction=0.3,mass=0.2,com=0.01,pose=0.005") == Perturbation(0.3, 0.2, 0.01, 0.005)
+    assert Perturbation.parse("") == Perturbation()
