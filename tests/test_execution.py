@@ -3,7 +3,8 @@ import pytest
 
 from pushplan import Placement, Push, PushplanError, SceneConfig
 from pushplan import pushes as push_ops
-from pushplan.execution import ExecutionConfig, Perturbation, execute_plan, real_world
+from pushplan.execution import ExecutionConfig, execute_plan
+from pushplan.perturbation import Perturbation, real_world
 
 
 def test_zero_perturbation_reproduces_the_plan_exactly(easy_plan):
@@ -69,3 +70,35 @@ def test_bad_perturbations_are_refused(text):
 def test_parse_reads_every_range():
     assert Perturbation.parse("friction=0.3,mass=0.2,com=0.01,pose=0.005") == Perturbation(0.3, 0.2, 0.01, 0.005)
     assert Perturbation.parse("") == Perturbation()
+
+
+def test_robust_planning_is_deterministic_and_replays_on_the_model():
+    import dataclasses
+
+    from conftest import easy_problem
+    from pushplan import plan, replay
+
+    problem = easy_problem(robust=3, robust_mode="worst")
+    one, two = plan(problem, workers=1), plan(problem, workers=2)
+    assert one.success
+    assert [p.to_dict(0.05) for p in one.pushes] == [p.to_dict(0.05) for p in two.pushes]
+    assert replay(one).agrees
+    nominal = plan(dataclasses.replace(problem, planner=dataclasses.replace(problem.planner, robust=0)), workers=1)
+    # Scoring on copies costs simulation: more steps per push tried.
+    assert (
+        one.stats["sim_steps"] / one.stats["pushes_simulated"]
+        > nominal.stats["sim_steps"] / nominal.stats["pushes_simulated"]
+    )
+
+
+def test_worst_case_score_is_no_better_than_the_models_own():
+    from pushplan import Placement, PlannerConfig, World
+    from pushplan.local_planner import LocalPushPlanner
+
+    cfg = PlannerConfig(robust=4, robust_mode="worst")
+    world = World(SceneConfig())
+    pose = world.place_at_rest(Placement(0.0, 0.0, 0.0, "a"), 3.0)
+    target = world.placement_pose(Placement(0.0, 0.1, 0.0, "a"))
+    local = LocalPushPlanner(world, cfg, np.random.default_rng(0))
+    best = local.select_action(world.snapshot(), pose, target)
+    assert best is not None and best.score >= best.rho

@@ -39,6 +39,7 @@ def plan(
     goal: Annotated[str | None, tyro.conf.arg(metavar="X,Y,YAW_DEG[,FACE]")] = None,
     out: Path = Path("pushplan-out"),
     workers: int = 0,
+    robust: int | None = None,
 ) -> int:
     """Plan pushes from start to goal and write OUT/plan.json.
 
@@ -56,11 +57,14 @@ def plan(
         goal: Goal placement, as for start.
         out: Output folder for plan.json.
         workers: Threads simulating candidate pushes in parallel; 0: all cores. The plan does not depend on it.
+        robust: K: score every candidate push also on K perturbed copies of the model (planner.robust_* ranges).
     """
     prob = Problem.load(problem) if problem is not None else Problem()
     scene_changes = {"robot": robot} if robot is not None else {}
     planner_changes = {
-        k: v for k, v in (("pushes", pushes), ("time_limit", time_limit), ("max_nodes", max_nodes)) if v is not None
+        k: v
+        for k, v in (("pushes", pushes), ("time_limit", time_limit), ("max_nodes", max_nodes), ("robust", robust))
+        if v is not None
     }
     prob = dataclasses.replace(
         prob,
@@ -274,7 +278,8 @@ def execute(
         replan_time: Budget of one replanning [s].
         workers: Threads for replanning; 0: all cores.
     """
-    from pushplan.execution import Perturbation, execute_plan
+    from pushplan.execution import execute_plan
+    from pushplan.perturbation import Perturbation
 
     loaded = Plan.load(plan)
     perturbation = Perturbation.parse(perturb)

@@ -12,6 +12,7 @@ and the plan stays the same.
 
 from __future__ import annotations
 
+import dataclasses
 import queue
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
@@ -20,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pushplan import pushes as push_ops
+from pushplan.perturbation import Perturbation, displaced, real_world
 from pushplan.poses import Pose, rho_to, rotation_error_deg, translation_error
 from pushplan.problem import PlannerConfig
 from pushplan.pushes import Push, sample_pushes_inplace
@@ -50,6 +52,8 @@ class Outcome:
     """The simulator state at that settled pose."""
     rho: float
     """rho from the settled pose to the target."""
+    score: float
+    """What SELECT ACTION minimises: rho, or with robust scoring its mean or maximum over perturbed copies."""
 
 
 class LocalPushPlanner:
@@ -68,9 +72,13 @@ class LocalPushPlanner:
         self.sim_steps = 0
         """Physics steps taken for the candidates, on whichever World."""
         self.settle_cap_hits = 0
-        self._idle: queue.SimpleQueue[World] = queue.SimpleQueue()
+        # The perturbed copies are drawn once; every worker gets copies of the same ones.
+        copies = [Perturbation.of_planner(config).draw(rng) for _ in range(config.robust)]
+        self._idle: queue.SimpleQueue[Bench] = queue.SimpleQueue()
         for w in [world] + [World(world.scene) for _ in range(workers - 1)]:
-            self._idle.put(w)
+            self._idle.put(Bench(w, [(real_world(world.scene, f), f) for f in copies]))
+        self._bench = self._idle.get()
+        self._idle.put(self._bench)
         self._pool = ThreadPoolExecutor(workers, thread_name_prefix="push") if workers > 1 else None
 
     def close(self) -> None:
@@ -107,36 +115,68 @@ class LocalPushPlanner:
         seed = int(self.rng.integers(2**63))
         jobs = [(state, pose, target, seed, i) for i in range(self.config.pushes)]
         if self._pool is None:
-            results = [try_candidate(self.world, self.config, *job) for job in jobs]
+            results = [try_candidate(self._bench, self.config, *job) for job in jobs]
         else:
             results = list(self._pool.map(self._try_on_idle_world, jobs))
         best: Outcome | None = None
         for outcome, steps, cap_hits in results:
             self.sim_steps += steps
             self.settle_cap_hits += cap_hits
-            if outcome is not None and (best is None or outcome.rho < best.rho):
+            if outcome is not None and (best is None or outcome.score < best.score):
                 best = outcome
         self.pushes_simulated += len(results)
         return best
 
     def _try_on_idle_world(self, job: tuple) -> tuple[Outcome | None, int, int]:
-        world = self._idle.get()
+        bench = self._idle.get()
         try:
-            return try_candidate(world, self.config, *job)
+            return try_candidate(bench, self.config, *job)
         finally:
-            self._idle.put(world)
+            self._idle.put(bench)
+
+
+@dataclass
+class Bench:
+    """What one worker simulates on: the model, and its perturbed copies with their factors."""
+
+    world: World
+    copies: list[tuple[World, dict]]
+
+    def counts(self) -> tuple[int, int]:
+        worlds = [self.world] + [w for w, _ in self.copies]
+        return sum(w.sim_steps for w in worlds), sum(w.settle_cap_hits for w in worlds)
 
 
 def try_candidate(
-    world: World, cfg: PlannerConfig, state: np.ndarray, pose: Pose, target: Pose, seed: int, index: int
+    bench: Bench, cfg: PlannerConfig, state: np.ndarray, pose: Pose, target: Pose, seed: int, index: int
 ) -> tuple[Outcome | None, int, int]:
     """Candidate `index` of an iteration: draw its push, simulate it; (outcome, steps taken, settle caps hit)."""
-    steps, caps = world.sim_steps, world.settle_cap_hits
+    world = bench.world
+    steps, caps = bench.counts()
     rng = np.random.default_rng([seed, index])
     world.restore(state)
     pushes = sample_pushes_inplace(world, pose, rng, 1, cfg.push_distance, cfg.push_speed)
     outcome = simulate_action(world, cfg, state, pushes[0], target) if pushes else None
-    return outcome, world.sim_steps - steps, world.settle_cap_hits - caps
+    if outcome is not None and bench.copies:
+        outcome = dataclasses.replace(outcome, score=robust_score(bench, cfg, state, outcome, target))
+    now_steps, now_caps = bench.counts()
+    return outcome, now_steps - steps, now_caps - caps
+
+
+def robust_score(bench: Bench, cfg: PlannerConfig, state: np.ndarray, outcome: Outcome, target: Pose) -> float:
+    """The candidate's rho on the model and on each perturbed copy (object displaced as drawn), mean or max.
+
+    On a copy where the push fails, the object stays where it was, and so does its rho.
+    """
+    scores = [outcome.rho]
+    distance = rho_to(target, bench.world.diameter)
+    for copy, factors in bench.copies:
+        copy.restore(state)
+        copy.place_object(displaced(copy.object_pose(), factors))
+        start = copy.snapshot()
+        result = simulate_action(copy, cfg, start, outcome.push, target)
+        scores.append(result.rho if result is not None else distance(copy.object_pose()))
+    return float(np.mean(scores)) if cfg.robust_mode == "expected" else float(np.max(scores))
 
 
 def simulate_action(world: World, cfg: PlannerConfig, state: np.ndarray, push: Push, target: Pose) -> Outcome | None:
@@ -182,4 +222,5 @@ def simulate_action(world: World, cfg: PlannerConfig, state: np.ndarray, push: P
         return None
     if translation_error(pose, start) < MOVED_M and rotation_error_deg(pose, start) < MOVED_DEG:
         return None
-    return Outcome(push, periods, pose, world.snapshot(), distance(pose))
+    zeta = distance(pose)
+    return Outcome(push, periods, pose, world.snapshot(), zeta, zeta)

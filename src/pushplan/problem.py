@@ -85,6 +85,18 @@ class PlannerConfig:
     """Most RRT iterations (candidate poses drawn)."""
     settle_time: float = 3.0
     """Longest simulated time allowed for the object to come to rest after a push [s]."""
+    robust: int = 0
+    """K: score every candidate push also on K perturbed copies of the model (0: on the model alone)."""
+    robust_mode: Literal["expected", "worst"] = "expected"
+    """Score of a candidate over the model and its copies: the mean rho, or the largest."""
+    robust_friction: float = 0.3
+    """Copies' friction factors lie within 1 +- this."""
+    robust_mass: float = 0.2
+    """Copies' mass factors lie within 1 +- this."""
+    robust_com: float = 0.01
+    """Copies' centre of mass is moved by up to this [m]."""
+    robust_pose: float = 0.005
+    """Copies' object is moved by up to this [m] and turned by up to this [rad] before the push."""
 
 
 @dataclass(frozen=True)
@@ -188,6 +200,12 @@ def validate_scene(scene: SceneConfig) -> None:
 
 
 def validate_planner(cfg: PlannerConfig) -> None:
+    if not isinstance(cfg.robust, int) or isinstance(cfg.robust, bool) or not 0 <= cfg.robust <= 64:
+        raise PushplanError(f"planner.robust must be an integer from 0 to 64, got {cfg.robust!r}")
+    if cfg.robust_mode not in ("expected", "worst"):
+        raise PushplanError(f"planner.robust_mode must be expected or worst, got {cfg.robust_mode!r}")
+    for name, upper in (("robust_friction", 0.9), ("robust_mass", 0.9), ("robust_com", 0.05), ("robust_pose", 0.05)):
+        _positive(f"planner.{name}", getattr(cfg, name), upper=upper, allow_zero=True)
     for name in ("pushes", "max_pushes_per_edge", "max_failures", "max_nodes", "max_iterations"):
         value = getattr(cfg, name)
         if not isinstance(value, int) or isinstance(value, bool) or value < 1:

@@ -1,0 +1,92 @@
+"""Perturbations: how a real world differs from the planner's model, and worlds that differ so."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from pushplan.errors import PushplanError
+from pushplan.poses import Pose, quat_mul, yaw_quat
+from pushplan.problem import SceneConfig
+from pushplan.world import World
+
+
+@dataclass(frozen=True)
+class Perturbation:
+    """How far a real world may differ from the model: relative ranges and radii."""
+
+    friction: float = 0.0
+    """Friction coefficients are scaled by factors drawn from [1 - friction, 1 + friction]."""
+    mass: float = 0.0
+    """The mass is scaled by a factor drawn from [1 - mass, 1 + mass]."""
+    com: float = 0.0
+    """The centre of mass moves by up to this [m], in a direction drawn at random."""
+    pose: float = 0.0
+    """The start position moves by up to this [m], and the start yaw by up to this [rad]."""
+
+    @classmethod
+    def parse(cls, text: str) -> Perturbation:
+        """Parse `friction=0.3,mass=0.2,com=0.01,pose=0.005` (any subset)."""
+        values: dict[str, float] = {}
+        names = [f.name for f in dataclasses.fields(cls)]
+        for item in filter(None, (part.strip() for part in text.split(","))):
+            name, sep, value = item.partition("=")
+            if not sep or name.strip() not in names:
+                raise PushplanError(
+                    f"--perturb takes NAME=VALUE items with NAME one of {', '.join(names)}, got {item!r}"
+                )
+            try:
+                values[name.strip()] = float(value)
+            except ValueError:
+                raise PushplanError(f"--perturb {name.strip()} must be a number, got {value!r}") from None
+        return cls(**values).validated()
+
+    @classmethod
+    def of_planner(cls, cfg: Any) -> Perturbation:
+        """The ranges of a PlannerConfig's robust scoring."""
+        return cls(cfg.robust_friction, cfg.robust_mass, cfg.robust_com, cfg.robust_pose)
+
+    def validated(self) -> Perturbation:
+        limits = {"friction": 0.9, "mass": 0.9, "com": 0.05, "pose": 0.05}
+        for name, upper in limits.items():
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and 0.0 <= value <= upper):
+                raise PushplanError(f"perturbation {name} must be a number from 0 to {upper}, got {value!r}")
+        return self
+
+    def draw(self, rng: np.random.Generator) -> dict[str, Any]:
+        """One random real world within the ranges."""
+        direction = rng.normal(size=3)
+        direction /= np.linalg.norm(direction)
+        angle = rng.uniform(0.0, 2 * np.pi)
+        return {
+            "friction": float(rng.uniform(1 - self.friction, 1 + self.friction)),
+            "finger_friction": float(rng.uniform(1 - self.friction, 1 + self.friction)),
+            "mass": float(rng.uniform(1 - self.mass, 1 + self.mass)),
+            "com_shift": (direction * self.com * rng.random() ** (1 / 3)).tolist(),
+            "start_shift": (
+                self.pose * math.sqrt(rng.random()) * np.array([math.cos(angle), math.sin(angle)])
+            ).tolist(),
+            "start_yaw": float(rng.uniform(-self.pose, self.pose)),
+        }
+
+
+def real_world(scene: SceneConfig, factors: dict[str, Any]) -> World:
+    """A World whose physics is perturbed by `factors` (from `Perturbation.draw`)."""
+    world = World(scene)
+    world.perturb_inplace(
+        factors["friction"], factors["finger_friction"], factors["mass"], np.array(factors["com_shift"])
+    )
+    return world
+
+
+def displaced(pose: Pose, factors: dict[str, Any]) -> Pose:
+    """`pose` moved by the drawn start shift and turned by the drawn yaw about the vertical."""
+    out = np.array(pose, dtype=float)
+    out[:2] += factors["start_shift"]
+    out[3:] = quat_mul(yaw_quat(factors["start_yaw"]), out[3:])
+    return out
