@@ -56,6 +56,8 @@ def test_ctrl_c_writes_the_best_plan_so_far(tmp_path):
     data = json.loads((tmp_path / "plan.json").read_text())
     if proc.returncode == 1:
         assert data["stats"]["stop_reason"] == "interrupted" and not data["success"]
+    else:
+        assert data["success"]
     assert run("replay", str(tmp_path / "plan.json")).returncode == 0
 
 
@@ -87,6 +89,12 @@ BAD_PROBLEMS = {
     "unknown face": "[goal]\nx = 0.0\ny = 0.1\nface = 'c'\n",
     "bad size": "[scene]\nobject = 'box'\nsize = [0.1, -0.1, 0.1]\n",
     "string number": "[start]\nx = 'left'\ny = 0.0\n",
+    "string in size": "[scene]\nsize = [0.1, 'a', 0.1]\n",
+    "scalar size": "[scene]\nsize = 0.1\n",
+    "string mass": "[scene]\nmass = 'x'\n",
+    "scalar workspace": "[scene]\nworkspace = 1.0\n",
+    "tiny push distance": "[planner]\npush_distance = 0.01\n",
+    "robust mode": "[planner]\nrobust_mode = 'lucky'\n",
 }
 
 
@@ -174,8 +182,14 @@ def test_unwritable_output_folder_is_refused_before_planning(tmp_path):
     assert_one_line_error(result)
 
 
-def test_broken_plan_file_is_refused(tmp_path):
-    for text in ("{", "[]", json.dumps({"schema": "other"})):
+def test_broken_plan_file_is_refused(easy_file, tmp_path):
+    assert run("plan", "--problem", str(easy_file), "--out", str(tmp_path)).returncode == 0
+    good = json.loads((tmp_path / "plan.json").read_text())
+    short_start = json.loads(json.dumps(good))
+    short_start["pushes"][0]["start"] = [0.0, 0.1]
+    no_periods = json.loads(json.dumps(good))
+    no_periods["pushes"][0]["periods"] = 0
+    for text in ("{", "[]", json.dumps({"schema": "other"}), json.dumps(short_start), json.dumps(no_periods)):
         (tmp_path / "plan.json").write_text(text)
         result = run("replay", str(tmp_path / "plan.json"))
         assert result.returncode == 2

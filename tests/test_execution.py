@@ -91,14 +91,26 @@ def test_robust_planning_is_deterministic_and_replays_on_the_model():
     )
 
 
-def test_worst_case_score_is_no_better_than_the_models_own():
+def test_robust_score_is_the_mean_rho_over_the_model_and_its_copies():
     from pushplan import Placement, PlannerConfig, World
-    from pushplan.local_planner import LocalPushPlanner
+    from pushplan.local_planner import LocalPushPlanner, simulate_action
+    from pushplan.perturbation import displaced
+    from pushplan.poses import rho
 
-    cfg = PlannerConfig(robust=4, robust_mode="worst")
+    cfg = PlannerConfig(pushes=24, robust=3, robust_mode="expected")
     world = World(SceneConfig())
     pose = world.place_at_rest(Placement(0.0, 0.0, 0.0, "a"), 3.0)
     target = world.placement_pose(Placement(0.0, 0.1, 0.0, "a"))
-    local = LocalPushPlanner(world, cfg, np.random.default_rng(0))
-    best = local.select_action(world.snapshot(), pose, target)
-    assert best is not None and best.score >= best.rho
+    state = world.snapshot()
+    best = LocalPushPlanner(world, cfg, np.random.default_rng(0)).select_action(state, pose, target)
+    # The same copies, drawn the same way, simulated here by hand.
+    rng = np.random.default_rng(0)
+    scores = [best.rho]
+    for factors in [Perturbation.of_planner(cfg).draw(rng) for _ in range(3)]:
+        copy = real_world(SceneConfig(), factors)
+        copy.restore(state)
+        copy.place_object(displaced(copy.object_pose(), factors))
+        result = simulate_action(copy, cfg, copy.snapshot(), best.push, target)
+        scores.append(result.rho if result is not None else rho(copy.object_pose(), target, copy.diameter))
+    assert best.score == pytest.approx(np.mean(scores), abs=1e-12)
+    assert len(set(np.round(scores, 9))) > 1  # the copies really differ from the model

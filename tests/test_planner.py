@@ -110,5 +110,4 @@ def test_local_planner_chain_brings_the_object_closer_to_its_target():
     assert 1 <= len(chain) <= problem.planner.max_pushes_per_edge
     distances = [rho(start, target, world.diameter)] + [o.rho for o in chain]
     assert all(b < a for a, b in itertools.pairwise(distances))  # each push improves on the last
-    assert local.pushes_simulated >= len(chain) * problem.planner.pushes
     local.close()

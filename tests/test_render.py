@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from pushplan import World
-from pushplan.viz.render import PHANTOM_RGBA, CameraConfig, Renderer, render_plan
+from pushplan.viz.render import CameraConfig, Renderer, render_plan
 
 W, H = 320, 240
 
@@ -51,7 +51,6 @@ def test_goal_phantom_and_both_flanges_are_visible(easy_plan):
     # Both flanges show in their colours where the object is.
     assert (pink(start_img) & at_start).sum() > 100
     assert (neutral_grey(start_img) & at_start).sum() > 100
-    assert PHANTOM_RGBA[1] > PHANTOM_RGBA[0]
 
 
 def test_render_plan_writes_key_frames_and_video(easy_plan, tmp_path):

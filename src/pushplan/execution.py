@@ -33,11 +33,12 @@ BACK_OFF_STEP = 0.005
 """A push whose finger would start inside the displaced object backs off along its line by this much at a time [m]."""
 
 
-def run_push(world: World, planned: PlannedPush, dt: float, settle_time: float) -> None:
+def run_push(world: World, planned: PlannedPush, dt: float, settle_time: float) -> bool:
     """Execute one planned push on a world where the object may not be where the plan expects.
 
     If the finger would start inside the object, it starts further back along the same
-    line instead, and runs longer by as much, to the same end point.
+    line instead, and runs longer by as much, to the same end point. False if even
+    that finds no start outside the object (the push is skipped).
     """
     push, periods = planned.push, planned.periods
     u = (push.end - push.start) / push.length
@@ -45,11 +46,15 @@ def run_push(world: World, planned: PlannedPush, dt: float, settle_time: float) 
     while True:
         start = push.start - back * u
         trial = Push(start, push.end, push.speed)
-        if push_ops.begin(world, trial) or back > 0.2:
+        if push_ops.begin(world, trial):
             break
+        if back > 0.2:
+            world.park_finger()
+            return False
         back += BACK_OFF_STEP
     extra = math.ceil(back / (push.speed * dt)) if back > 0 else 0
     push_ops.execute(world, trial, periods + extra, dt, settle_time)
+    return True
 
 
 @dataclass(frozen=True)
@@ -125,11 +130,14 @@ def _execute_once(plan: Plan, perturbation: Perturbation, cfg: ExecutionConfig, 
             translation_error(pose, predicted) > cfg.drift_m or rotation_error_deg(pose, predicted) > cfg.drift_deg
         )
 
-    pushes, i, replans, replan_time, executed = list(plan.pushes), 0, 0, 0.0, 0
+    pushes, i, replans, replan_time, executed, skipped = list(plan.pushes), 0, 0, 0.0, 0, 0
     while True:
         if i < len(pushes):
-            run_push(world, pushes[i], pcfg.dt, pcfg.settle_time)
-            i, executed = i + 1, executed + 1
+            if run_push(world, pushes[i], pcfg.dt, pcfg.settle_time):
+                executed += 1
+            else:
+                skipped += 1
+            i += 1
             if not cfg.closed_loop:
                 continue
             observed = world.object_pose()
@@ -152,6 +160,8 @@ def _execute_once(plan: Plan, perturbation: Perturbation, cfg: ExecutionConfig, 
         budget = dataclasses.replace(pcfg, time_limit=cfg.replan_time)
         replan_problem = dataclasses.replace(problem, planner=budget, seed=problem.seed + 7919 * (trial + 1) + replans)
         fresh = TwoLevelRRT(replan_problem, workers=cfg.workers, start_pose=world.object_pose()).plan()
+        if fresh.stats["stop_reason"] == "interrupted":
+            raise KeyboardInterrupt
         replan_time += time.perf_counter() - clock
         replans += 1
         pushes, i = list(fresh.pushes), 0
@@ -163,6 +173,7 @@ def _execute_once(plan: Plan, perturbation: Perturbation, cfg: ExecutionConfig, 
         "rotation_error_deg": float(rotation_error_deg(final, plan.goal_pose)),
         "final_pose": final.tolist(),
         "pushes_executed": executed,
+        "pushes_skipped": skipped,
         "replans": replans,
         "replan_time_s": replan_time,
         "factors": factors,

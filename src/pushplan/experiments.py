@@ -24,7 +24,7 @@ from pushplan.plan import write_json_atomic
 from pushplan.poses import rotation_distance
 from pushplan.problem import Placement, PlannerConfig, Problem, SceneConfig
 from pushplan.rrt import default_workers, plan
-from pushplan.world import World
+from pushplan.world import rest_configurations
 
 RESULTS = "results.jsonl"
 MIN_SEPARATION = 0.10
@@ -82,7 +82,7 @@ def trial_problem(cfg: ExperimentConfig, n: int, trial: int) -> Problem:
 
 def random_placements(scene: SceneConfig, rng: np.random.Generator) -> tuple[Placement, Placement]:
     """A random start and goal at rest on the table, at least MIN_SEPARATION apart."""
-    faces = list(World(scene).rest)
+    faces = list(rest_configurations(scene))
     x0, x1, y0, y1 = scene.workspace
     low, high = np.array([x0, y0]) + EDGE_MARGIN, np.array([x1, y1]) - EDGE_MARGIN
 
@@ -100,6 +100,8 @@ def random_placements(scene: SceneConfig, rng: np.random.Generator) -> tuple[Pla
 def run_trial(key: str, n: int, trial: int, problem: Problem, plans_dir: str) -> dict[str, Any]:
     """Plan one trial (one thread) and return its results line; its plan goes to `plans_dir`."""
     result = plan(problem, workers=1)
+    if result.stats["stop_reason"] == "interrupted":
+        raise KeyboardInterrupt  # an interrupted trial is no result: a rerun plans it again
     write_json_atomic(Path(plans_dir) / f"{key}.json", result.to_dict())
     tree = result.tree
     poses = np.array(tree["poses"])[result.path]
@@ -173,7 +175,10 @@ def run_experiment(
     (out / "plans").mkdir(exist_ok=True)
     settings_file = out / "experiment.json"
     if settings_file.exists():
-        previous = json.loads(settings_file.read_text())
+        try:
+            previous = json.loads(settings_file.read_text())
+        except (OSError, json.JSONDecodeError) as err:
+            raise PushplanError(f"cannot read {settings_file}: {err}") from None
         if previous != cfg.settings():
             raise PushplanError(f"{out} holds an experiment with other settings ({previous}); choose another --out")
     else:

@@ -74,11 +74,14 @@ class LocalPushPlanner:
         self.settle_cap_hits = 0
         # The perturbed copies are drawn once; every worker gets copies of the same ones.
         copies = [Perturbation.of_planner(config).draw(rng) for _ in range(config.robust)]
+        benches = [
+            Bench(w, [(real_world(world.scene, f), f) for f in copies])
+            for w in [world] + [World(world.scene) for _ in range(workers - 1)]
+        ]
+        self._bench = benches[0]
         self._idle: queue.SimpleQueue[Bench] = queue.SimpleQueue()
-        for w in [world] + [World(world.scene) for _ in range(workers - 1)]:
-            self._idle.put(Bench(w, [(real_world(world.scene, f), f) for f in copies]))
-        self._bench = self._idle.get()
-        self._idle.put(self._bench)
+        for bench in benches:
+            self._idle.put(bench)
         self._pool = ThreadPoolExecutor(workers, thread_name_prefix="push") if workers > 1 else None
 
     def close(self) -> None:
@@ -173,9 +176,9 @@ def robust_score(bench: Bench, cfg: PlannerConfig, state: np.ndarray, outcome: O
     for copy, factors in bench.copies:
         copy.restore(state)
         copy.place_object(displaced(copy.object_pose(), factors))
-        start = copy.snapshot()
-        result = simulate_action(copy, cfg, start, outcome.push, target)
-        scores.append(result.rho if result is not None else distance(copy.object_pose()))
+        unmoved = distance(copy.object_pose())
+        result = simulate_action(copy, cfg, copy.snapshot(), outcome.push, target)
+        scores.append(result.rho if result is not None else unmoved)
     return float(np.mean(scores)) if cfg.robust_mode == "expected" else float(np.max(scores))
 
 

@@ -45,9 +45,10 @@ class PlannedPush:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> PlannedPush:
-        return cls(
-            Push.from_dict(data), int(data["periods"]), as_pose(data["pose"]), data["resting_face"], int(data["node"])
-        )
+        periods = int(data["periods"])
+        if periods < 1:
+            raise ValueError(f"a push runs at least one control period, got {periods}")
+        return cls(Push.from_dict(data), periods, as_pose(data["pose"]), data["resting_face"], int(data["node"]))
 
 
 @dataclass
@@ -118,7 +119,7 @@ class Plan:
                 path=list(data.get("path", [])),
                 stats=dict(data.get("stats", {})),
             )
-        except (KeyError, TypeError, ValueError, AttributeError) as err:
+        except (KeyError, TypeError, ValueError, AttributeError, PushplanError) as err:
             raise PushplanError(f"{source} is not a valid plan: {type(err).__name__} {err}") from None
 
     def save(self, path: str | Path) -> None:

@@ -68,7 +68,7 @@ class PlannerConfig:
     max_pushes_per_edge: int = 5
     """Most pushes chained into one tree edge (the paper: typically 2-5)."""
     max_failures: int = 2
-    """Local-planner iterations in a row with no improving push before it gives up."""
+    """Local-planner iterations with no improving push (in all, per edge) before it gives up."""
     goal_bias: float = 0.5
     """Probability that RANDOM STATE returns the goal."""
     sampling: Literal["stable", "uniform"] = "stable"
@@ -193,7 +193,11 @@ def validate_scene(scene: SceneConfig) -> None:
     if scene.robot != "finger":
         raise PushplanError(f"unknown robot {scene.robot!r}; choose finger")
     ws = scene.workspace
-    if len(ws) != 4 or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in ws):
+    if (
+        not isinstance(ws, (tuple, list))
+        or len(ws) != 4
+        or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in ws)
+    ):
         raise PushplanError(f"scene.workspace must be 4 finite numbers x_min, x_max, y_min, y_max, got {ws}")
     if not (ws[0] < ws[1] and ws[2] < ws[3]) or max(abs(v) for v in ws) > 2.0:
         raise PushplanError(f"scene.workspace must have x_min < x_max and y_min < y_max within 2 m, got {list(ws)}")
@@ -210,7 +214,9 @@ def validate_planner(cfg: PlannerConfig) -> None:
         value = getattr(cfg, name)
         if not isinstance(value, int) or isinstance(value, bool) or value < 1:
             raise PushplanError(f"planner.{name} must be a positive integer, got {value!r}")
-    _positive("planner.push_distance", cfg.push_distance, upper=1.0, allow_zero=True)
+    # The line's start must leave the finger outside the object: d above the tip radius.
+    if not (isinstance(cfg.push_distance, (int, float)) and 0.02 <= cfg.push_distance <= 1.0):
+        raise PushplanError(f"planner.push_distance must be a number from 0.02 to 1.0 m, got {cfg.push_distance!r}")
     _positive("planner.push_speed", cfg.push_speed, upper=2.0)
     _positive("planner.dt", cfg.dt, upper=1.0)
     _positive("planner.epsilon", cfg.epsilon, upper=1.0)

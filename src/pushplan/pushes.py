@@ -53,7 +53,12 @@ class Push:
 
     @classmethod
     def from_dict(cls, data: dict) -> Push:
-        return cls(np.asarray(data["start"], float), np.asarray(data["end"], float), float(data["speed"]))
+        start, end, speed = np.asarray(data["start"], float), np.asarray(data["end"], float), float(data["speed"])
+        if start.shape != (3,) or end.shape != (3,) or not np.all(np.isfinite([*start, *end, speed])) or speed <= 0:
+            raise ValueError(f"a push needs 3-number start and end points and a positive speed, got {data!r}")
+        if np.linalg.norm(end - start) < 1e-9:
+            raise ValueError(f"a push's start and end are the same point: {data!r}")
+        return cls(start, end, speed)
 
 
 def free_surfaces(world: World, pose: Pose) -> list[int]:
@@ -168,6 +173,7 @@ def finish(world: World, settle_time: float) -> bool:
 def execute(world: World, push: Push, periods: int, dt: float, settle_time: float) -> bool:
     """Run a push open loop for `periods` control periods of `dt` [s], then withdraw and settle."""
     if not begin(world, push):
+        world.park_finger()  # never leave the finger inside the object
         return False
     nsteps = world.steps_for(dt)
     for _ in range(periods):

@@ -113,10 +113,8 @@ class TwoLevelRRT:
                 near = int(np.argmin(rho(np.array(poses), target, world.diameter)))
                 chain = local.extend(states[near], poses[near], target, done=self.satisfied)
                 if chain:
-                    # An intermediate push that already reaches the goal ends the edge there.
-                    reached = next((k for k, o in enumerate(chain) if self.satisfied(o.pose)), None)
-                    if reached is not None:
-                        chain = chain[: reached + 1]
+                    # extend() stops at the first push that reaches the goal: only the last can.
+                    reached = self.satisfied(chain[-1].pose)
                     poses.append(chain[-1].pose)
                     states.append(chain[-1].state)
                     parents.append(near)
@@ -126,7 +124,7 @@ class TwoLevelRRT:
                     distances.append(float(rho(chain[-1].pose, self.goal, world.diameter)))
                     if distances[-1] < distances[best]:
                         best = len(poses) - 1
-                    if reached is not None:
+                    if reached:
                         best, stop_reason = len(poses) - 1, "goal"
                 if self.progress is not None:
                     b = poses[best]

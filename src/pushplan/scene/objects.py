@@ -93,13 +93,6 @@ class ObjectShape:
     hull: np.ndarray
     """`(n, 3)` points whose convex hull is the object: for lowest-point checks."""
 
-    def face(self, name: str) -> Face:
-        for face in self.faces:
-            if face.name == name:
-                return face
-        names = ", ".join(f.name for f in self.faces)
-        raise PushplanError(f"unknown face {name!r} for a {self.kind}; faces: {names}")
-
     @property
     def radius(self) -> float:
         """Distance from the centre of mass to the farthest point [m]."""
@@ -121,13 +114,20 @@ def make_object(
     builders = {"polyflap": _polyflap, "box": _box, "cylinder": _cylinder}
     if kind not in builders:
         raise PushplanError(f"unknown object {kind!r}; choose polyflap, box or cylinder")
-    size = DEFAULT_SIZES[kind] if size is None else tuple(float(s) for s in size)
-    mass = DEFAULT_MASSES[kind] if mass is None else float(mass)
-    if len(size) != 3 or not all(np.isfinite(s) and 0.005 <= s <= 1.0 for s in size):
-        raise PushplanError(f"object size must be 3 extents between 0.005 and 1 m, got {list(size)}")
-    if not (np.isfinite(mass) and 0.001 <= mass <= 100.0):
-        raise PushplanError(f"object mass must be between 0.001 and 100 kg, got {mass}")
+    size = DEFAULT_SIZES[kind] if size is None else size
+    mass = DEFAULT_MASSES[kind] if mass is None else mass
+    if not (
+        isinstance(size, (tuple, list)) and len(size) == 3 and all(_is_number(s) and 0.005 <= s <= 1.0 for s in size)
+    ):
+        raise PushplanError(f"object size must be 3 extents between 0.005 and 1 m, got {size!r}")
+    if not (_is_number(mass) and 0.001 <= mass <= 100.0):
+        raise PushplanError(f"object mass must be between 0.001 and 100 kg, got {mass!r}")
+    size, mass = tuple(float(s) for s in size), float(mass)
     return builders[kind](size, mass)
+
+
+def _is_number(value: object) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and bool(np.isfinite(value))
 
 
 def _rect(name: str, center, normal, a, b) -> Surface:

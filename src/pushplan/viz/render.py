@@ -127,13 +127,17 @@ def render_plan(
     written: list[Path] = []
     writer = None
     try:
-        if frames is not None:
-            frames.mkdir(parents=True, exist_ok=True)
+        try:
+            for folder in [frames, video.parent if video is not None else None]:
+                if folder is not None:
+                    folder.mkdir(parents=True, exist_ok=True)
+        except OSError as err:
+            raise PushplanError(f"cannot write frames or video there: {err}") from None
         if video is not None:
-            video.parent.mkdir(parents=True, exist_ok=True)
             tmp = video.with_name(f".{video.stem}.tmp{video.suffix}")
-            writer = _video_writer(tmp, fps)
+            # A frame every k physics steps, played at 1 / (k timestep) frames a second: real time.
             world.observe_every = max(1, round(1.0 / (fps * world.model.opt.timestep)))
+            writer = _video_writer(tmp, 1.0 / (world.observe_every * world.model.opt.timestep))
             world.observer = lambda w: writer.append_data(renderer.render())
         world.place_at_rest(plan.problem.start, cfg.settle_time)
 
@@ -172,7 +176,7 @@ def _use_egl_without_display() -> None:
     gl_context.GLContext = GLContext
 
 
-def _video_writer(path: Path, fps: int):
+def _video_writer(path: Path, fps: float):
     import imageio.v2 as imageio
 
     try:
