@@ -26,7 +26,7 @@ from pushplan.perturbation import Perturbation, displaced, real_world
 from pushplan.plan import Plan, PlannedPush
 from pushplan.poses import Pose, rotation_error_deg, translation_error
 from pushplan.pushes import Push
-from pushplan.rrt import TwoLevelRRT
+from pushplan.rrt import TwoLevelRRT, within_tolerance
 from pushplan.world import World
 
 BACK_OFF_STEP = 0.005
@@ -120,10 +120,7 @@ def _execute_once(plan: Plan, perturbation: Perturbation, cfg: ExecutionConfig, 
     world.settle_at(displaced(world.placement_pose(problem.start), factors), pcfg.settle_time)
 
     def reached(pose: Pose) -> bool:
-        return bool(
-            translation_error(pose, plan.goal_pose) <= pcfg.goal_tolerance_m
-            and rotation_error_deg(pose, plan.goal_pose) <= pcfg.goal_tolerance_deg
-        )
+        return within_tolerance(pose, plan.goal_pose, pcfg)
 
     def drifted(pose: Pose, predicted: Pose) -> bool:
         return bool(

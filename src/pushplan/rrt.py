@@ -14,7 +14,7 @@ from pushplan.errors import PushplanError
 from pushplan.local_planner import LocalPushPlanner, Outcome
 from pushplan.plan import Plan, PlannedPush
 from pushplan.poses import Pose, as_pose, quat_mul, random_poses, rho, rotation_error_deg, translation_error, yaw_quat
-from pushplan.problem import Problem
+from pushplan.problem import PlannerConfig, Problem
 from pushplan.world import World
 
 UNIFORM_HEIGHT = 0.2
@@ -56,11 +56,7 @@ class TwoLevelRRT:
 
     def satisfied(self, pose: Pose) -> bool:
         """SATISFIED: within the goal's translation and rotation tolerances."""
-        cfg = self.problem.planner
-        return bool(
-            translation_error(pose, self.goal) <= cfg.goal_tolerance_m
-            and rotation_error_deg(pose, self.goal) <= cfg.goal_tolerance_deg
-        )
+        return within_tolerance(pose, self.goal, self.problem.planner)
 
     def random_state(self, rng: np.random.Generator) -> Pose:
         """RANDOM STATE: the goal with probability goal_bias, else a stable (or uniform SE(3)) pose."""
@@ -171,6 +167,14 @@ class TwoLevelRRT:
             "time_s": time_at,
         }
         return Plan(problem, start, self.goal, planned, stop_reason == "goal", tree, path, stats)
+
+
+def within_tolerance(pose: Pose, goal: Pose, cfg: PlannerConfig) -> bool:
+    """Is `pose` within the planner's goal tolerances (translation and rotation) of `goal`?"""
+    return bool(
+        translation_error(pose, goal) <= cfg.goal_tolerance_m
+        and rotation_error_deg(pose, goal) <= cfg.goal_tolerance_deg
+    )
 
 
 def default_workers() -> int:
