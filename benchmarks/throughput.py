@@ -1,13 +1,13 @@
 """Where planning time goes: MuJoCo's raw step rate on the scene against the planner's.
 
-    python benchmarks/throughput.py [--seeds 3] [--robot finger]
+    python benchmarks/throughput.py [--seeds 3] [--robot finger|katana]
 
 (a) raw step rate: the default problem's planned pushes re-run from their start states by
     `mujoco.rollout` (a C loop: no Python per step), one thread, and MuJoCo's own rate
     inside the planner (steps / time in `mj_step`);
 (b) the planner's simulated steps per second of wall time, with 1 and 2 workers;
 (c) their ratio, and the shares of wall time in physics (inside `mj_step`), in IK and
-    OMPL (none for the finger), and in the planner's own Python code.
+    OMPL (none for the finger), and in the planner's own Python code (from the plan's stats).
 Figures are medians over the seeds.
 """
 
@@ -22,38 +22,17 @@ import numpy as np
 import tyro
 from mujoco import rollout
 
-from pushplan import Plan, Problem, World, plan
+from pushplan import Plan, Problem, SceneConfig, World, plan
 from pushplan import pushes as push_ops
-
-
-class PhysicsClock:
-    """Adds up the wall time spent inside World.step, across threads."""
-
-    def __init__(self) -> None:
-        self.seconds = 0.0
-        self._step = World.step
-
-    def __enter__(self) -> PhysicsClock:
-        clock, step = self, self._step
-
-        def timed(world: World, nsteps: int) -> None:
-            start = time.perf_counter()
-            step(world, nsteps)
-            clock.seconds += time.perf_counter() - start
-
-        World.step = timed
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        World.step = self._step
 
 
 def raw_step_rate(result: Plan) -> float:
     """Steps/s of `mujoco.rollout` (one thread) over the push phase of every push in the plan.
 
-    Each push is rolled out from the state the planner started it from, with its constant
-    finger velocity, for the steps it actually ran: the planner's own contact-rich work,
-    stepped by a C loop with no Python in it.
+    Each push is rolled out from the state the planner started it from (for the arm:
+    after its approach), with the controls it ran (the finger's constant velocity; the
+    arm's joint velocities, one per control period), for the steps it actually ran: the
+    planner's own contact-rich work, stepped by a C loop with no Python in it.
     """
     cfg = result.problem.planner
     world = World(result.problem.scene)
@@ -61,11 +40,21 @@ def raw_step_rate(result: Plan) -> float:
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
     jobs = []
     for planned in result.pushes:
+        before = world.snapshot()
         push_ops.begin(world, planned.push)
         state = np.empty(mujoco.mj_stateSize(world.model, spec))
         mujoco.mj_getState(world.model, world.data, state, spec)
-        nstep = planned.periods * world.steps_for(cfg.dt)
-        jobs.append((state[None], np.tile(planned.push.velocity, (1, nstep, 1))))
+        world.restore(before)  # execute() begins the push again (the arm's approach included)
+        per_period = world.steps_for(cfg.dt)
+        if planned.push.joints is None:
+            control = np.tile(planned.push.velocity, (planned.periods * per_period, 1))
+        else:
+            line = planned.push.joints.line
+            velocities = np.diff(line[: planned.periods + 1, 1:], axis=0) / np.diff(
+                line[: planned.periods + 1, :1], axis=0
+            )
+            control = np.repeat(velocities, per_period, axis=0)
+        jobs.append((state[None], control[None]))
         push_ops.execute(world, planned.push, planned.periods, cfg.dt, cfg.settle_time)
     data = mujoco.MjData(world.model)
     rollout.rollout(world.model, data, *jobs[0])  # warm up
@@ -78,7 +67,7 @@ def raw_step_rate(result: Plan) -> float:
     return steps / seconds
 
 
-def main(seeds: int = 3, first_seed: int = 0, robot: Literal["finger"] = "finger") -> None:
+def main(seeds: int = 3, first_seed: int = 0, robot: Literal["finger", "katana"] = "finger") -> None:
     """Args:
     seeds: How many seeds of the default problem.
     first_seed: The first seed.
@@ -86,21 +75,17 @@ def main(seeds: int = 3, first_seed: int = 0, robot: Literal["finger"] = "finger
     """
     rows = []
     for seed in range(first_seed, first_seed + seeds):
-        problem = Problem(seed=seed)
-        runs = {}
-        for workers in (1, 2):
-            with PhysicsClock() as clock:
-                result = plan(problem, workers=workers)
-            runs[workers] = (result, clock.seconds)
-        one, physics = runs[1]
-        two, _ = runs[2]
-        wall = one.stats["wall_time_s"]
+        problem = Problem(scene=SceneConfig(robot=robot), seed=seed)
+        one, two = (plan(problem, workers=workers) for workers in (1, 2))
+        wall, physics = one.stats["wall_time_s"], one.stats["physics_s"]
         raw = raw_step_rate(one)
         row = {
             "raw": raw,
             "planner1": one.stats["sim_steps_per_s"],
             "planner2": two.stats["sim_steps_per_s"],
             "physics": physics / wall,
+            "ik": one.stats["ik_s"] / wall,
+            "ompl": one.stats["ompl_s"] / wall,
             "inside": one.stats["sim_steps"] / physics,
             "wall1": wall,
             "wall2": two.stats["wall_time_s"],
@@ -128,8 +113,8 @@ def main(seeds: int = 3, first_seed: int = 0, robot: Literal["finger"] = "finger
         f"{statistics.median(r['planner2'] / r['planner1'] for r in rows):.2f}x"
     )
     print(
-        f"wall time shares (1 worker): physics {med('physics'):.0%}, IK 0%, OMPL 0%, "
-        f"planner Python {1 - med('physics'):.0%}"
+        f"wall time shares (1 worker): physics {med('physics'):.0%}, IK {med('ik'):.0%}, OMPL {med('ompl'):.0%}, "
+        f"planner Python {1 - med('physics') - med('ik') - med('ompl'):.0%}"
     )
     print(f"time to solution: median {med('wall1'):.1f} s (1 worker), {med('wall2'):.1f} s (2 workers)")
 

@@ -3,11 +3,23 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import signal
 
 import pytest
 
 from pushplan import Placement, PlannerConfig, Problem
+
+TIMINGS = {"wall_time_s", "sim_steps_per_s", "workers", "physics_s", "ik_s", "ompl_s"}
+"""Plan stats that measure time (or the worker count), not what the planner found."""
+
+
+def without_timings(data: dict) -> dict:
+    """A plan's dict form without its timings: what must repeat exactly."""
+    data = json.loads(json.dumps(data))
+    data["stats"] = {k: v for k, v in data["stats"].items() if k not in TIMINGS}
+    data["tree"].pop("time_s")
+    return data
 
 
 def hear_ctrl_c() -> None:

@@ -43,7 +43,18 @@ def test_ctrl_c_writes_the_best_plan_so_far(tmp_path):
     import time
 
     proc = subprocess.Popen(
-        [sys.executable, "-m", "pushplan.cli", "plan", "--goal", "0.2,0.25,170,ab", "--out", str(tmp_path)],
+        [
+            sys.executable,
+            "-m",
+            "pushplan.cli",
+            "plan",
+            "--robot",
+            "finger",
+            "--goal",
+            "0.2,0.25,170,ab",
+            "--out",
+            str(tmp_path),
+        ],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,

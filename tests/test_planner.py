@@ -5,18 +5,9 @@ import json
 import numpy as np
 import pytest
 
-from conftest import easy_problem
+from conftest import easy_problem, without_timings
 from pushplan import LocalPushPlanner, Plan, World, plan, replay
 from pushplan.poses import rho, rotation_error_deg, translation_error
-
-TIMINGS = {"wall_time_s", "sim_steps_per_s", "workers"}
-
-
-def without_timings(data: dict) -> dict:
-    data = json.loads(json.dumps(data))
-    data["stats"] = {k: v for k, v in data["stats"].items() if k not in TIMINGS}
-    data["tree"].pop("time_s")
-    return data
 
 
 def test_easy_problem_is_solved_and_replays_to_its_final_pose(easy_plan):

@@ -22,7 +22,7 @@ def test_sampled_pushes_start_outside_the_object_and_stay_above_the_table():
     world = World(SceneConfig())
     pose = world.place_at_rest(Placement(0.0, 0.0, 0.0, "a"), 3.0)
     state = world.snapshot()
-    pushes = sample_pushes_inplace(world, pose, np.random.default_rng(0), 40, 0.05, 0.1)
+    pushes = sample_pushes_inplace(world, pose, np.random.default_rng(0), 40, 0.05, 0.1, 0.05)
     assert len(pushes) == 40
     for push in pushes:
         assert min(push.start[2], push.end[2]) >= TABLE_CLEARANCE - 1e-12
@@ -38,8 +38,8 @@ def test_sampled_pushes_start_outside_the_object_and_stay_above_the_table():
 def test_sampling_is_deterministic_for_a_seed():
     world = World(SceneConfig())
     pose = world.place_at_rest(Placement(0.0, 0.0, 0.0, "b"), 3.0)
-    a = sample_pushes_inplace(world, pose, np.random.default_rng(7), 8, 0.05, 0.1)
-    b = sample_pushes_inplace(world, pose, np.random.default_rng(7), 8, 0.05, 0.1)
+    a = sample_pushes_inplace(world, pose, np.random.default_rng(7), 8, 0.05, 0.1, 0.05)
+    b = sample_pushes_inplace(world, pose, np.random.default_rng(7), 8, 0.05, 0.1, 0.05)
     assert [p.to_dict() for p in a] == [p.to_dict() for p in b]
 
 

@@ -19,16 +19,15 @@ problem's seed.
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import time
-from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any, Literal, get_args
 
 import numpy as np
 
 from pushplan import pushes as push_ops
+from pushplan._ompl import bounds, quiet
 from pushplan.errors import PushplanError
 from pushplan.local_planner import LocalPushPlanner, moved_pose
 from pushplan.plan import Plan, PlannedPush
@@ -131,16 +130,16 @@ def ompl_control(problem: Problem, planner: str) -> Plan:
     goal = world.placement_pose(problem.goal)
     start = world.place_at_rest(problem.start, cfg.settle_time)
     steps, caps = world.sim_steps, world.settle_cap_hits  # the start's settling is not the planner's
-    with _quiet(ou):
+    with quiet(ou):
         # OMPL draws from one process-wide seed (0 is not allowed): set it again before each plan's
         # planner and samplers are made (OMPL logs, here unheard, that reseeding is unusual).
         ou.RNG.setSeed(problem.seed % (2**31 - 1) + 1)
         x0, x1, y0, y1 = problem.scene.workspace
 
         space = ob.SE3StateSpace()
-        space.setBounds(_bounds(ob, [x0, y0, 0.0], [x1, y1, UNIFORM_HEIGHT]))
+        space.setBounds(bounds(ob, [x0, y0, 0.0], [x1, y1, UNIFORM_HEIGHT]))
         controls = oc.RealVectorControlSpace(space, PUSH_UNIFORMS)
-        controls.setBounds(_bounds(ob, [0.0] * PUSH_UNIFORMS, [1.0] * PUSH_UNIFORMS))
+        controls.setBounds(bounds(ob, [0.0] * PUSH_UNIFORMS, [1.0] * PUSH_UNIFORMS))
         setup = oc.SimpleSetup(controls)
         si = setup.getSpaceInformation()
         si.setPropagationStepSize(1.0)
@@ -209,7 +208,7 @@ def whole_push(
     cfg = problem.planner
     world.restore(state)
     before = world.object_pose()
-    push = push_ops.push_at_inplace(world, before, u, cfg.push_distance, cfg.push_speed)
+    push = push_ops.push_at_inplace(world, before, u, cfg.push_distance, cfg.push_speed, cfg.dt)
     if push is None:
         return None
     world.restore(state)
@@ -284,25 +283,6 @@ def _tolerance_goal(ob: Any, si: Any, goal: Pose, problem: Problem) -> Any:
             return 0.0 if within_tolerance(pose, goal, problem.planner) else max(distance(pose), 1e-9)
 
     return ToleranceGoal()
-
-
-@contextlib.contextmanager
-def _quiet(ou: Any) -> Iterator[None]:
-    """OMPL's log silenced (it would report every invalid propagation and the reseeding), then restored."""
-    level = ou.getLogLevel()
-    ou.setLogLevel(ou.LOG_NONE)
-    try:
-        yield
-    finally:
-        ou.setLogLevel(level)
-
-
-def _bounds(ob: Any, low: list[float], high: list[float]) -> Any:
-    bounds = ob.RealVectorBounds(len(low))
-    for i, (lo, hi) in enumerate(zip(low, high, strict=True)):
-        bounds.setLow(i, lo)
-        bounds.setHigh(i, hi)
-    return bounds
 
 
 def _read(state: Any) -> Pose:

@@ -34,7 +34,7 @@ DEFAULT_CAMERA = CameraConfig()
 
 def plan(
     problem: Path | None = None,
-    robot: Literal["finger"] | None = None,
+    robot: Literal["finger", "katana"] | None = None,
     pushes: int | None = None,
     seed: int | None = None,
     time_limit: float | None = None,
@@ -48,12 +48,13 @@ def plan(
 ) -> int:
     """Plan pushes from start to goal and write OUT/plan.json.
 
-    With no options: the paper's flip problem (polyflap on flange a, goal 28 cm away on flange b).
+    With no options: the paper's flip problem (polyflap on flange a, goal 28 cm away on flange b),
+    pushed by the Katana arm.
     Exit 0 when the goal is reached, 1 when the budget ran out (the best plan is still written).
 
     Args:
         problem: TOML problem file (see examples/); options below override it.
-        robot: The pusher.
+        robot: The pusher: the Katana arm (the default without a problem file), or the free-flying finger.
         pushes: N, random pushes tried per local-planner iteration.
         seed: Seed of every random draw.
         time_limit: Wall-clock budget [s].
@@ -66,6 +67,8 @@ def plan(
         planner: Which planner: the paper's two-level RRT, or a baseline (see `pushplan bench`).
     """
     prob = Problem.load(problem) if problem is not None else Problem()
+    if robot is None and problem is None:
+        robot = "katana"
     scene_changes = {"robot": robot} if robot is not None else {}
     planner_changes = {
         k: v
@@ -222,7 +225,7 @@ def experiment(
     time_limit: float = ExperimentConfig.time_limit,
     workers: int = 0,
     preset: Literal["paper", "random"] = ExperimentConfig.preset,
-    robot: Literal["finger"] = ExperimentConfig.robot,
+    robot: Literal["finger", "katana"] = ExperimentConfig.robot,
     seed: int = ExperimentConfig.seed,
     max_iterations: int | None = None,
     executor: Literal["local", "ray"] = "local",

@@ -41,6 +41,10 @@ def run_push(world: World, planned: PlannedPush, dt: float, settle_time: float) 
     that finds no start outside the object (the push is skipped).
     """
     push, periods = planned.push, planned.periods
+    if push.joints is not None:
+        # The arm runs its joint trajectories as planned (its approach joins them from wherever it is).
+        push_ops.execute(world, push, periods, dt, settle_time)
+        return True
     u = (push.end - push.start) / push.length
     back = 0.0
     while True:
@@ -156,7 +160,8 @@ def _execute_once(plan: Plan, perturbation: Perturbation, cfg: ExecutionConfig, 
         clock = time.perf_counter()
         budget = dataclasses.replace(pcfg, time_limit=cfg.replan_time)
         replan_problem = dataclasses.replace(problem, planner=budget, seed=problem.seed + 7919 * (trial + 1) + replans)
-        fresh = TwoLevelRRT(replan_problem, workers=cfg.workers, start_pose=world.object_pose()).plan()
+        arm = world.arm_setpoint() if world.robot == "katana" else None
+        fresh = TwoLevelRRT(replan_problem, workers=cfg.workers, start_pose=world.object_pose(), start_arm=arm).plan()
         if fresh.stats["stop_reason"] == "interrupted":
             raise KeyboardInterrupt
         replan_time += time.perf_counter() - clock

@@ -25,6 +25,7 @@ from pushplan.plan import write_json_atomic
 from pushplan.poses import rotation_distance
 from pushplan.problem import Placement, PlannerConfig, Problem, SceneConfig
 from pushplan.rrt import default_workers, plan
+from pushplan.scene.robots import katana_reaches
 from pushplan.world import rest_configurations
 
 RESULTS = "results.jsonl"
@@ -46,7 +47,7 @@ class ExperimentConfig:
     """Planning budget per trial [s]."""
     preset: Literal["paper", "random"] = "paper"
     """`paper`: the 28 cm + 90 degree flip for every trial; `random`: start and goal drawn per trial."""
-    robot: Literal["finger"] = "finger"
+    robot: Literal["finger", "katana"] = "finger"
     """The pusher."""
     seed: int = 0
     """Seed of the whole experiment; each trial's seed derives from it."""
@@ -89,14 +90,17 @@ def trial_problem(cfg: ExperimentConfig, n: int, trial: int) -> Problem:
 
 
 def random_placements(scene: SceneConfig, rng: np.random.Generator) -> tuple[Placement, Placement]:
-    """A random start and goal at rest on the table, at least MIN_SEPARATION apart."""
+    """A random start and goal at rest on the table, within the robot's reach, at least MIN_SEPARATION apart."""
     faces = list(rest_configurations(scene))
     x0, x1, y0, y1 = scene.workspace
     low, high = np.array([x0, y0]) + EDGE_MARGIN, np.array([x1, y1]) - EDGE_MARGIN
 
     def draw() -> Placement:
-        x, y = rng.uniform(low, high)
-        return Placement(float(x), float(y), float(rng.uniform(-180.0, 180.0)), faces[rng.integers(len(faces))])
+        while True:  # where the robot reaches (the finger: anywhere, at the first draw)
+            x, y = rng.uniform(low, high)
+            place = Placement(float(x), float(y), float(rng.uniform(-180.0, 180.0)), faces[rng.integers(len(faces))])
+            if scene.robot != "katana" or katana_reaches(scene, place.x, place.y):
+                return place
 
     start = draw()
     while True:

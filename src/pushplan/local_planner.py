@@ -79,10 +79,27 @@ class LocalPushPlanner:
             for w in [world] + [World(world.scene) for _ in range(workers - 1)]
         ]
         self._bench = benches[0]
+        self._worlds = [w for bench in benches for w in [bench.world] + [c for c, _ in bench.copies]]
+        self._times_before = self._time_totals()
         self._idle: queue.SimpleQueue[Bench] = queue.SimpleQueue()
         for bench in benches:
             self._idle.put(bench)
         self._pool = ThreadPoolExecutor(workers, thread_name_prefix="push") if workers > 1 else None
+
+    def times(self) -> dict[str, float]:
+        """Thread time spent so far [s] in `physics` (MuJoCo stepping), and with the arm in `ik` and `ompl`.
+
+        Summed over the worker threads' Worlds, since this planner was made.
+        """
+        return {k: v - self._times_before[k] for k, v in self._time_totals().items()}
+
+    def _time_totals(self) -> dict[str, float]:
+        arms = [w.arm for w in self._worlds if "arm" in vars(w)]  # made on first use: the copies never plan
+        return {
+            "physics": sum(w.physics_s for w in self._worlds),
+            "ik": sum(a.ik_s for a in arms),
+            "ompl": sum(a.ompl_s for a in arms),
+        }
 
     def close(self) -> None:
         """Stop the worker threads."""
@@ -158,7 +175,7 @@ def try_candidate(
     steps, caps = bench.counts()
     rng = np.random.default_rng([seed, index])
     world.restore(state)
-    pushes = sample_pushes_inplace(world, pose, rng, 1, cfg.push_distance, cfg.push_speed)
+    pushes = sample_pushes_inplace(world, pose, rng, 1, cfg.push_distance, cfg.push_speed, cfg.dt)
     outcome = simulate_action(world, cfg, state, pushes[0], target) if pushes else None
     if outcome is not None and bench.copies:
         outcome = dataclasses.replace(outcome, score=robust_score(bench, cfg, state, outcome, target))
@@ -192,12 +209,11 @@ def simulate_action(world: World, cfg: PlannerConfig, state: np.ndarray, push: P
     start = world.object_pose()
     if not push_ops.begin(world, push):
         return None
-    nsteps = world.steps_for(cfg.dt)
     distance = rho_to(target, world.diameter)
     initial = best = distance(start)
     kept, periods, touched, interrupted = state, 0, False, False
     for period in range(push.periods(cfg.dt)):
-        world.step(nsteps)
+        push_ops.advance(world, push, period, cfg.dt)
         # Until the finger reaches the object, rho only drifts: keep approaching.
         touched = touched or world.finger_touches_object()
         now = world.object_pose().tolist()  # plain floats: the cheapest form for one rho
@@ -218,7 +234,7 @@ def simulate_action(world: World, cfg: PlannerConfig, state: np.ndarray, push: P
         return None
     if interrupted:
         world.restore(kept)
-    if not push_ops.finish(world, cfg.settle_time):
+    if not push_ops.finish(world, push, periods, cfg.settle_time):
         return None
     pose = moved_pose(world, start)
     if pose is None:

@@ -35,7 +35,7 @@ class PlannedPush:
 
     def to_dict(self, dt: float) -> dict[str, Any]:
         return {
-            **self.push.to_dict(),
+            **self.push.to_dict(self.periods),
             "periods": self.periods,
             "duration_s": self.periods * dt,
             "pose": self.pose.tolist(),
@@ -48,7 +48,10 @@ class PlannedPush:
         periods = int(data["periods"])
         if periods < 1:
             raise ValueError(f"a push runs at least one control period, got {periods}")
-        return cls(Push.from_dict(data), periods, as_pose(data["pose"]), data["resting_face"], int(data["node"]))
+        push = Push.from_dict(data)
+        if push.joints is not None and len(push.joints.line) != periods + 1:
+            raise ValueError(f"an arm push of {periods} periods needs {periods + 1} rows in its push trajectory")
+        return cls(push, periods, as_pose(data["pose"]), data["resting_face"], int(data["node"]))
 
 
 @dataclass
@@ -109,11 +112,16 @@ class Plan:
                     f"{source} is not a pushplan plan (schema {data.get('schema')!r}, expected {SCHEMA!r})"
                 )
             problem = Problem.from_dict(data["problem"], f"{source}: problem").validated()
+            pushes = [PlannedPush.from_dict(p) for p in data["pushes"]]
+            arm = problem.scene.robot == "katana"
+            if any((p.push.joints is not None) != arm for p in pushes):
+                which = "every push needs its joint trajectories" if arm else "no push may carry arm joints"
+                raise ValueError(f"the robot is {problem.scene.robot}, so {which}")
             return cls(
                 problem=problem,
                 start_pose=as_pose(data["start_pose"], "start_pose"),
                 goal_pose=as_pose(data["goal_pose"], "goal_pose"),
-                pushes=[PlannedPush.from_dict(p) for p in data["pushes"]],
+                pushes=pushes,
                 success=bool(data["success"]),
                 tree=data.get("tree", {}),
                 path=list(data.get("path", [])),

@@ -17,9 +17,7 @@ import tomli_w
 
 from pushplan.errors import PushplanError
 from pushplan.scene.objects import ObjectKind, make_object
-
-FINGER_RADIUS = 0.015
-"""Radius of the spherical finger tip [m] (shared/FACTS.md)."""
+from pushplan.scene.robots import KATANA_MIN_REACH, KATANA_REACH, katana_base, katana_reaches
 
 
 @dataclass(frozen=True)
@@ -37,8 +35,9 @@ class SceneConfig:
     """Sliding friction coefficient between object and table."""
     finger_friction: float = 0.3
     """Sliding friction coefficient between finger and object."""
-    robot: Literal["finger"] = "finger"
-    """`finger`: a free-flying sphere of radius 0.015 m."""
+    robot: Literal["finger", "katana"] = "finger"
+    """`finger`: a free-flying sphere of radius 0.015 m; `katana`: a 5-axis Katana arm with that sphere
+    on a rigid finger, standing at the table edge (it reaches only part of the workspace)."""
     workspace: tuple[float, float, float, float] = (-0.25, 0.25, -0.30, 0.30)
     """Where the object may be: x_min, x_max, y_min, y_max [m] on the table top (z = 0)."""
     timestep: float = 0.002
@@ -190,8 +189,8 @@ def validate_scene(scene: SceneConfig) -> None:
     _positive("scene.friction", scene.friction, upper=5.0, allow_zero=True)
     _positive("scene.finger_friction", scene.finger_friction, upper=5.0, allow_zero=True)
     _positive("scene.timestep", scene.timestep, upper=0.01)
-    if scene.robot != "finger":
-        raise PushplanError(f"unknown robot {scene.robot!r}; choose finger")
+    if scene.robot not in ("finger", "katana"):
+        raise PushplanError(f"unknown robot {scene.robot!r}; choose finger or katana")
     ws = scene.workspace
     if (
         not isinstance(ws, (tuple, list))
@@ -244,6 +243,12 @@ def _check_placement(name: str, place: Placement, scene: SceneConfig, faces: lis
     if not (x0 <= place.x <= x1 and y0 <= place.y <= y1):
         raise PushplanError(
             f"{name} position ({place.x}, {place.y}) is off the workspace x [{x0}, {x1}], y [{y0}, {y1}] on the table"
+        )
+    if scene.robot == "katana" and not katana_reaches(scene, place.x, place.y):
+        bx, by, _ = katana_base(scene)
+        raise PushplanError(
+            f"{name} position ({place.x}, {place.y}) is out of the katana arm's reach: it must be {KATANA_MIN_REACH} "
+            f"to {KATANA_REACH} m from its base at ({bx:.2f}, {by:.2f})"
         )
     if place.face is not None and place.face not in faces:
         raise PushplanError(f"unknown {name} face {place.face!r} for a {scene.object}; faces: {', '.join(faces)}")

@@ -8,12 +8,14 @@ and `replay` both go through these, so a replay repeats the planner's physics ex
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import hashlib
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from pushplan.arm.pushes import ArmMotion, drive, drive_segment
 from pushplan.poses import Pose, quat_to_mat
-from pushplan.problem import FINGER_RADIUS
+from pushplan.scene.robots import FINGER_RADIUS
 from pushplan.world import World
 
 CONTACT_NORMAL_Z = -0.9
@@ -32,11 +34,15 @@ PUSH_UNIFORMS = 6
 
 @dataclass(frozen=True)
 class Push:
-    """A straight-line finger motion: centre from `start` towards `end` `(3,)` [m] at `speed` [m/s]."""
+    """A straight-line finger motion: centre from `start` towards `end` `(3,)` [m] at `speed` [m/s].
+
+    Made by the arm, it carries the joint trajectories that realise it (`joints`).
+    """
 
     start: np.ndarray
     end: np.ndarray
     speed: float
+    joints: ArmMotion | None = field(default=None, compare=False, repr=False)
 
     @property
     def length(self) -> float:
@@ -48,10 +54,16 @@ class Push:
 
     def periods(self, dt: float) -> int:
         """How many control periods of `dt` [s] take the finger to the end of the line."""
+        if self.joints is not None:
+            return len(self.joints.line) - 1
         return max(1, int(np.ceil(self.length / (self.speed * dt))))
 
-    def to_dict(self) -> dict:
-        return {"start": self.start.tolist(), "end": self.end.tolist(), "speed": self.speed}
+    def to_dict(self, periods: int | None = None) -> dict:
+        """The line; an arm's push also its joint trajectories (approach, push cut after `periods`, retreat)."""
+        data: dict = {"start": self.start.tolist(), "end": self.end.tolist(), "speed": self.speed}
+        if self.joints is not None:
+            data["joints"] = self.joints.to_dict(len(self.joints.line) - 1 if periods is None else periods)
+        return data
 
     @classmethod
     def from_dict(cls, data: dict) -> Push:
@@ -60,7 +72,7 @@ class Push:
             raise ValueError(f"a push needs 3-number start and end points and a positive speed, got {data!r}")
         if np.linalg.norm(end - start) < 1e-9:
             raise ValueError(f"a push's start and end are the same point: {data!r}")
-        return cls(start, end, speed)
+        return cls(start, end, speed, ArmMotion.from_dict(data["joints"]) if "joints" in data else None)
 
 
 def free_surfaces(world: World, pose: Pose) -> list[int]:
@@ -78,7 +90,14 @@ def free_surfaces(world: World, pose: Pose) -> list[int]:
 
 
 def sample_pushes_inplace(
-    world: World, pose: Pose, rng: np.random.Generator, n: int, distance: float, speed: float, tries: int = 50
+    world: World,
+    pose: Pose,
+    rng: np.random.Generator,
+    n: int,
+    distance: float,
+    speed: float,
+    dt: float,
+    tries: int = 50,
 ) -> list[Push]:
     """Up to `n` random pushes on the object at `pose` (the paper's SAMPLE RANDOM ACTIONS).
 
@@ -93,24 +112,33 @@ def sample_pushes_inplace(
         return pushes
     for _ in range(n):
         for _ in range(tries):
-            push = push_at_inplace(world, pose, rng.random(PUSH_UNIFORMS), distance, speed, free)
+            push = push_at_inplace(world, pose, rng.random(PUSH_UNIFORMS), distance, speed, dt, free)
             if push is not None:
                 pushes.append(push)
                 break
-    world.park_finger()
+    if world.robot == "finger":
+        world.park_finger()
     return pushes
 
 
 def push_at_inplace(
-    world: World, pose: Pose, u: np.ndarray, distance: float, speed: float, free: list[int] | None = None
+    world: World,
+    pose: Pose,
+    u: np.ndarray,
+    distance: float,
+    speed: float,
+    dt: float,
+    free: list[int] | None = None,
 ) -> Push | None:
     """The push that the numbers `u` `(PUSH_UNIFORMS,)` in [0, 1] pick on the object at `pose`, or None.
 
     Uniform `u` gives the paper's random push: two points uniform on the free surface
     area, on two different surfaces (u[0] and u[1] pick the surfaces by area, u[2:4] and
     u[4:6] the points on them); the line through them, extended by `distance` [m] beyond
-    each, is the push (`push_through`), started where the finger meets the object
-    (`approach_inplace`). None when that line starts inside the object or misses it.
+    each, is the push (`push_through`). The free finger starts it where it meets the
+    object (`approach_inplace`); None when that line starts inside the object or misses
+    it. The arm starts it `distance` before the first point, as joint motion
+    (`World.arm.realise`); None when the arm cannot make it.
     This is the whole push action space: the planners of `pushplan.baselines` search
     the same one through it. `free`: `free_surfaces(world, pose)`, if known. The finger
     is left where the last check put it: park it, or restore the state, afterwards.
@@ -128,7 +156,14 @@ def push_at_inplace(
     p1 = rot @ surfaces[free[first]].point(u[2:4]) + origin
     p2 = rot @ surfaces[free[second]].point(u[4:6]) + origin
     push = push_through(p1, p2, distance, speed)
-    return approach_inplace(world, push) if push is not None else None
+    if push is None:
+        return None
+    if world.robot == "katana":
+        # The approach planner's seed comes from the draw itself: the same u, the same push.
+        seed = int.from_bytes(hashlib.blake2b(np.asarray(u, dtype=float).tobytes(), digest_size=8).digest(), "little")
+        motion = world.arm.realise(push.start, push.end, speed, dt, seed)
+        return None if motion is None else Push(push.start, push.end, speed, motion)
+    return approach_inplace(world, push)
 
 
 def push_through(p1: np.ndarray, p2: np.ndarray, distance: float, speed: float) -> Push | None:
@@ -179,14 +214,34 @@ def _pick(u: float, weights: np.ndarray) -> int:
 
 
 def begin(world: World, push: Push) -> bool:
-    """Put the finger at the push's start, moving along it; False if it would start inside the object."""
+    """Bring the robot to the push's start, ready to move along it; False if the finger would start inside the object.
+
+    The finger is put there, moving; the arm makes its approach motion (simulated).
+    """
+    if push.joints is not None:
+        drive(world, push.joints.approach)
+        return True
     world.set_finger(push.start, push.velocity)
     return not world.finger_overlaps_object()
 
 
-def finish(world: World, settle_time: float) -> bool:
-    """Withdraw the finger and let the object come to rest; True if it did within `settle_time` [s]."""
-    world.park_finger()
+def advance(world: World, push: Push, period: int, dt: float) -> None:
+    """Run control period `period` of the push (`dt` [s]): the finger keeps moving, the arm takes its next waypoint."""
+    if push.joints is not None:
+        drive_segment(world, push.joints.line, period)
+    else:
+        world.step(world.steps_for(dt))
+
+
+def finish(world: World, push: Push, periods: int, settle_time: float) -> bool:
+    """Withdraw after `periods` control periods and let the object come to rest within `settle_time` [s] (True if so).
+
+    The finger is lifted away; the arm retreats back along the line.
+    """
+    if push.joints is not None:
+        drive(world, push.joints.retreat(periods))
+    else:
+        world.park_finger()
     return world.settle(settle_time)
 
 
@@ -195,7 +250,6 @@ def execute(world: World, push: Push, periods: int, dt: float, settle_time: floa
     if not begin(world, push):
         world.park_finger()  # never leave the finger inside the object
         return False
-    nsteps = world.steps_for(dt)
-    for _ in range(periods):
-        world.step(nsteps)
-    return finish(world, settle_time)
+    for period in range(periods):
+        advance(world, push, period, dt)
+    return finish(world, push, periods, settle_time)

@@ -19,6 +19,8 @@ from pushplan.world import World
 
 UNIFORM_HEIGHT = 0.2
 """Uniform SE(3) sampling draws heights from the table top up to this [m]."""
+GOAL_PATIENCE = 3
+"""A node from which this many extensions towards the goal found no push is no longer extended towards it."""
 
 
 @dataclass(frozen=True)
@@ -42,10 +44,13 @@ class TwoLevelRRT:
         progress: Callable[[Progress], None] | None = None,
         workers: int | None = None,
         start_pose: Pose | None = None,
+        start_arm: np.ndarray | None = None,
     ) -> None:
-        """`start_pose` `(7,)`, if given, replaces the problem's start placement (replanning from an observed pose)."""
+        """`start_pose` `(7,)`, if given, replaces the problem's start placement (replanning from an observed
+        pose); `start_arm` `(5,)` [rad], if given, is where the arm is at the start instead of KATANA_HOME."""
         self.problem = problem.validated()
         self.start_pose = None if start_pose is None else as_pose(start_pose, "start_pose")
+        self.start_arm = None if start_arm is None else np.asarray(start_arm, dtype=float)
         self.progress = progress
         self.workers = default_workers() if workers is None else workers
         if not isinstance(self.workers, int) or self.workers < 1:
@@ -64,13 +69,17 @@ class TwoLevelRRT:
         if rng.random() < cfg.goal_bias:
             return self.goal
         x0, x1, y0, y1 = self.problem.scene.workspace
-        if cfg.sampling == "uniform":
-            return random_poses(rng, 1, np.array([x0, y0, 0.0]), np.array([x1, y1, UNIFORM_HEIGHT]))[0]
-        faces = list(world.rest)
-        z, quat = world.rest[faces[rng.integers(len(faces))]]
-        yaw = rng.uniform(-math.pi, math.pi)
-        x, y = rng.uniform(x0, x1), rng.uniform(y0, y1)
-        return np.concatenate([[x, y, z], quat_mul(yaw_quat(yaw), quat)])
+        while True:  # only where the robot reaches (the finger: anywhere, at the first draw)
+            if cfg.sampling == "uniform":
+                pose = random_poses(rng, 1, np.array([x0, y0, 0.0]), np.array([x1, y1, UNIFORM_HEIGHT]))[0]
+            else:
+                faces = list(world.rest)
+                z, quat = world.rest[faces[rng.integers(len(faces))]]
+                yaw = rng.uniform(-math.pi, math.pi)
+                x, y = rng.uniform(x0, x1), rng.uniform(y0, y1)
+                pose = np.concatenate([[x, y, z], quat_mul(yaw_quat(yaw), quat)])
+            if world.in_reach(pose[0], pose[1]):
+                return pose
 
     def plan(self) -> Plan:
         """BUILD RRT until the goal is reached or a limit is hit; the best plan found so far.
@@ -80,10 +89,11 @@ class TwoLevelRRT:
         problem, cfg, world = self.problem, self.problem.planner, self.world
         clock = time.perf_counter()
         rng = np.random.default_rng(problem.seed)
-        if self.start_pose is None:
-            start = world.place_at_rest(problem.start, cfg.settle_time)
-        else:
-            start = world.settle_at(self.start_pose, cfg.settle_time)
+        world.place_object(world.placement_pose(problem.start) if self.start_pose is None else self.start_pose)
+        if self.start_arm is not None:
+            world.set_arm(self.start_arm)
+        world.settle(cfg.settle_time)
+        start = world.object_pose()
         local = LocalPushPlanner(world, cfg, rng, self.workers)
 
         poses = [start]
@@ -93,6 +103,7 @@ class TwoLevelRRT:
         iterations_at = [0]
         time_at = [0.0]
         distances = [float(rho(start, self.goal, world.diameter))]
+        goal_failures = [0]
         best = 0
         stop_reason = "goal" if self.satisfied(start) else "max_iterations"
         iteration = 0
@@ -106,9 +117,18 @@ class TwoLevelRRT:
                     break
                 iteration += 1
                 target = self.random_state(rng)
-                near = int(np.argmin(rho(np.array(poses), target, world.diameter)))
+                distance = rho(np.array(poses), target, world.diameter)
+                to_goal = target is self.goal
+                if to_goal and min(goal_failures) < GOAL_PATIENCE:
+                    # The nearest node may be a dead end for the goal (no push there brings the object
+                    # closer): after GOAL_PATIENCE failures the goal is sought from the next nearest.
+                    distance = np.where(np.array(goal_failures) < GOAL_PATIENCE, distance, np.inf)
+                near = int(np.argmin(distance))
                 chain = local.extend(states[near], poses[near], target, done=self.satisfied)
+                if to_goal and not chain:
+                    goal_failures[near] += 1
                 if chain:
+                    goal_failures.append(0)
                     # extend() stops at the first push that reaches the goal: only the last can.
                     reached = self.satisfied(chain[-1].pose)
                     poses.append(chain[-1].pose)
@@ -160,6 +180,7 @@ class TwoLevelRRT:
             "stop_reason": stop_reason,
             "workers": self.workers,
             "planner": "two-level",
+            **{f"{k}_s": v for k, v in local.times().items()},
         }
         tree = {
             "poses": [p.tolist() for p in poses],

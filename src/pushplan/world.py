@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import functools
 import math
+import time
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
@@ -18,8 +20,12 @@ import numpy as np
 from pushplan.errors import PushplanError
 from pushplan.poses import Pose, quat_between, quat_mul, rotate, transform_points, yaw_quat
 from pushplan.problem import Placement, SceneConfig
-from pushplan.scene.build import FINGER_PARK, build_model
+from pushplan.scene.build import build_model
 from pushplan.scene.objects import ObjectShape, make_object
+from pushplan.scene.robots import FINGER_PARK, KATANA_HOME, KATANA_JOINTS, katana_reaches
+
+if TYPE_CHECKING:
+    from pushplan.arm.pushes import Arm
 
 STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 REST_SPEED = 2e-3
@@ -31,7 +37,7 @@ FACE_TOLERANCE_DEG = 15.0
 
 
 class World:
-    """A MuJoCo scene of table, object and finger, with exact save and restore."""
+    """A MuJoCo scene of table, object and robot (finger or arm), with exact save and restore."""
 
     def __init__(self, scene: SceneConfig) -> None:
         self.scene = scene
@@ -39,8 +45,11 @@ class World:
         self.model = build_model(scene, self.shape)
         self.data = mujoco.MjData(self.model)
         self.diameter = scene.diameter
+        self.robot = scene.robot
         self.sim_steps = 0
         """Physics steps taken so far."""
+        self.physics_s = 0.0
+        """Wall time spent in those steps [s]."""
         self.settle_cap_hits = 0
         """How often `settle` ran out of time before the object came to rest."""
         self.observer: Callable[[World], None] | None = None
@@ -53,8 +62,18 @@ class World:
         self._table_geom = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, "table")
         self._object_body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "object")
         self._state_size = mujoco.mj_stateSize(self.model, STATE)
-        self.park_finger()
+        if self.robot == "katana":
+            self.arm_qpos = np.array([self.model.joint(j).qposadr[0] for j in KATANA_JOINTS])
+            self.arm_dof = np.array([self.model.joint(j).dofadr[0] for j in KATANA_JOINTS])
+        self.park_robot()
         mujoco.mj_forward(self.model, self.data)
+
+    @functools.cached_property
+    def arm(self) -> Arm:
+        """The arm's IK and approach planner (katana only), made on first use."""
+        from pushplan.arm.pushes import Arm
+
+        return Arm(self)
 
     @functools.cached_property
     def rest(self) -> dict[str, tuple[float, np.ndarray]]:
@@ -77,11 +96,11 @@ class World:
         return self.data.qpos[:7].copy()
 
     def place_object(self, pose: Pose) -> None:
-        """Teleport the object to `pose` at rest, with the finger parked."""
+        """Teleport the object to `pose` at rest, with the robot parked."""
         pose = np.asarray(pose, dtype=float)
         self.data.qpos[:7] = pose
         self.data.qvel[:6] = 0.0
-        self.park_finger()
+        self.park_robot()
         mujoco.mj_forward(self.model, self.data)
 
     def settle_at(self, pose: Pose, settle_time: float) -> Pose:
@@ -118,7 +137,9 @@ class World:
     def step(self, nsteps: int) -> None:
         """Advance `nsteps` physics steps in one C call (split where an observer looks on)."""
         if self.observer is None:
+            clock = time.perf_counter()
             mujoco.mj_step(self.model, self.data, nstep=nsteps)
+            self.physics_s += time.perf_counter() - clock
             self.sim_steps += nsteps
             return
         # The same physics steps, cut where the observer is due: stepping is unchanged by it.
@@ -144,6 +165,38 @@ class World:
                 return True
         self.settle_cap_hits += 1
         return False
+
+    # --- robot -----------------------------------------------------------------------------
+    def park_robot(self) -> None:
+        """Put the robot, still, where it waits: the finger above the table, the arm raised (KATANA_HOME)."""
+        if self.robot == "katana":
+            self.set_arm(KATANA_HOME)
+        else:
+            self.set_finger(FINGER_PARK, np.zeros(3))
+
+    def set_arm(self, q: np.ndarray) -> None:
+        """Teleport the arm to joint angles `q` `(5,)` [rad], still, its servos holding them."""
+        self.data.qpos[self.arm_qpos] = q
+        self.data.qvel[self.arm_dof] = 0.0
+        self.data.act[:5] = q
+        self.data.ctrl[:5] = 0.0
+
+    def arm_setpoint(self) -> np.ndarray:
+        """The joint angles the arm's servos hold now, `(5,)` [rad]."""
+        return self.data.act[:5].copy()
+
+    def drive_arm(self, velocity: np.ndarray, duration: float) -> None:
+        """Move the arm's set-points at constant joint `velocity` `(5,)` [rad/s] for `duration` [s] (none: 0 s).
+
+        The velocity stays commanded afterwards, until the next call.
+        """
+        self.data.ctrl[:5] = velocity
+        if duration > 0:
+            self.step(self.steps_for(duration))
+
+    def in_reach(self, x: float, y: float) -> bool:
+        """Can the robot reach round an object centred at (`x`, `y`) [m]? (The finger always can.)"""
+        return self.robot != "katana" or katana_reaches(self.scene, x, y)
 
     # --- finger ----------------------------------------------------------------------------
     def park_finger(self) -> None:
@@ -176,7 +229,8 @@ class World:
 
     def finger_touches_object(self) -> bool:
         """Does the finger press on the object (its touch sensor, as of the last step)?"""
-        # The finger collides with nothing but the object, so any touch is the object's.
+        # The free finger collides with nothing but the object, so any touch is the object's;
+        # the arm's tip could touch the table too, but push lines keep it 1 mm above.
         return bool(self.data.sensordata[0] > 0.0)
 
     # --- geometry --------------------------------------------------------------------------
@@ -185,9 +239,9 @@ class World:
         return float(np.min(transform_points(pose, self.shape.hull)[:, 2]))
 
     def on_table(self, pose: Pose) -> bool:
-        """Is the object's centre above the table top and inside the workspace?"""
+        """Is the object's centre above the table top, inside the workspace and within the robot's reach?"""
         x0, x1, y0, y1 = self.scene.workspace
-        return bool(x0 <= pose[0] <= x1 and y0 <= pose[1] <= y1 and pose[2] > -0.01)
+        return bool(x0 <= pose[0] <= x1 and y0 <= pose[1] <= y1 and pose[2] > -0.01 and self.in_reach(pose[0], pose[1]))
 
     def resting_face(self, pose: Pose | None = None) -> str | None:
         """The name of the face on the table at `pose` (now, if None), or None if none is."""

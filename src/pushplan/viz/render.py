@@ -33,11 +33,11 @@ class CameraConfig:
 
     azimuth: float = 135.0
     """[deg] about the vertical."""
-    elevation: float = -35.0
+    elevation: float = -30.0
     """[deg]; negative looks down."""
-    distance: float = 1.0
+    distance: float = 1.25
     """From the point looked at [m]."""
-    lookat: tuple[float, float, float] = (0.0, 0.0, 0.03)
+    lookat: tuple[float, float, float] = (-0.08, 0.0, 0.12)
     """The point looked at [m]."""
 
 

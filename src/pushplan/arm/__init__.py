@@ -1,0 +1,1 @@
+"""The Katana arm's planning: fingertip IK (`ik`, mink) and collision-free approach motions (`motion`, OMPL)."""

@@ -1,0 +1,246 @@
+"""The Katana arm: its kinematics against the closed form, IK, approach paths, and plans it executes."""
+
+import dataclasses
+import itertools
+import json
+import subprocess
+import sys
+
+import mujoco
+import numpy as np
+import pytest
+
+from conftest import easy_problem, without_timings
+from pushplan import Placement, Plan, SceneConfig, plan, replay
+from pushplan.arm.ik import LINE_TOLERANCE, ArmIK
+from pushplan.arm.motion import ApproachPlanner
+from pushplan.arm.pushes import drive
+from pushplan.errors import PushplanError
+from pushplan.pushes import execute
+from pushplan.scene.robots import (
+    KATANA_L0,
+    KATANA_L1,
+    KATANA_L2,
+    KATANA_LIMITS,
+    KATANA_REACH,
+    katana_base,
+)
+from pushplan.world import World
+
+KATANA = SceneConfig(robot="katana")
+
+
+def katana_problem(seed: int = 6, **planner: object):
+    """A 6 cm slide of the polyflap away from the arm's base: the arm's easiest kind of push."""
+    problem = easy_problem(seed, **planner)
+    return dataclasses.replace(
+        problem, scene=KATANA, start=Placement(-0.10, -0.05, 0.0, "a"), goal=Placement(-0.04, -0.05, 0.0, "a")
+    )
+
+
+@pytest.fixture(scope="module")
+def katana_plan():
+    return plan(katana_problem(), workers=2)
+
+
+@pytest.fixture(scope="module")
+def world():
+    return World(KATANA)
+
+
+def test_forward_kinematics_match_the_closed_form(world):
+    """The wrist (J4) position of FACTS.md's closed form, with q2' = q2 - pi/2, in the arm's base frame."""
+    rng = np.random.default_rng(0)
+    base = katana_base(KATANA)
+    for _ in range(50):
+        q = rng.uniform(KATANA_LIMITS[:, 0], KATANA_LIMITS[:, 1])
+        world.data.qpos[world.arm_qpos] = q
+        mujoco.mj_kinematics(world.model, world.data)
+        wx, wy, wz = world.data.body("katana_link4").xpos - base
+        q1, q2, q3 = q[0], q[1] - np.pi / 2, q[2]
+        r = np.cos(q2) * KATANA_L1 + np.cos(q2 + q3) * KATANA_L2
+        expected = [-np.sin(q1) * r, np.cos(q1) * r, KATANA_L0 - np.sin(q2) * KATANA_L1 - np.sin(q2 + q3) * KATANA_L2]
+        # The base frame's +y is the world's +x (the arm faces the workspace), its +x the world's -y.
+        np.testing.assert_allclose([-wy, wx, wz], expected, atol=1e-12)
+    world.park_robot()
+
+
+def test_ik_reaches_points_in_reach_to_a_millimetre_within_the_joint_limits():
+    ik = ArmIK(KATANA)
+    rng = np.random.default_rng(3)
+    base = katana_base(KATANA)
+    points = 0
+    while points < 60:
+        p = np.array([rng.uniform(-0.25, 0.25), rng.uniform(-0.3, 0.3), rng.uniform(0.016, 0.15)])
+        if np.hypot(*(p[:2] - base[:2])) > KATANA_REACH:
+            continue
+        points += 1
+        q = ik.solve(p)
+        assert q is not None, f"no IK solution for {p}"
+        assert np.all(q >= KATANA_LIMITS[:, 0]) and np.all(q <= KATANA_LIMITS[:, 1])
+        assert np.linalg.norm(ik.tip(q) - p) <= 1e-3
+
+
+def test_ik_refuses_a_point_beyond_the_arm():
+    assert ArmIK(KATANA).solve(katana_base(KATANA) + np.array([0.7, 0.0, 0.05])) is None
+
+
+def test_the_servos_keep_the_tip_on_a_tracked_line(world):
+    """Differential IK at the control rate, executed through the position servos: the tip stays on its line."""
+    ik = ArmIK(KATANA)
+    start, end = np.array([-0.2, 0.2, 0.04]), np.array([0.0, 0.2, 0.04])  # clear of the object at the origin
+    path = ik.track_line(ik.solve(start), start, end, 0.1, 0.05)
+    assert path is not None and len(path) == 41
+    world.place_object(world.placement_pose(Placement(0.0, -0.15, 0.0, "a")))
+    trajectory = np.column_stack([np.arange(len(path)) * 0.05, path])
+    world.set_arm(path[0])
+    worst = 0.0
+    for k in range(len(path) - 1):
+        drive(world, trajectory[k : k + 2])
+        tip = world.data.site("fingertip").xpos
+        along = np.clip((tip - start) @ (end - start) / np.sum((end - start) ** 2), 0.0, 1.0)
+        worst = max(worst, float(np.linalg.norm(tip - (start + along * (end - start)))))
+    assert worst <= LINE_TOLERANCE + 1e-3
+    assert np.linalg.norm(world.data.site("fingertip").xpos - end) < 0.005
+    world.park_robot()
+
+
+def test_an_approach_around_the_object_is_collision_free_at_every_checked_state(world):
+    world.place_object(world.placement_pose(Placement(-0.05, 0.0, 0.0, "b")))
+    planner = ApproachPlanner(world.model)
+    planner.set_object(world.data.qpos)
+    ik = ArmIK(KATANA)
+    # From one side of the object to the other, low down: the straight joint motion goes through it.
+    q_from, q_to = ik.solve(np.array([-0.05, -0.14, 0.03])), ik.solve(np.array([-0.05, 0.14, 0.03]))
+    n = 60
+    assert not all(planner.valid(q_from + (q_to - q_from) * s) for s in np.linspace(0, 1, n))
+    path = planner.plan(q_from, q_to, seed=1)
+    assert path is not None and len(path) > 2
+    np.testing.assert_array_equal(path[0], q_from)
+    np.testing.assert_array_equal(path[-1], q_to)
+    for a, b in itertools.pairwise(path):
+        for s in np.linspace(0.0, 1.0, n):
+            assert planner.valid(a + (b - a) * s)
+    np.testing.assert_array_equal(planner.plan(q_from, q_to, seed=1), path)  # repeatable
+    world.park_robot()
+
+
+def test_a_push_the_arm_cannot_realise_never_reaches_the_simulator(world):
+    world.place_object(world.placement_pose(Placement(0.0, 0.0, 0.0, "a")))
+    steps = world.sim_steps
+    far = katana_base(KATANA) + np.array([0.8, 0.0, 0.05])
+    assert world.arm.realise(far, far + np.array([0.1, 0.0, 0.0]), 0.1, 0.05, seed=0) is None
+    inside = np.array([0.0, 0.0, 0.004])  # the tip would start inside the object's lower flange
+    assert world.arm.realise(inside, inside + np.array([0.1, 0.0, 0.0]), 0.1, 0.05, seed=0) is None
+    assert world.sim_steps == steps
+
+
+def test_a_katana_plan_reaches_the_goal_and_replays_exactly_from_its_file(katana_plan, tmp_path):
+    assert katana_plan.success
+    assert katana_plan.problem.scene.robot == "katana"
+    katana_plan.save(tmp_path / "plan.json")
+    data = json.loads((tmp_path / "plan.json").read_text())
+    for push in data["pushes"]:
+        joints = push["joints"]
+        assert len(joints["push"]) == push["periods"] + 1
+        for part in ("approach", "push", "retreat"):
+            rows = np.array(joints[part])
+            assert rows.shape[1] == 6 and np.all(np.diff(rows[:, 0]) > 0)
+            assert np.all(rows[:, 1:] >= KATANA_LIMITS[:, 0]) and np.all(rows[:, 1:] <= KATANA_LIMITS[:, 1])
+        np.testing.assert_array_equal(joints["retreat"][0][1:], joints["push"][-1][1:])
+    loaded = Plan.load(tmp_path / "plan.json")
+    result = replay(loaded)
+    assert result.agrees
+    assert result.translation_diff_m == 0.0
+    # Between pushes the arm holds still where its retreat ended, as a robot running the file would.
+    world = World(loaded.problem.scene)
+    world.place_at_rest(loaded.problem.start, loaded.problem.planner.settle_time)
+    for planned in loaded.pushes:
+        execute(world, planned.push, planned.periods, loaded.problem.planner.dt, loaded.problem.planner.settle_time)
+        assert np.all(world.data.ctrl == 0.0)
+        np.testing.assert_allclose(
+            world.arm_setpoint(), planned.push.joints.retreat(planned.periods)[-1, 1:], atol=1e-9
+        )
+
+
+def test_katana_plans_do_not_depend_on_the_worker_count(katana_plan):
+    serial = plan(katana_problem(), workers=1)
+    assert without_timings(serial.to_dict()) == without_timings(katana_plan.to_dict())
+
+
+def _edit_retreat(data):
+    data["pushes"][0]["joints"]["retreat"][-1][1] += 0.1
+
+
+def _edit_approach(data):
+    data["pushes"][0]["joints"]["approach"][-1][2] = 9.0
+
+
+def _edit_periods(data):
+    data["pushes"][0]["periods"] -= 1
+
+
+def _drop_joints(data):
+    del data["pushes"][0]["joints"]
+
+
+def _make_it_a_finger_plan(data):
+    data["problem"]["scene"]["robot"] = "finger"
+
+
+def _speed_up_the_approach(data):
+    approach = data["pushes"][0]["joints"]["approach"]
+    approach[-1][0] = approach[-2][0] + 1e-3
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (_edit_retreat, "retreat"),
+        (_edit_approach, "joint limits"),
+        (_edit_periods, "rows in its push trajectory"),
+        (_drop_joints, "every push needs its joint trajectories"),
+        (_make_it_a_finger_plan, "no push may carry arm joints"),
+        (_speed_up_the_approach, "faster than its speed limit"),
+    ],
+)
+def test_a_plan_with_broken_arm_trajectories_is_refused(katana_plan, tmp_path, edit, message):
+    data = katana_plan.to_dict()
+    edit(data)
+    (tmp_path / "plan.json").write_text(json.dumps(data))
+    with pytest.raises(PushplanError, match=message):
+        Plan.load(tmp_path / "plan.json")
+
+
+@pytest.mark.parametrize(("which", "where"), [("start", "0.2,0.25,0"), ("goal", "0.2,0.25,0"), ("goal", "-0.2,0,0")])
+def test_a_start_or_goal_out_of_the_arms_reach_is_refused_with_exit_2(which, where, tmp_path):
+    """Too far from the arm's base, or so near that the object would stand in it."""
+    result = subprocess.run(
+        [sys.executable, "-m", "pushplan.cli", "plan", f"--{which}", where, "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+    )
+    assert result.returncode == 2
+    assert "out of the katana arm's reach" in result.stderr
+    assert "Traceback" not in result.stderr and len(result.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "plan.json").exists()
+
+
+def test_the_default_plan_command_plans_with_the_arm(tmp_path):
+    result = subprocess.run(
+        [sys.executable, "-m", "pushplan.cli", "plan", "--time-limit", "3", "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+    )
+    assert result.returncode in (0, 1), result.stderr
+    written = json.loads((tmp_path / "plan.json").read_text())
+    assert written["problem"]["scene"]["robot"] == "katana"
+
+
+def test_a_katana_plan_executed_on_the_unperturbed_model_ends_where_planned(katana_plan):
+    from pushplan.execution import ExecutionConfig, execute_plan
+    from pushplan.perturbation import Perturbation
+
+    report = execute_plan(katana_plan, Perturbation(), ExecutionConfig(trials=1))
+    assert report["success_rate"] == 1.0
+    assert report["per_trial"][0]["final_pose"] == katana_plan.final_pose.tolist()
