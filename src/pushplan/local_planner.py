@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import queue
+import time
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -108,18 +109,26 @@ class LocalPushPlanner:
             self._pool = None
 
     def extend(
-        self, state: np.ndarray, pose: Pose, target: Pose, done: Callable[[Pose], bool] | None = None
+        self,
+        state: np.ndarray,
+        pose: Pose,
+        target: Pose,
+        done: Callable[[Pose], bool] | None = None,
+        deadline: float | None = None,
     ) -> list[Outcome]:
         """LOCAL PUSH PLANNER: pushes from (`state`, `pose`) towards `target`, in order.
 
         Stops when rho < epsilon, at `max_pushes_per_edge`, after `max_failures`
-        iterations with no improving push, or as soon as `done(pose)` holds.
+        iterations with no improving push, as soon as `done(pose)` holds, or once the
+        `time.perf_counter()` `deadline` has passed (between iterations: the chain so far).
         """
         cfg = self.config
         zeta = rho_to(target, self.world.diameter)(pose)
         chain: list[Outcome] = []
         failures = 0
         while len(chain) < cfg.max_pushes_per_edge and failures < cfg.max_failures:
+            if deadline is not None and chain and time.perf_counter() >= deadline:
+                break
             best = self.select_action(state, pose, target)
             if best is None or best.rho >= zeta:
                 failures += 1

@@ -124,7 +124,9 @@ class TwoLevelRRT:
                     # closer): after GOAL_PATIENCE failures the goal is sought from the next nearest.
                     distance = np.where(np.array(goal_failures) < GOAL_PATIENCE, distance, np.inf)
                 near = int(np.argmin(distance))
-                chain = local.extend(states[near], poses[near], target, done=self.satisfied)
+                chain = local.extend(
+                    states[near], poses[near], target, done=self.satisfied, deadline=clock + cfg.time_limit
+                )
                 if to_goal and not chain:
                     goal_failures[near] += 1
                 if chain:
