@@ -179,20 +179,23 @@ class World:
         self.data.qpos[self.arm_qpos] = q
         self.data.qvel[self.arm_dof] = 0.0
         self.data.act[:5] = q
-        self.data.ctrl[:5] = 0.0
+        self.hold_arm()
 
     def arm_setpoint(self) -> np.ndarray:
         """The joint angles the arm's servos hold now, `(5,)` [rad]."""
         return self.data.act[:5].copy()
 
     def drive_arm(self, velocity: np.ndarray, duration: float) -> None:
-        """Move the arm's set-points at constant joint `velocity` `(5,)` [rad/s] for `duration` [s] (none: 0 s).
+        """Move the arm's set-points at constant joint `velocity` `(5,)` [rad/s] for `duration` [s].
 
-        The velocity stays commanded afterwards, until the next call.
+        The velocity stays commanded afterwards, until the next call or `hold_arm`.
         """
         self.data.ctrl[:5] = velocity
-        if duration > 0:
-            self.step(self.steps_for(duration))
+        self.step(self.steps_for(duration))
+
+    def hold_arm(self) -> None:
+        """Stop moving the arm's set-points: its servos hold where they are."""
+        self.data.ctrl[:5] = 0.0
 
     def in_reach(self, x: float, y: float) -> bool:
         """Can the robot reach round an object centred at (`x`, `y`) [m]? (The finger always can.)"""

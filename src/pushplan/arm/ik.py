@@ -50,8 +50,6 @@ class ArmIK:
         self._base_frame = np.array([[0.0, -1.0], [1.0, 0.0]])
         self.tasks = [self.tip_task, self.posture]
         self.limits = [mink.ConfigurationLimit(self.model)]
-        self.calls = 0
-        """mink solves so far (each one QP)."""
 
     def tip(self, q: np.ndarray) -> np.ndarray:
         """Forward kinematics: the centre of the finger's tip sphere at joint angles `q` `(5,)`, `(3,)` [m]."""
@@ -107,7 +105,6 @@ class ArmIK:
             # dt = 1: each solve is one full (damped, limit-respecting) Gauss-Newton step.
             velocity = mink.solve_ik(self.configuration, self.tasks, 1.0, SOLVER, damping=1e-4, limits=self.limits)
             self.configuration.integrate_inplace(velocity, 1.0)
-            self.calls += 1
         q = self.configuration.q.copy()
         inside = np.all(q >= KATANA_LIMITS[:, 0] - 1e-9) and np.all(q <= KATANA_LIMITS[:, 1] + 1e-9)
         return q if inside and np.linalg.norm(site.xpos - target) <= tolerance else None

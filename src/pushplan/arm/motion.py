@@ -57,18 +57,13 @@ class ApproachPlanner:
                 self._arm[g] = True
                 # A margin makes MuJoCo report contacts this far out; `valid` sorts them by pair.
                 self.model.geom_margin[g] = LINK_CLEARANCE
-        self.checks = 0
-        """Configurations checked so far."""
-        self.plans = 0
-        """Paths planned so far."""
 
     def set_object(self, qpos: np.ndarray) -> None:
         """Put the object (and anything else in `qpos`) where the scene has it now."""
         self.data.qpos[:] = qpos
 
     def valid(self, q: np.ndarray) -> bool:
-        """Is arm configuration `q` `(5,)` clear of the table and the object?"""
-        self.checks += 1
+        """Is arm configuration `q` `(5,)` clear of the table, the object and the arm's own base?"""
         data = self.data
         data.qpos[self.joints] = q
         # Contacts need only the geoms' placement: kinematics, then collision detection.
@@ -86,15 +81,12 @@ class ApproachPlanner:
 
     def plan(self, q_from: np.ndarray, q_to: np.ndarray, seed: int) -> np.ndarray | None:
         """A collision-free joint path `(k, 5)` from `q_from` to `q_to`, simplified; None if none was found."""
-        if not (self.valid(q_from) and self.valid(q_to)):
-            return None
-        self.plans += 1
-        return self._plan(np.asarray(q_from, dtype=float), np.asarray(q_to, dtype=float), seed)
-
-    def _plan(self, q_from: np.ndarray, q_to: np.ndarray, seed: int) -> np.ndarray | None:
         from ompl import base as ob
         from ompl import geometric as og
         from ompl import util as ou
+
+        if not (self.valid(q_from) and self.valid(q_to)):
+            return None
 
         with _OMPL_LOCK, quiet(ou):
             ou.RNG.setSeed(seed % (2**31 - 1) + 1)  # OMPL refuses 0

@@ -168,7 +168,7 @@ def drive(world: World, trajectory: np.ndarray) -> None:
     """Run a joint `trajectory` `(k, 6)` through the arm's servos, segment by segment; it ends at rest."""
     for k in range(len(trajectory) - 1):
         drive_segment(world, trajectory, k)
-    world.drive_arm(np.zeros(5), 0.0)
+    world.hold_arm()
 
 
 def drive_segment(world: World, trajectory: np.ndarray, k: int) -> None:
