@@ -4,7 +4,7 @@
 
 Prints, per seed, success, wall time, pushes, nodes and simulated steps per second;
 then success rate, median and max wall time, median pushes and median steps/s, and the
-share of the planner's thread time spent in physics, and with the arm in IK and in OMPL.
+share of the planner's worker time spent in physics, and with the arm in IK and in OMPL.
 """
 
 from __future__ import annotations
@@ -60,7 +60,7 @@ def main(
     print(f"pushes in plan: median {statistics.median(r[2] for r in rows):.0f}")
     print(f"simulated steps/s: median {statistics.median(r[4] for r in rows):.0f}")
     parts = ", ".join(f"{part} {statistics.median(v):.0%}" for part, v in shares.items())
-    print(f"share of the planner's thread time (wall x workers), median: {parts}, the rest Python planner code")
+    print(f"share of the planner's worker time (wall x workers), median: {parts}, the rest Python planner code")
 
 
 if __name__ == "__main__":

@@ -5,7 +5,8 @@
 (a) raw step rate: the default problem's planned pushes re-run from their start states by
     `mujoco.rollout` (a C loop: no Python per step), one thread, and MuJoCo's own rate
     inside the planner (steps / time in `mj_step`);
-(b) the planner's simulated steps per second of wall time, with 1 and 2 workers;
+(b) the planner's simulated steps per second of wall time, with 1 and 2 workers (each
+    seed planned `--repeats` times per worker count, turn about; its median-time plans);
 (c) their ratio, and the shares of wall time in physics (inside `mj_step`), in IK and
     OMPL (none for the finger), and in the planner's own Python code (from the plan's stats).
 Figures are medians over the seeds.
@@ -13,6 +14,7 @@ Figures are medians over the seeds.
 
 from __future__ import annotations
 
+import json
 import statistics
 import time
 from typing import Literal
@@ -67,16 +69,24 @@ def raw_step_rate(result: Plan) -> float:
     return steps / seconds
 
 
-def main(seeds: int = 3, first_seed: int = 0, robot: Literal["finger", "katana"] = "finger") -> None:
+def median_run(plans: list[Plan]) -> Plan:
+    """The plan of median wall time (the lower middle one for an even count)."""
+    return sorted(plans, key=lambda p: p.stats["wall_time_s"])[(len(plans) - 1) // 2]
+
+
+def main(seeds: int = 3, first_seed: int = 0, robot: Literal["finger", "katana"] = "finger", repeats: int = 3) -> None:
     """Args:
     seeds: How many seeds of the default problem.
     first_seed: The first seed.
     robot: The pusher.
+    repeats: Plans per seed and worker count, 1 and 2 workers taking turns; each seed's
+        figures are from its median-time plans (the machine's speed drifts).
     """
     rows = []
     for seed in range(first_seed, first_seed + seeds):
         problem = Problem(scene=SceneConfig(robot=robot), seed=seed)
-        one, two = (plan(problem, workers=workers) for workers in (1, 2))
+        runs = [[plan(problem, workers=workers) for workers in (1, 2)] for _ in range(repeats)]
+        one, two = (median_run([run[k] for run in runs]) for k in (0, 1))
         wall, physics = one.stats["wall_time_s"], one.stats["physics_s"]
         raw = raw_step_rate(one)
         row = {
@@ -89,7 +99,7 @@ def main(seeds: int = 3, first_seed: int = 0, robot: Literal["finger", "katana"]
             "inside": one.stats["sim_steps"] / physics,
             "wall1": wall,
             "wall2": two.stats["wall_time_s"],
-            "same": [p.to_dict(1.0) for p in one.pushes] == [p.to_dict(1.0) for p in two.pushes],
+            "same": len({json.dumps([p.to_dict(1.0) for p in r.pushes]) for run in runs for r in run}) == 1,
         }
         rows.append(row)
         print(

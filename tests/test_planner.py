@@ -1,12 +1,16 @@
 import dataclasses
 import itertools
 import json
+import multiprocessing
+import os
+import sys
 
 import numpy as np
 import pytest
 
 from conftest import easy_problem, without_timings
 from pushplan import LocalPushPlanner, Plan, World, plan, replay
+from pushplan.errors import PushplanError
 from pushplan.poses import rho, rotation_error_deg, translation_error
 
 
@@ -76,7 +80,8 @@ def test_budget_exhausted_returns_the_best_plan_so_far():
     assert replay(result).agrees
 
 
-def test_ctrl_c_returns_the_best_plan_so_far():
+@pytest.mark.parametrize("workers", [1, 2])
+def test_ctrl_c_returns_the_best_plan_so_far_and_leaves_no_worker_process(workers):
     calls = []
 
     def interrupt(progress):
@@ -86,9 +91,10 @@ def test_ctrl_c_returns_the_best_plan_so_far():
 
     from pushplan import TwoLevelRRT
 
-    result = TwoLevelRRT(easy_problem(seed=1), progress=interrupt).plan()
+    result = TwoLevelRRT(easy_problem(seed=1), progress=interrupt, workers=workers).plan()
     assert result.stats["stop_reason"] == "interrupted" and result.stats["iterations"] == 3
     assert replay(result).agrees
+    assert multiprocessing.active_children() == []
 
 
 def test_local_planner_chain_brings_the_object_closer_to_its_target():
@@ -102,3 +108,34 @@ def test_local_planner_chain_brings_the_object_closer_to_its_target():
     distances = [rho(start, target, world.diameter)] + [o.rho for o in chain]
     assert all(b < a for a, b in itertools.pairwise(distances))  # each push improves on the last
     local.close()
+
+
+def _fails_in_worker_processes(how):
+    """A `try_candidate` that works in the planner's own process and fails, as `how` says, in the workers."""
+    from pushplan import local_planner
+
+    planner, real = os.getpid(), local_planner.try_candidate
+
+    def try_candidate(*args):
+        if os.getpid() != planner:
+            how()
+        return real(*args)
+
+    return try_candidate
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="the workers inherit the patch only when forked")
+@pytest.mark.parametrize(
+    ("how", "message"),
+    [
+        (lambda: 1 / 0, "a candidate worker process failed: ZeroDivisionError: division by zero"),
+        (lambda: os._exit(3), "a candidate worker process died"),
+    ],
+)
+def test_a_worker_process_that_fails_or_dies_stops_the_plan_with_its_reason(monkeypatch, how, message):
+    from pushplan import local_planner
+
+    monkeypatch.setattr(local_planner, "try_candidate", _fails_in_worker_processes(how))
+    with pytest.raises(PushplanError, match=message):
+        plan(easy_problem(), workers=2)
+    assert multiprocessing.active_children() == []  # none left behind

@@ -47,7 +47,7 @@ GREEDY_PATIENCE = 20
 def plan_with(name: str, problem: Problem, budget: float | None = None, workers: int | None = 1) -> Plan:
     """Plan `problem` with the planner called `name` within `budget` seconds (default: the problem's time limit).
 
-    `workers` threads (None: all cores) simulate candidate pushes for the planners that
+    `workers` workers (None: all cores) simulate candidate pushes for the planners that
     draw N at a time (the plan does not depend on it); OMPL's planners run on one.
     """
     workers = default_workers() if workers is None else workers

@@ -62,7 +62,8 @@ def plan(
         start: Start placement: centre of mass at X, Y [m], turned YAW_DEG, resting on FACE.
         goal: Goal placement, as for start.
         out: Output folder for plan.json.
-        workers: Threads simulating candidate pushes in parallel; 0: all cores. The plan does not depend on it.
+        workers: Workers simulating candidate pushes (this process and worker processes); 0: all cores.
+            The plan does not depend on it.
         robust: K: score every candidate push also on K perturbed copies of the model (planner.robust_* ranges).
         planner: Which planner: the paper's two-level RRT, or a baseline (see `pushplan bench`).
     """
@@ -287,7 +288,7 @@ def bench(
         suite: Folder of problem files (*.toml).
         repeats: Runs per planner and problem (repeat r plans with the problem's seed + 1000 r).
         time_limit: Budget of every run [s].
-        workers: Runs at once, in worker processes (each plans on one thread); 0: all cores.
+        workers: Runs at once, in worker processes (each plans with one worker); 0: all cores.
         executor: local: worker processes on this machine; ray: Ray tasks (pip install 'pushplan[ray]').
         address: With --executor ray, the cluster's address (ray start --head prints it); none: a local Ray instance.
     """
@@ -340,7 +341,7 @@ def execute(
         seed: Seed of the perturbations.
         closed_loop: Observe the object after every push and replan from it when it drifted from the plan.
         replan_time: Budget of one replanning [s].
-        workers: Threads for replanning; 0: all cores.
+        workers: Workers simulating candidate pushes when replanning; 0: all cores.
     """
     from pushplan.execution import execute_plan
     from pushplan.perturbation import Perturbation

@@ -80,7 +80,7 @@ class ExecutionConfig:
     max_replans: int = 10
     """Most replannings in one execution."""
     workers: int = 1
-    """Threads for replanning."""
+    """Workers simulating candidate pushes when replanning (`LocalPushPlanner`)."""
 
 
 def execute_plan(plan: Plan, perturbation: Perturbation, cfg: ExecutionConfig) -> dict[str, Any]:

@@ -6,25 +6,30 @@ settled outcome, and carries on from there (a randomised depth-first search).
 
 Candidate i of an iteration draws its push from its own generator, seeded by (a number
 the iteration draws from the planner's generator, i): the N candidates are independent,
-so they can be sampled and simulated in any order, by any number of worker threads,
+so they can be sampled and simulated in any order, by any number of worker processes,
 and the plan stays the same.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
-import queue
+import multiprocessing
+import signal
+import sys
 import time
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from multiprocessing.connection import Connection, wait
+from typing import Any
 
 import numpy as np
 
 from pushplan import pushes as push_ops
+from pushplan.errors import PushplanError
 from pushplan.perturbation import Perturbation, displaced, real_world
 from pushplan.poses import Pose, rho_to, rotation_error_deg, translation_error
-from pushplan.problem import PlannerConfig
+from pushplan.problem import PlannerConfig, SceneConfig
 from pushplan.pushes import Push, sample_pushes_inplace
 from pushplan.world import World
 
@@ -60,9 +65,10 @@ class Outcome:
 class LocalPushPlanner:
     """Chains best-of-N pushes from a node towards a target pose.
 
-    With `workers` > 1 the candidates of an iteration are sampled and simulated by a pool
-    of threads, each on a World of its own (MuJoCo releases the GIL while it steps);
-    with 1, in the calling thread on `world`.
+    The candidates of an iteration are sampled and simulated by `workers` workers: the
+    calling thread, on `world`, and `workers - 1` processes, each on a World of its own
+    (processes, not threads: the planner's Python between MuJoCo calls would serialise
+    threads on the GIL).
     """
 
     def __init__(self, world: World, config: PlannerConfig, rng: np.random.Generator, workers: int = 1) -> None:
@@ -73,40 +79,21 @@ class LocalPushPlanner:
         self.sim_steps = 0
         """Physics steps taken for the candidates, on whichever World."""
         self.settle_cap_hits = 0
+        self._times = {"physics": 0.0, "ik": 0.0, "ompl": 0.0}
         # The perturbed copies are drawn once; every worker gets copies of the same ones.
         copies = [Perturbation.of_planner(config).draw(rng) for _ in range(config.robust)]
-        benches = [
-            Bench(w, [(real_world(world.scene, f), f) for f in copies])
-            for w in [world] + [World(world.scene) for _ in range(workers - 1)]
-        ]
-        self._bench = benches[0]
-        self._worlds = [w for bench in benches for w in [bench.world] + [c for c, _ in bench.copies]]
-        self._times_before = self._time_totals()
-        self._idle: queue.SimpleQueue[Bench] = queue.SimpleQueue()
-        for bench in benches:
-            self._idle.put(bench)
-        self._pool = ThreadPoolExecutor(workers, thread_name_prefix="push") if workers > 1 else None
+        self._pool = CandidatePool(Bench.of(world, copies), config, copies, workers)
 
     def times(self) -> dict[str, float]:
-        """Thread time spent so far [s] in `physics` (MuJoCo stepping), and with the arm in `ik` and `ompl`.
+        """Time spent so far [s] in `physics` (MuJoCo stepping), and with the arm in `ik` and `ompl`.
 
-        Summed over the worker threads' Worlds, since this planner was made.
+        Summed over the workers, since this planner was made.
         """
-        return {k: v - self._times_before[k] for k, v in self._time_totals().items()}
-
-    def _time_totals(self) -> dict[str, float]:
-        arms = [w.arm for w in self._worlds if "arm" in vars(w)]  # made on first use: the copies never plan
-        return {
-            "physics": sum(w.physics_s for w in self._worlds),
-            "ik": sum(a.ik_s for a in arms),
-            "ompl": sum(a.ompl_s for a in arms),
-        }
+        return dict(self._times)
 
     def close(self) -> None:
-        """Stop the worker threads."""
-        if self._pool is not None:
-            self._pool.shutdown(cancel_futures=True)
-            self._pool = None
+        """Stop the worker processes."""
+        self._pool.close()
 
     def extend(
         self,
@@ -141,27 +128,18 @@ class LocalPushPlanner:
 
     def select_action(self, state: np.ndarray, pose: Pose, target: Pose) -> Outcome | None:
         """SAMPLE RANDOM ACTIONS and SELECT ACTION: the best of N candidates (the first, on a tie)."""
-        seed = int(self.rng.integers(2**63))
-        jobs = [(state, pose, target, seed, i) for i in range(self.config.pushes)]
-        if self._pool is None:
-            results = [try_candidate(self._bench, self.config, *job) for job in jobs]
-        else:
-            results = list(self._pool.map(self._try_on_idle_world, jobs))
+        job = (state, pose, target, int(self.rng.integers(2**63)))
+        results = self._pool.run(job, self.config.pushes)
         best: Outcome | None = None
-        for outcome, steps, cap_hits in results:
-            self.sim_steps += steps
-            self.settle_cap_hits += cap_hits
+        for outcome, spent in results:
+            self.sim_steps += spent.pop("steps")
+            self.settle_cap_hits += spent.pop("caps")
+            for key, seconds in spent.items():
+                self._times[key] += seconds
             if outcome is not None and (best is None or outcome.score < best.score):
                 best = outcome
         self.pushes_simulated += len(results)
         return best
-
-    def _try_on_idle_world(self, job: tuple) -> tuple[Outcome | None, int, int]:
-        bench = self._idle.get()
-        try:
-            return try_candidate(bench, self.config, *job)
-        finally:
-            self._idle.put(bench)
 
 
 @dataclass
@@ -171,25 +149,140 @@ class Bench:
     world: World
     copies: list[tuple[World, dict]]
 
-    def counts(self) -> tuple[int, int]:
+    @staticmethod
+    def of(world: World, copies: list[dict]) -> Bench:
+        """`world` and a perturbed World per drawn set of factors in `copies`."""
+        return Bench(world, [(real_world(world.scene, f), f) for f in copies])
+
+    def totals(self) -> dict[str, float]:
+        """Steps, settle caps hit, and seconds in physics, IK and OMPL, summed over the Worlds so far."""
         worlds = [self.world] + [w for w, _ in self.copies]
-        return sum(w.sim_steps for w in worlds), sum(w.settle_cap_hits for w in worlds)
+        arms = [w.arm for w in worlds if "arm" in vars(w)]  # made on first use: the copies never plan
+        return {
+            "steps": sum(w.sim_steps for w in worlds),
+            "caps": sum(w.settle_cap_hits for w in worlds),
+            "physics": sum(w.physics_s for w in worlds),
+            "ik": sum(a.ik_s for a in arms),
+            "ompl": sum(a.ompl_s for a in arms),
+        }
 
 
 def try_candidate(
     bench: Bench, cfg: PlannerConfig, state: np.ndarray, pose: Pose, target: Pose, seed: int, index: int
-) -> tuple[Outcome | None, int, int]:
-    """Candidate `index` of an iteration: draw its push, simulate it; (outcome, steps taken, settle caps hit)."""
+) -> tuple[Outcome | None, dict[str, float]]:
+    """Candidate `index` of an iteration: draw its push, simulate it; (outcome, what it cost: `Bench.totals` keys)."""
     world = bench.world
-    steps, caps = bench.counts()
+    before = bench.totals()
     rng = np.random.default_rng([seed, index])
     world.restore(state)
     pushes = sample_pushes_inplace(world, pose, rng, 1, cfg.push_distance, cfg.push_speed, cfg.dt)
     outcome = simulate_action(world, cfg, state, pushes[0], target) if pushes else None
     if outcome is not None and bench.copies:
         outcome = dataclasses.replace(outcome, score=robust_score(bench, cfg, state, outcome, target))
-    now_steps, now_caps = bench.counts()
-    return outcome, now_steps - steps, now_caps - caps
+    return outcome, {key: value - before[key] for key, value in bench.totals().items()}
+
+
+class CandidatePool:
+    """Runs the candidates of an iteration: in the calling thread and in `workers - 1` processes.
+
+    Each worker (the caller included) has a `Bench` of its own and takes candidate
+    indices from a shared counter until none are left; the processes send each result
+    as they have it. A free worker never waits for another, and an iteration lasts as
+    long as its slowest share. The processes are forked where the platform allows it
+    (no start-up cost), spawned elsewhere.
+    """
+
+    def __init__(self, bench: Bench, config: PlannerConfig, copies: list[dict], workers: int) -> None:
+        self.bench = bench
+        self.config = config
+        methods = multiprocessing.get_all_start_methods()
+        context = multiprocessing.get_context("fork" if "fork" in methods and sys.platform != "darwin" else "spawn")
+        self._next = context.Value("q", 0)
+        self._conns: list[Connection] = []
+        self._processes = []
+        for _ in range(workers - 1):
+            ours, theirs = context.Pipe()
+            args = (theirs, self._next, bench.world.scene, config, copies)
+            process = context.Process(target=_serve, args=args, daemon=True)
+            process.start()
+            theirs.close()
+            self._conns.append(ours)
+            self._processes.append(process)
+
+    def run(self, job: tuple, count: int) -> list[tuple[Outcome | None, dict[str, float]]]:
+        """`try_candidate(..., *job, i)` for i in range(`count`), in that order."""
+        results: list = [None] * count
+        self._next.value = 0
+        try:
+            for conn in self._conns:
+                conn.send((job, count))
+            working = list(self._conns)
+            while (index := _take(self._next, count)) is not None:
+                results[index] = try_candidate(self.bench, self.config, *job, index)
+                _collect(working, results, 0.0)
+            while working:
+                _collect(working, results, None)
+        except BaseException:
+            self.close()  # candidates still running would answer the next iteration
+            raise
+        return results
+
+    def close(self) -> None:
+        """Stop the worker processes."""
+        for conn in self._conns:
+            with contextlib.suppress(OSError):
+                conn.send(None)
+            conn.close()
+        for process in self._processes:
+            process.join(timeout=1.0)
+            if process.is_alive():
+                process.kill()
+        self._conns, self._processes = [], []
+
+
+def _take(counter: Any, count: int) -> int | None:
+    """The next candidate index of the iteration, or None once all `count` are taken."""
+    with counter.get_lock():
+        index = counter.value
+        counter.value += 1
+    return index if index < count else None
+
+
+def _collect(working: list[Connection], results: list, timeout: float | None) -> None:
+    """Store the results the worker processes in `working` have sent (waiting up to `timeout` [s] for one).
+
+    A process that says it has no more candidates leaves `working`.
+    """
+    for conn in wait(working, timeout):
+        try:
+            message = conn.recv()
+        except EOFError:
+            raise PushplanError("a candidate worker process died (out of memory?)") from None
+        if message is None:
+            working.remove(conn)
+        elif isinstance(message, str):
+            raise PushplanError(f"a candidate worker process failed: {message}")
+        else:
+            index, result = message
+            results[index] = result
+
+
+def _serve(conn: Connection, counter: Any, scene: SceneConfig, config: PlannerConfig, copies: list[dict]) -> None:
+    """A candidate worker process: for each job, `(index, result)` per candidate it takes, then None.
+
+    A failure is sent as its message instead; None as the job stops the worker.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the planner's to handle
+    bench = Bench.of(World(scene), copies)
+    while (message := conn.recv()) is not None:
+        job, count = message
+        while (index := _take(counter, count)) is not None:
+            try:
+                conn.send((index, try_candidate(bench, config, *job, index)))
+            except Exception as error:
+                conn.send(f"{type(error).__name__}: {error}")
+                break
+        conn.send(None)
 
 
 def robust_score(bench: Bench, cfg: PlannerConfig, state: np.ndarray, outcome: Outcome, target: Pose) -> float:

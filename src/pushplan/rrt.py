@@ -207,5 +207,5 @@ def default_workers() -> int:
 
 
 def plan(problem: Problem, progress: Callable[[Progress], None] | None = None, workers: int | None = None) -> Plan:
-    """Plan pushes for `problem` with the two-level RRT on `workers` threads (default: all cores)."""
+    """Plan pushes for `problem` with the two-level RRT, `workers` simulating candidates (default: all cores)."""
     return TwoLevelRRT(problem, progress, workers).plan()
