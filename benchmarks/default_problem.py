@@ -32,7 +32,7 @@ def main(
     time_limit: Budget per seed [s].
     pushes: N, pushes tried per local iteration.
     first_seed: The first seed.
-    workers: Threads simulating candidates (default: all cores).
+    workers: Workers simulating candidates (default: all cores).
     """
     rows = []
     shares = {"physics": [], "ik": [], "ompl": []}

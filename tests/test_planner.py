@@ -126,16 +126,47 @@ def _fails_in_worker_processes(how):
 
 @pytest.mark.skipif(sys.platform != "linux", reason="the workers inherit the patch only when forked")
 @pytest.mark.parametrize(
-    ("how", "message"),
+    ("how", "error", "message"),
     [
-        (lambda: 1 / 0, "a candidate worker process failed: ZeroDivisionError: division by zero"),
-        (lambda: os._exit(3), "a candidate worker process died"),
+        (lambda: 1 / 0, RuntimeError, "(?s)a candidate worker process failed:.*ZeroDivisionError: division by zero"),
+        (lambda: os._exit(3), PushplanError, "a candidate worker process died"),
     ],
 )
-def test_a_worker_process_that_fails_or_dies_stops_the_plan_with_its_reason(monkeypatch, how, message):
+def test_a_worker_process_that_fails_or_dies_stops_the_plan_with_its_reason(monkeypatch, how, error, message):
     from pushplan import local_planner
 
     monkeypatch.setattr(local_planner, "try_candidate", _fails_in_worker_processes(how))
-    with pytest.raises(PushplanError, match=message):
+    with pytest.raises(error, match=message):
         plan(easy_problem(), workers=2)
     assert multiprocessing.active_children() == []  # none left behind
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="the workers inherit the patch only when forked")
+def test_ctrl_c_in_the_middle_of_an_iteration_stops_the_workers(monkeypatch):
+    from pushplan import TwoLevelRRT, local_planner
+
+    planner, real, calls = os.getpid(), local_planner.try_candidate, []
+
+    def try_candidate(*args):
+        if os.getpid() == planner:
+            calls.append(1)
+            if len(calls) == 20:
+                raise KeyboardInterrupt
+        return real(*args)
+
+    monkeypatch.setattr(local_planner, "try_candidate", try_candidate)
+    result = TwoLevelRRT(easy_problem(seed=1), workers=3).plan()
+    assert result.stats["stop_reason"] == "interrupted"
+    assert replay(result).agrees
+    assert multiprocessing.active_children() == []
+
+
+def _plan_with_two_workers() -> dict:
+    return without_timings(plan(easy_problem(seed=0, max_iterations=4), workers=2).to_dict())
+
+
+def test_planning_inside_a_multiprocessing_pool_worker_gives_the_same_plan():
+    # Pool workers are daemonic and may not start processes: the planner's own runs them all.
+    with multiprocessing.get_context("spawn").Pool(1) as pool:
+        inside = pool.apply(_plan_with_two_workers)
+    assert inside == without_timings(plan(easy_problem(seed=0, max_iterations=4), workers=1).to_dict())

@@ -15,9 +15,12 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import multiprocessing
+import os
 import signal
 import sys
 import time
+import traceback
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from multiprocessing.connection import Connection, wait
@@ -189,7 +192,9 @@ class CandidatePool:
     indices from a shared counter until none are left; the processes send each result
     as they have it. A free worker never waits for another, and an iteration lasts as
     long as its slowest share. The processes are forked where the platform allows it
-    (no start-up cost), spawned elsewhere.
+    (no start-up cost), spawned elsewhere (a script that plans then needs the
+    `if __name__ == "__main__":` guard). A daemonic process (a `multiprocessing.Pool`
+    worker) may not start any: there the caller runs every candidate, the plan the same.
     """
 
     def __init__(self, bench: Bench, config: PlannerConfig, copies: list[dict], workers: int) -> None:
@@ -199,15 +204,25 @@ class CandidatePool:
         context = multiprocessing.get_context("fork" if "fork" in methods and sys.platform != "darwin" else "spawn")
         self._next = context.Value("q", 0)
         self._conns: list[Connection] = []
-        self._processes = []
-        for _ in range(workers - 1):
-            ours, theirs = context.Pipe()
-            args = (theirs, self._next, bench.world.scene, config, copies)
-            process = context.Process(target=_serve, args=args, daemon=True)
-            process.start()
-            theirs.close()
-            self._conns.append(ours)
-            self._processes.append(process)
+        self._processes: list[Any] = []
+        processes = 0 if multiprocessing.current_process().daemon else workers - 1
+        try:
+            for _ in range(processes):
+                ours, theirs = context.Pipe()
+                args = (theirs, self._next, bench.world.scene, config, copies)
+                process = context.Process(target=_serve, args=args, daemon=True)
+                with warnings.catch_warnings():
+                    # Python 3.12+ warns against forking a process with threads (a progress
+                    # display's, say): the child runs only `_serve`, which takes no lock
+                    # such a thread could hold, and leaves by os._exit.
+                    warnings.filterwarnings("ignore", "This process .* is multi-threaded", DeprecationWarning)
+                    process.start()
+                theirs.close()
+                self._conns.append(ours)
+                self._processes.append(process)
+        except BaseException:
+            self.close()
+            raise
 
     def run(self, job: tuple, count: int) -> list[tuple[Outcome | None, dict[str, float]]]:
         """`try_candidate(..., *job, i)` for i in range(`count`), in that order."""
@@ -215,7 +230,10 @@ class CandidatePool:
         self._next.value = 0
         try:
             for conn in self._conns:
-                conn.send((job, count))
+                try:
+                    conn.send((job, count))
+                except OSError:
+                    raise PushplanError(DIED) from None
             working = list(self._conns)
             while (index := _take(self._next, count)) is not None:
                 results[index] = try_candidate(self.bench, self.config, *job, index)
@@ -228,16 +246,26 @@ class CandidatePool:
         return results
 
     def close(self) -> None:
-        """Stop the worker processes."""
+        """Stop the worker processes: each finishes the candidate it is on, if any, and exits."""
+        with self._next.get_lock():
+            self._next.value = 2**62  # no candidate left to take
         for conn in self._conns:
             with contextlib.suppress(OSError):
                 conn.send(None)
-            conn.close()
+        deadline = time.perf_counter() + STOP_WAIT_S
         for process in self._processes:
-            process.join(timeout=1.0)
+            process.join(max(0.0, deadline - time.perf_counter()))
             if process.is_alive():
                 process.kill()
+                process.join()
+        for conn in self._conns:
+            conn.close()
         self._conns, self._processes = [], []
+
+
+DIED = "a candidate worker process died (out of memory?)"
+STOP_WAIT_S = 5.0
+"""How long closing waits for the worker processes to finish their candidates [s]; then they are killed."""
 
 
 def _take(counter: Any, count: int) -> int | None:
@@ -251,17 +279,22 @@ def _take(counter: Any, count: int) -> int | None:
 def _collect(working: list[Connection], results: list, timeout: float | None) -> None:
     """Store the results the worker processes in `working` have sent (waiting up to `timeout` [s] for one).
 
-    A process that says it has no more candidates leaves `working`.
+    A process that says it has no more candidates leaves `working`. A failure in a
+    process is raised here: a PushplanError as itself, anything else (a bug) as a
+    RuntimeError carrying the process's traceback.
     """
     for conn in wait(working, timeout):
         try:
             message = conn.recv()
-        except EOFError:
-            raise PushplanError("a candidate worker process died (out of memory?)") from None
+        except (EOFError, OSError):
+            raise PushplanError(DIED) from None
         if message is None:
             working.remove(conn)
-        elif isinstance(message, str):
-            raise PushplanError(f"a candidate worker process failed: {message}")
+        elif isinstance(message[0], BaseException):
+            error, trace = message
+            if isinstance(error, PushplanError):
+                raise error
+            raise RuntimeError(f"a candidate worker process failed:\n{trace}")
         else:
             index, result = message
             results[index] = result
@@ -270,7 +303,7 @@ def _collect(working: list[Connection], results: list, timeout: float | None) ->
 def _serve(conn: Connection, counter: Any, scene: SceneConfig, config: PlannerConfig, copies: list[dict]) -> None:
     """A candidate worker process: for each job, `(index, result)` per candidate it takes, then None.
 
-    A failure is sent as its message instead; None as the job stops the worker.
+    A failure is sent as `(exception, traceback text)` instead; None as the job stops the worker.
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the planner's to handle
     bench = Bench.of(World(scene), copies)
@@ -280,9 +313,11 @@ def _serve(conn: Connection, counter: Any, scene: SceneConfig, config: PlannerCo
             try:
                 conn.send((index, try_candidate(bench, config, *job, index)))
             except Exception as error:
-                conn.send(f"{type(error).__name__}: {error}")
+                conn.send((error, traceback.format_exc()))
                 break
         conn.send(None)
+    conn.close()
+    os._exit(0)  # no interpreter shutdown: nothing a thread of the parent held at the fork is needed
 
 
 def robust_score(bench: Bench, cfg: PlannerConfig, state: np.ndarray, outcome: Outcome, target: Pose) -> float:
