@@ -110,18 +110,17 @@ def test_local_planner_chain_brings_the_object_closer_to_its_target():
     local.close()
 
 
-def _fails_in_worker_processes(how):
-    """A `try_candidate` that works in the planner's own process and fails, as `how` says, in the workers."""
+def _patch_try_candidate(monkeypatch, before):
+    """Make every candidate first call `before(in_worker)`: True in a worker process, False in the planner's."""
     from pushplan import local_planner
 
     planner, real = os.getpid(), local_planner.try_candidate
 
     def try_candidate(*args):
-        if os.getpid() != planner:
-            how()
+        before(os.getpid() != planner)
         return real(*args)
 
-    return try_candidate
+    monkeypatch.setattr(local_planner, "try_candidate", try_candidate)
 
 
 @pytest.mark.skipif(sys.platform != "linux", reason="the workers inherit the patch only when forked")
@@ -133,9 +132,7 @@ def _fails_in_worker_processes(how):
     ],
 )
 def test_a_worker_process_that_fails_or_dies_stops_the_plan_with_its_reason(monkeypatch, how, error, message):
-    from pushplan import local_planner
-
-    monkeypatch.setattr(local_planner, "try_candidate", _fails_in_worker_processes(how))
+    _patch_try_candidate(monkeypatch, lambda in_worker: how() if in_worker else None)
     with pytest.raises(error, match=message):
         plan(easy_problem(), workers=2)
     assert multiprocessing.active_children() == []  # none left behind
@@ -143,18 +140,17 @@ def test_a_worker_process_that_fails_or_dies_stops_the_plan_with_its_reason(monk
 
 @pytest.mark.skipif(sys.platform != "linux", reason="the workers inherit the patch only when forked")
 def test_ctrl_c_in_the_middle_of_an_iteration_stops_the_workers(monkeypatch):
-    from pushplan import TwoLevelRRT, local_planner
+    from pushplan import TwoLevelRRT
 
-    planner, real, calls = os.getpid(), local_planner.try_candidate, []
+    calls = []
 
-    def try_candidate(*args):
-        if os.getpid() == planner:
+    def interrupt_the_20th(in_worker):
+        if not in_worker:
             calls.append(1)
             if len(calls) == 20:
                 raise KeyboardInterrupt
-        return real(*args)
 
-    monkeypatch.setattr(local_planner, "try_candidate", try_candidate)
+    _patch_try_candidate(monkeypatch, interrupt_the_20th)
     result = TwoLevelRRT(easy_problem(seed=1), workers=3).plan()
     assert result.stats["stop_reason"] == "interrupted"
     assert replay(result).agrees
