@@ -2,8 +2,9 @@
 
     python benchmarks/robustness.py [--problems 10] [--executions 20] [--robust 4] [--workers 2]
 
-Random problems (a start and a goal at rest, as the experiment's `random` preset draws
-them) are planned on the nominal model, plainly and with robust push selection; each plan
+Problems of the benchmark suite (`--problems` of them, evenly spread over its sorted list:
+slides, turns, tips and flips of the polyflap and the box) are planned on the nominal
+model, plainly and with robust push selection; each plan
 is then executed on perturbed worlds (friction +-30%, mass +-20%, centre of mass within
 1 cm, start pose within 5 mm and 5 mrad). Prints, per mode, the success rate and the
 replans; targets: closed loop >= 95%, robust planning halving the replans.
@@ -14,22 +15,32 @@ from __future__ import annotations
 import dataclasses
 import statistics
 from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
 
 import numpy as np
 import tyro
 
-from pushplan import PlannerConfig, Problem, SceneConfig, plan
+from pushplan import Problem, plan
 from pushplan.execution import ExecutionConfig, execute_plan
-from pushplan.experiments import random_placements
 from pushplan.perturbation import Perturbation
 
 PERTURBATION = Perturbation(friction=0.3, mass=0.2, com=0.01, pose=0.005)
 
 
-def one_problem(index: int, executions: int, robust: int, time_limit: float) -> dict:
-    start, goal = random_placements(SceneConfig(), np.random.default_rng([2026, index]))
-    cfg = dataclasses.replace(PlannerConfig(), time_limit=time_limit)
-    nominal = Problem(start=start, goal=goal, planner=cfg, seed=index)
+SUITE = Path(__file__).parent / "suite"
+
+
+def suite_problems(count: int) -> list[Path]:
+    """`count` problem files evenly spread over the suite's sorted list."""
+    files = sorted(SUITE.glob("*.toml"))
+    return [files[round(i)] for i in np.linspace(0, len(files) - 1, min(count, len(files)))]
+
+
+def one_problem(path: Path, executions: int, robust: int, time_limit: float) -> dict:
+    problem = Problem.load(path)
+    nominal = dataclasses.replace(problem, planner=dataclasses.replace(problem.planner, time_limit=time_limit))
+    cfg = nominal.planner
+    index = problem.seed
     robust_problem = dataclasses.replace(nominal, planner=dataclasses.replace(cfg, robust=robust))
     plain, sturdy = plan(nominal, workers=1), plan(robust_problem, workers=1)
     run = ExecutionConfig(trials=executions, seed=index, workers=1)
@@ -49,21 +60,19 @@ def main(
     problems: int = 10, executions: int = 20, robust: int = 4, workers: int = 2, time_limit: float = 120.0
 ) -> None:
     """Args:
-    problems: How many random problems.
+    problems: How many problems of the suite.
     executions: Perturbed executions per plan and mode.
     robust: K, perturbed copies scoring each candidate in robust planning.
     workers: Problems run at once, in worker processes.
     time_limit: Planning budget [s].
     """
+    paths = suite_problems(problems)
+    problems = len(paths)
     with ProcessPoolExecutor(workers) as pool:
-        rows = list(
-            pool.map(
-                one_problem, range(problems), [executions] * problems, [robust] * problems, [time_limit] * problems
-            )
-        )
-    for i, row in enumerate(rows):
+        rows = list(pool.map(one_problem, paths, *([value] * problems for value in (executions, robust, time_limit))))
+    for path, row in zip(paths, rows, strict=True):
         print(
-            f"problem {i}: planned {row['planned']}, "
+            f"{path.stem}: planned {row['planned']}, "
             + ", ".join(f"{k} {v[0]:.0%} ({v[1]} replans)" for k, v in row.items() if k != "planned")
         )
     print(f"{'mode':<22} {'success':>8} {'replans':>8} {'replans/execution':>18}")

@@ -26,6 +26,20 @@ def test_closed_loop_reaches_the_goal_where_open_loop_misses(easy_plan):
     assert closed["per_trial"][0]["factors"] == open_loop["per_trial"][0]["factors"]
 
 
+def test_the_rest_of_a_plan_still_reaches_the_goal_from_its_start_but_not_from_far_off(easy_plan):
+    from pushplan import World
+    from pushplan.execution import still_reaches
+
+    problem = easy_plan.problem
+    model, world = World(problem.scene), World(problem.scene)
+    world.place_at_rest(problem.start, problem.planner.settle_time)
+    assert still_reaches(model, world, easy_plan.pushes, easy_plan.goal_pose, problem.planner)
+    far = world.object_pose()
+    far[0] += 0.10  # 10 cm to the side of where the plan starts: its pushes miss or land elsewhere
+    world.settle_at(far, problem.planner.settle_time)
+    assert not still_reaches(model, world, easy_plan.pushes, easy_plan.goal_pose, problem.planner)
+
+
 def test_lower_friction_moves_the_tipping_height_up():
     # Tipping needs h > w / (2 mu): at mu = 0.5 a push at 0.12 m tips a 0.08 m wide box; at mu = 0.25 it slides.
     faces = []

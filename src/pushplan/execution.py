@@ -4,9 +4,11 @@ A plan is computed on the nominal model; a real object's friction, mass and cent
 mass, and where it really starts, are never exactly the modelled ones. `execute_plan`
 runs the plan on K "real" worlds perturbed at random within given ranges. Open loop,
 the pushes run as planned. Closed loop, the settled pose is observed after every push;
-when it has drifted from the plan's prediction the planner is asked again, from the
-observed pose, with a short budget, on its nominal model, and execution carries on
-with the new plan.
+when it has drifted from the plan's prediction, execution skips ahead to a later plan
+node the object has landed near, or carries on if the rest of the plan, simulated on the
+nominal model from the observed pose, still reaches the goal; otherwise the planner is
+asked again, from the observed pose, with a short budget, on its nominal model, and
+execution carries on with the new plan.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from pushplan.errors import PushplanError
 from pushplan.perturbation import Perturbation, displaced, real_world
 from pushplan.plan import Plan, PlannedPush
 from pushplan.poses import Pose, rotation_error_deg, translation_error
+from pushplan.problem import PlannerConfig
 from pushplan.pushes import Push
 from pushplan.rrt import TwoLevelRRT, within_tolerance
 from pushplan.world import World
@@ -115,6 +118,19 @@ def _summary(values: list[float]) -> dict[str, float]:
     }
 
 
+def still_reaches(model: World, world: World, pushes: list[PlannedPush], goal: Pose, cfg: PlannerConfig) -> bool:
+    """Whether `pushes`, run on the nominal `model` from where the object is in `world`, end within tolerance of `goal`.
+
+    The object is put on `model` where `world` has it (at rest), the arm where its servos hold it.
+    """
+    model.place_object(world.object_pose())
+    if world.robot == "katana":
+        model.set_arm(world.arm_setpoint())
+    for planned in pushes:
+        run_push(model, planned, cfg.dt, cfg.settle_time)
+    return within_tolerance(model.object_pose(), goal, cfg)
+
+
 def _execute_once(plan: Plan, perturbation: Perturbation, cfg: ExecutionConfig, trial: int) -> dict[str, Any]:
     problem = plan.problem
     pcfg = problem.planner
@@ -131,6 +147,7 @@ def _execute_once(plan: Plan, perturbation: Perturbation, cfg: ExecutionConfig, 
             translation_error(pose, predicted) > cfg.drift_m or rotation_error_deg(pose, predicted) > cfg.drift_deg
         )
 
+    model = World(problem.scene)
     pushes, i, replans, replan_time, executed, skipped = list(plan.pushes), 0, 0, 0.0, 0, 0
     while True:
         if i < len(pushes):
@@ -150,6 +167,9 @@ def _execute_once(plan: Plan, perturbation: Perturbation, cfg: ExecutionConfig, 
             later = [j for j in range(i, len(pushes)) if not drifted(observed, pushes[j].pose)]
             if later:
                 i = later[-1] + 1
+                continue
+            # ... or the rest of it still reaches the goal from here, on the model.
+            if still_reaches(model, world, pushes[i:], plan.goal_pose, pcfg):
                 continue
         elif not cfg.closed_loop or reached(world.object_pose()):
             break
