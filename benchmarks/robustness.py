@@ -8,6 +8,14 @@ model, plainly and with robust push selection; each plan
 is then executed on perturbed worlds (friction +-30%, mass +-20%, centre of mass within
 1 cm, start pose within 5 mm and 5 mrad). Prints, per mode, the success rate and the
 replans; targets: closed loop >= 95%, robust planning halving the replans.
+
+    python benchmarks/robustness.py --drift-only [--draws 20]
+
+is the quick look, with no execution and no replanning (no wall clock in it): each push
+of the plain and of the robust plan is run `--draws` times on a fresh perturbed world,
+from its predicted start displaced as drawn, and counted as drifted when it settles more
+than 1 cm or 5 degrees from its predicted pose, which is when a closed loop would look
+for a way on. Prints the drift rate per push and the drifts per plan execution.
 """
 
 from __future__ import annotations
@@ -20,11 +28,14 @@ from pathlib import Path
 import numpy as np
 import tyro
 
-from pushplan import Problem, plan
+from pushplan import Plan, Problem, plan
 from pushplan.execution import ExecutionConfig, execute_plan
-from pushplan.perturbation import Perturbation
+from pushplan.perturbation import Perturbation, displaced, real_world
+from pushplan.poses import rotation_error_deg, translation_error
+from pushplan.pushes import run_planned
 
 PERTURBATION = Perturbation(friction=0.3, mass=0.2, com=0.01, pose=0.005)
+DRIFT_M, DRIFT_DEG = ExecutionConfig.drift_m, ExecutionConfig.drift_deg  # when a closed loop looks again
 
 
 SUITE = Path(__file__).parent / "suite"
@@ -36,13 +47,40 @@ def suite_problems(count: int) -> list[Path]:
     return [files[round(i)] for i in np.linspace(0, len(files) - 1, min(count, len(files)))]
 
 
-def one_problem(path: Path, executions: int, robust: int, time_limit: float) -> dict:
+def plans(path: Path, robust: int, time_limit: float) -> tuple[Plan, Plan]:
+    """The problem at `path` planned on the nominal model, plainly and with robust push selection."""
     problem = Problem.load(path)
     nominal = dataclasses.replace(problem, planner=dataclasses.replace(problem.planner, time_limit=time_limit))
-    cfg = nominal.planner
-    index = problem.seed
-    robust_problem = dataclasses.replace(nominal, planner=dataclasses.replace(cfg, robust=robust))
-    plain, sturdy = plan(nominal, workers=1), plan(robust_problem, workers=1)
+    robust_problem = dataclasses.replace(nominal, planner=dataclasses.replace(nominal.planner, robust=robust))
+    return plan(nominal, workers=1), plan(robust_problem, workers=1)
+
+
+def drifts(planned: Plan, draws: int) -> tuple[int, int]:
+    """(pushes that drifted, pushes run): each push run `draws` times on a fresh perturbed world."""
+    cfg = planned.problem.planner
+    rng = np.random.default_rng(planned.problem.seed)
+    drifted, before = 0, planned.start_pose
+    for push in planned.pushes:
+        for _ in range(draws):
+            factors = PERTURBATION.draw(rng)
+            world = real_world(planned.problem.scene, factors)
+            world.settle_at(displaced(before, factors), cfg.settle_time)
+            run_planned(world, push.push, push.periods, cfg.dt, cfg.settle_time)
+            pose = world.object_pose()
+            off_m, off_deg = translation_error(pose, push.pose), rotation_error_deg(pose, push.pose)
+            drifted += bool(off_m > DRIFT_M or off_deg > DRIFT_DEG)
+        before = push.pose
+    return drifted, draws * len(planned.pushes)
+
+
+def drift_problem(path: Path, draws: int, robust: int, time_limit: float) -> dict:
+    plain, sturdy = plans(path, robust, time_limit)
+    return {"plain": (plain.success, *drifts(plain, draws)), "robust": (sturdy.success, *drifts(sturdy, draws))}
+
+
+def one_problem(path: Path, executions: int, robust: int, time_limit: float) -> dict:
+    plain, sturdy = plans(path, robust, time_limit)
+    index = plain.problem.seed
     run = ExecutionConfig(trials=executions, seed=index, workers=1)
     closed = dataclasses.replace(run, closed_loop=True)
     modes = {
@@ -52,12 +90,21 @@ def one_problem(path: Path, executions: int, robust: int, time_limit: float) -> 
     }
     return {
         "planned": (plain.success, sturdy.success),
-        **{k: (v["success_rate"], v["replans"]) for k, v in modes.items()},
+        **{
+            k: (v["success_rate"], v["replans"], v["repairs"], v["replan_time_s"] + v["repair_time_s"])
+            for k, v in modes.items()
+        },
     }
 
 
 def main(
-    problems: int = 10, executions: int = 20, robust: int = 4, workers: int = 2, time_limit: float = 120.0
+    problems: int = 10,
+    executions: int = 20,
+    robust: int = 4,
+    workers: int = 2,
+    time_limit: float = 120.0,
+    drift_only: bool = False,
+    draws: int = 20,
 ) -> None:
     """Args:
     problems: How many problems of the suite.
@@ -65,21 +112,35 @@ def main(
     robust: K, perturbed copies scoring each candidate in robust planning.
     workers: Problems run at once, in worker processes.
     time_limit: Planning budget [s].
+    drift_only: Only count the pushes that drift from their prediction (no execution, no replanning).
+    draws: With --drift-only, perturbed worlds per push.
     """
     paths = suite_problems(problems)
     problems = len(paths)
+    if drift_only:
+        with ProcessPoolExecutor(workers) as pool:
+            rows = list(pool.map(drift_problem, paths, *([value] * problems for value in (draws, robust, time_limit))))
+        for path, row in zip(paths, rows, strict=True):
+            counts = (f"{k} planned {v[0]}, {v[1]}/{v[2]} pushes drifted" for k, v in row.items())
+            print(f"{path.stem}: " + ", ".join(counts))
+        print(f"{'plan':<8} {'drift rate':>10} {'drifts per execution':>21}")
+        for name in ("plain", "robust"):
+            drifted, runs = (sum(r[name][i] for r in rows) for i in (1, 2))
+            print(f"{name:<8} {drifted / max(runs, 1):>10.1%} {drifted / (problems * draws):>21.2f}")
+        return
     with ProcessPoolExecutor(workers) as pool:
         rows = list(pool.map(one_problem, paths, *([value] * problems for value in (executions, robust, time_limit))))
     for path, row in zip(paths, rows, strict=True):
         print(
             f"{path.stem}: planned {row['planned']}, "
-            + ", ".join(f"{k} {v[0]:.0%} ({v[1]} replans)" for k, v in row.items() if k != "planned")
+            + ", ".join(f"{k} {v[0]:.0%} ({v[1]} replans, {v[2]} repairs)" for k, v in row.items() if k != "planned")
         )
-    print(f"{'mode':<22} {'success':>8} {'replans':>8} {'replans/execution':>18}")
+    print(f"{'mode':<22} {'success':>8} {'replans':>8} {'replans/execution':>18} {'repairs':>8} {'planning [s]':>13}")
     for mode in ("open loop", "closed loop", "robust + closed loop"):
         rate = statistics.mean(r[mode][0] for r in rows)
-        replans = sum(r[mode][1] for r in rows)
-        print(f"{mode:<22} {rate:>8.0%} {replans:>8d} {replans / (problems * executions):>18.2f}")
+        replans, repairs, seconds = (sum(r[mode][i] for r in rows) for i in (1, 2, 3))
+        runs = problems * executions
+        print(f"{mode:<22} {rate:>8.0%} {replans:>8d} {replans / runs:>18.2f} {repairs:>8d} {seconds / runs:>13.1f}")
 
 
 if __name__ == "__main__":

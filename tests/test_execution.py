@@ -22,7 +22,7 @@ def test_closed_loop_reaches_the_goal_where_open_loop_misses(easy_plan):
     open_loop = execute_plan(easy_plan, perturbation, cfg)
     closed = execute_plan(easy_plan, perturbation, ExecutionConfig(**{**cfg.__dict__, "closed_loop": True}))
     assert open_loop["success_rate"] == 0.0
-    assert closed["success_rate"] == 1.0 and closed["replans"] >= 1
+    assert closed["success_rate"] == 1.0 and closed["repairs"] + closed["replans"] >= 1
     assert closed["per_trial"][0]["factors"] == open_loop["per_trial"][0]["factors"]
 
 
@@ -105,11 +105,12 @@ def test_robust_planning_is_deterministic_and_replays_on_the_model():
     )
 
 
-def test_robust_score_is_the_mean_rho_over_the_model_and_its_copies():
+def test_robust_score_runs_the_push_on_each_copy_as_executed_and_adds_the_spread():
     from pushplan import Placement, PlannerConfig, World
-    from pushplan.local_planner import LocalPushPlanner, simulate_action
+    from pushplan.local_planner import LocalPushPlanner
     from pushplan.perturbation import displaced
     from pushplan.poses import rho
+    from pushplan.pushes import run_planned
 
     cfg = PlannerConfig(pushes=24, robust=3, robust_mode="expected")
     world = World(SceneConfig())
@@ -117,14 +118,41 @@ def test_robust_score_is_the_mean_rho_over_the_model_and_its_copies():
     target = world.placement_pose(Placement(0.0, 0.1, 0.0, "a"))
     state = world.snapshot()
     best = LocalPushPlanner(world, cfg, np.random.default_rng(0)).select_action(state, pose, target)
-    # The same copies, drawn the same way, simulated here by hand.
+    # The same copies, drawn the same way, each running the chosen push open loop, by hand.
     rng = np.random.default_rng(0)
-    scores = [best.rho]
+    rhos, spreads = [best.rho], [0.0]
     for factors in [Perturbation.of_planner(cfg).draw(rng) for _ in range(3)]:
         copy = real_world(SceneConfig(), factors)
         copy.restore(state)
         copy.place_object(displaced(copy.object_pose(), factors))
-        result = simulate_action(copy, cfg, copy.snapshot(), best.push, target)
-        scores.append(result.rho if result is not None else rho(copy.object_pose(), target, copy.diameter))
-    assert best.score == pytest.approx(np.mean(scores), abs=1e-12)
-    assert len(set(np.round(scores, 9))) > 1  # the copies really differ from the model
+        assert run_planned(copy, best.push, best.periods, cfg.dt, cfg.settle_time)
+        rhos.append(rho(copy.object_pose(), target, copy.diameter))
+        spreads.append(rho(copy.object_pose(), best.pose, copy.diameter))
+    assert best.score == pytest.approx(np.mean(rhos) + np.mean(spreads), abs=1e-12)
+    assert min(spreads[1:]) > 0.0  # the copies really land elsewhere than the model
+
+
+def test_a_repair_brings_the_object_back_near_the_prediction_it_missed(easy_plan):
+    from pushplan import World
+    from pushplan.execution import repair
+    from pushplan.poses import rotation_error_deg, translation_error
+    from pushplan.pushes import run_planned
+
+    problem, cfg = easy_plan.problem, easy_plan.problem.planner
+    model, world = World(problem.scene), World(problem.scene)
+    missed = easy_plan.pushes[0]
+    off = missed.pose.copy()
+    off[0] += 0.03  # the push left the object 3 cm to the side of its prediction
+    world.settle_at(off, cfg.settle_time)
+
+    def near(pose, predicted):
+        return translation_error(pose, predicted) <= 0.01 and rotation_error_deg(pose, predicted) <= 5.0
+
+    assert not near(world.object_pose(), missed.pose)
+    fix = repair(model, world, missed, cfg, np.random.default_rng(0), near)
+    assert 1 <= len(fix) <= cfg.max_pushes_per_edge
+    assert near(fix[-1].pose, missed.pose)
+    for planned in fix:  # on a world like the model the repair does what it predicts (to the settling's mm)
+        run_planned(world, planned.push, planned.periods, cfg.dt, cfg.settle_time)
+        assert translation_error(world.object_pose(), planned.pose) < 0.003
+    assert near(world.object_pose(), missed.pose)

@@ -363,8 +363,9 @@ def execute(
     print(
         f"{'closed' if closed_loop else 'open'} loop: {report['success_rate']:.0%} of {trials} reached the goal; "
         f"error median {t['median'] * 100:.1f} cm / {r['median']:.1f} deg, 90th percentile {t['p90'] * 100:.1f} cm / "
-        f"{r['p90']:.1f} deg, max {t['max'] * 100:.1f} cm / {r['max']:.1f} deg; {report['replans']} replans "
-        f"({report['replan_time_s']:.1f} s); wrote {target}"
+        f"{r['p90']:.1f} deg, max {t['max'] * 100:.1f} cm / {r['max']:.1f} deg; {report['repairs']} repairs "
+        f"({report['repair_time_s']:.1f} s), {report['replans']} replans ({report['replan_time_s']:.1f} s); "
+        f"wrote {target}"
     )
     return 0 if report["success_rate"] == 1.0 else 1
 

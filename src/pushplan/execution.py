@@ -6,9 +6,11 @@ runs the plan on K "real" worlds perturbed at random within given ranges. Open l
 the pushes run as planned. Closed loop, the settled pose is observed after every push;
 when it has drifted from the plan's prediction, execution skips ahead to a later plan
 node the object has landed near, or carries on if the rest of the plan, simulated on the
-nominal model from the observed pose, still reaches the goal; otherwise the planner is
-asked again, from the observed pose, with a short budget, on its nominal model, and
-execution carries on with the new plan.
+nominal model from the observed pose, still reaches the goal, or repairs: one edge of the
+local push planner, on the model, brings the object back near the prediction it missed,
+and the plan goes on from there. Otherwise the planner is asked again, from the observed
+pose, with a short budget, on its nominal model, and execution carries on with the new
+plan.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import dataclasses
 import math
 import statistics
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -24,44 +27,16 @@ import numpy as np
 
 from pushplan import pushes as push_ops
 from pushplan.errors import PushplanError
+from pushplan.local_planner import LocalPushPlanner
 from pushplan.perturbation import Perturbation, displaced, real_world
 from pushplan.plan import Plan, PlannedPush
 from pushplan.poses import Pose, rotation_error_deg, translation_error
 from pushplan.problem import PlannerConfig
-from pushplan.pushes import Push
 from pushplan.rrt import TwoLevelRRT, within_tolerance
 from pushplan.world import World
 
-BACK_OFF_STEP = 0.005
-"""A push whose finger would start inside the displaced object backs off along its line by this much at a time [m]."""
-
-
-def run_push(world: World, planned: PlannedPush, dt: float, settle_time: float) -> bool:
-    """Execute one planned push on a world where the object may not be where the plan expects.
-
-    If the finger would start inside the object, it starts further back along the same
-    line instead, and runs longer by as much, to the same end point. False if even
-    that finds no start outside the object (the push is skipped).
-    """
-    push, periods = planned.push, planned.periods
-    if push.joints is not None:
-        # The arm runs its joint trajectories as planned (its approach joins them from wherever it is).
-        push_ops.execute(world, push, periods, dt, settle_time)
-        return True
-    u = (push.end - push.start) / push.length
-    back = 0.0
-    while True:
-        start = push.start - back * u
-        trial = Push(start, push.end, push.speed)
-        if push_ops.begin(world, trial):
-            break
-        if back > 0.2:
-            world.park_finger()
-            return False
-        back += BACK_OFF_STEP
-    extra = math.ceil(back / (push.speed * dt)) if back > 0 else 0
-    push_ops.execute(world, trial, periods + extra, dt, settle_time)
-    return True
+REPAIR_WIDTH = 2
+"""A repair searches this many times wider than a plan's edge (near the target most random pushes overshoot)."""
 
 
 @dataclass(frozen=True)
@@ -82,6 +57,8 @@ class ExecutionConfig:
     """Budget of one replanning [s]."""
     max_replans: int = 10
     """Most replannings in one execution."""
+    max_repairs: int = 20
+    """Most repairs (a few pushes back to a missed prediction, before any replanning) in one execution."""
     workers: int = 1
     """Workers simulating candidate pushes when replanning (`LocalPushPlanner`)."""
 
@@ -103,6 +80,8 @@ def execute_plan(plan: Plan, perturbation: Perturbation, cfg: ExecutionConfig) -
         "success_rate": sum(r["success"] for r in results) / len(results),
         "replans": sum(r["replans"] for r in results),
         "replan_time_s": sum(r["replan_time_s"] for r in results),
+        "repairs": sum(r["repairs"] for r in results),
+        "repair_time_s": sum(r["repair_time_s"] for r in results),
         "translation_error_m": _summary(errors_m),
         "rotation_error_deg": _summary(errors_deg),
         "per_trial": results,
@@ -118,17 +97,43 @@ def _summary(values: list[float]) -> dict[str, float]:
     }
 
 
-def still_reaches(model: World, world: World, pushes: list[PlannedPush], goal: Pose, cfg: PlannerConfig) -> bool:
-    """Whether `pushes`, run on the nominal `model` from where the object is in `world`, end within tolerance of `goal`.
-
-    The object is put on `model` where `world` has it (at rest), the arm where its servos hold it.
-    """
+def observe_on(model: World, world: World) -> None:
+    """Put the object on `model` where `world` has it (at rest), the arm where its servos hold it."""
     model.place_object(world.object_pose())
     if world.robot == "katana":
         model.set_arm(world.arm_setpoint())
+
+
+def still_reaches(model: World, world: World, pushes: list[PlannedPush], goal: Pose, cfg: PlannerConfig) -> bool:
+    """Whether `pushes`, run on the nominal `model` from where `world` has the object, end near `goal`."""
+    observe_on(model, world)
     for planned in pushes:
-        run_push(model, planned, cfg.dt, cfg.settle_time)
+        push_ops.run_planned(model, planned.push, planned.periods, cfg.dt, cfg.settle_time)
     return within_tolerance(model.object_pose(), goal, cfg)
+
+
+def repair(
+    model: World, world: World, missed: PlannedPush, cfg: PlannerConfig, rng: np.random.Generator, near: Callable
+) -> list[PlannedPush]:
+    """Pushes planned on the nominal `model`, from where the object is in `world`, back to the `missed` prediction.
+
+    One edge of the local push planner (scoring on the model alone) towards the missed
+    pose, stopping once `near(pose, missed.pose)` holds (not at the planner's epsilon,
+    which is coarser), with REPAIR_WIDTH times the pushes per iteration and the failures
+    allowed; [] if it does not get there.
+    """
+    observe_on(model, world)
+    wide = dataclasses.replace(
+        cfg, robust=0, epsilon=0.0, pushes=REPAIR_WIDTH * cfg.pushes, max_failures=REPAIR_WIDTH * cfg.max_failures
+    )
+    local = LocalPushPlanner(model, wide, rng)
+    try:
+        chain = local.extend(model.snapshot(), model.object_pose(), missed.pose, done=lambda p: near(p, missed.pose))
+    finally:
+        local.close()
+    if not chain or not near(chain[-1].pose, missed.pose):
+        return []
+    return [PlannedPush(o.push, o.periods, o.pose, model.resting_face(o.pose), missed.node) for o in chain]
 
 
 def _execute_once(plan: Plan, perturbation: Perturbation, cfg: ExecutionConfig, trial: int) -> dict[str, Any]:
@@ -142,16 +147,18 @@ def _execute_once(plan: Plan, perturbation: Perturbation, cfg: ExecutionConfig, 
     def reached(pose: Pose) -> bool:
         return within_tolerance(pose, plan.goal_pose, pcfg)
 
-    def drifted(pose: Pose, predicted: Pose) -> bool:
+    def near(pose: Pose, predicted: Pose) -> bool:
         return bool(
-            translation_error(pose, predicted) > cfg.drift_m or rotation_error_deg(pose, predicted) > cfg.drift_deg
+            translation_error(pose, predicted) <= cfg.drift_m and rotation_error_deg(pose, predicted) <= cfg.drift_deg
         )
 
     model = World(problem.scene)
+    repair_rng = np.random.default_rng([cfg.seed, trial, 1])
     pushes, i, replans, replan_time, executed, skipped = list(plan.pushes), 0, 0, 0.0, 0, 0
+    repairs, repair_time = 0, 0.0
     while True:
         if i < len(pushes):
-            if run_push(world, pushes[i], pcfg.dt, pcfg.settle_time):
+            if push_ops.run_planned(world, pushes[i].push, pushes[i].periods, pcfg.dt, pcfg.settle_time):
                 executed += 1
             else:
                 skipped += 1
@@ -161,16 +168,25 @@ def _execute_once(plan: Plan, perturbation: Perturbation, cfg: ExecutionConfig, 
             observed = world.object_pose()
             if reached(observed):
                 break
-            if not drifted(observed, pushes[i - 1].pose):
+            if near(observed, pushes[i - 1].pose):
                 continue
-            # Reuse the plan where it still fits: a later node the object has landed near.
-            later = [j for j in range(i, len(pushes)) if not drifted(observed, pushes[j].pose)]
+            # Reuse the plan where it still fits: a later node the object has landed near,
+            later = [j for j in range(i, len(pushes)) if near(observed, pushes[j].pose)]
             if later:
                 i = later[-1] + 1
                 continue
-            # ... or the rest of it still reaches the goal from here, on the model.
+            # ... or the rest of it still reaches the goal from here, on the model,
             if still_reaches(model, world, pushes[i:], plan.goal_pose, pcfg):
                 continue
+            # ... or a few pushes bring the object back to where the plan expected it.
+            if repairs < cfg.max_repairs:
+                clock = time.perf_counter()
+                fix = repair(model, world, pushes[i - 1], pcfg, repair_rng, near)
+                repair_time += time.perf_counter() - clock
+                repairs += 1
+                if fix:
+                    pushes[i:i] = fix
+                    continue
         elif not cfg.closed_loop or reached(world.object_pose()):
             break
         if replans >= cfg.max_replans:
@@ -200,5 +216,7 @@ def _execute_once(plan: Plan, perturbation: Perturbation, cfg: ExecutionConfig, 
         "pushes_skipped": skipped,
         "replans": replans,
         "replan_time_s": replan_time,
+        "repairs": repairs,
+        "repair_time_s": repair_time,
         "factors": factors,
     }

@@ -321,19 +321,26 @@ def _serve(conn: Connection, counter: Any, scene: SceneConfig, config: PlannerCo
 
 
 def robust_score(bench: Bench, cfg: PlannerConfig, state: np.ndarray, outcome: Outcome, target: Pose) -> float:
-    """The candidate's rho on the model and on each perturbed copy (object displaced as drawn), mean or max.
+    """The candidate's score over the model and its perturbed copies: rho to the target plus spread, mean or max.
 
-    On a copy where the push fails, the object stays where it was, and so does its rho.
+    Each copy runs the push as an execution would: the object displaced as drawn, the
+    finger along the same line for the model's control periods (`pushes.run_planned`),
+    then withdrawn and settled. A copy adds its rho to `target` and its rho to the
+    model's settled pose (how far the outcome lands from the plan's prediction, which is
+    what a closed loop compares against); the model adds its rho and no spread.
     """
-    scores = [outcome.rho]
     distance = rho_to(target, bench.world.diameter)
+    spread = rho_to(outcome.pose, bench.world.diameter)
+    rhos, spreads = [outcome.rho], [0.0]
     for copy, factors in bench.copies:
         copy.restore(state)
         copy.place_object(displaced(copy.object_pose(), factors))
-        unmoved = distance(copy.object_pose())
-        result = simulate_action(copy, cfg, copy.snapshot(), outcome.push, target)
-        scores.append(result.rho if result is not None else unmoved)
-    return float(np.mean(scores)) if cfg.robust_mode == "expected" else float(np.max(scores))
+        push_ops.run_planned(copy, outcome.push, outcome.periods, cfg.dt, cfg.settle_time)
+        pose = copy.object_pose().tolist()
+        rhos.append(distance(pose))
+        spreads.append(spread(pose))
+    pick = np.mean if cfg.robust_mode == "expected" else np.max
+    return float(pick(rhos) + pick(spreads))
 
 
 def simulate_action(world: World, cfg: PlannerConfig, state: np.ndarray, push: Push, target: Pose) -> Outcome | None:

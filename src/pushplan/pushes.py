@@ -9,6 +9,7 @@ and `replay` both go through these, so a replay repeats the planner's physics ex
 from __future__ import annotations
 
 import hashlib
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -205,6 +206,37 @@ def approach_inplace(world: World, push: Push) -> Push | None:
     else:
         return None
     return Push(push.start + travelled * u, push.end, push.speed)
+
+
+BACK_OFF_STEP = 0.005
+"""A push whose finger would start inside the displaced object backs off along its line by this much at a time [m]."""
+
+
+def run_planned(world: World, push: Push, periods: int, dt: float, settle_time: float) -> bool:
+    """Execute a planned push (`periods` control periods) on a world where the object may not be where the plan expects.
+
+    If the finger would start inside the object, it starts further back along the same
+    line instead, and runs longer by as much, to the same end point. False if even
+    that finds no start outside the object (the push is skipped).
+    """
+    if push.joints is not None:
+        # The arm runs its joint trajectories as planned (its approach joins them from wherever it is).
+        execute(world, push, periods, dt, settle_time)
+        return True
+    u = (push.end - push.start) / push.length
+    back = 0.0
+    while True:
+        start = push.start - back * u
+        trial = Push(start, push.end, push.speed)
+        if begin(world, trial):
+            break
+        if back > 0.2:
+            world.park_finger()
+            return False
+        back += BACK_OFF_STEP
+    extra = math.ceil(back / (push.speed * dt)) if back > 0 else 0
+    execute(world, trial, periods + extra, dt, settle_time)
+    return True
 
 
 def _pick(u: float, weights: np.ndarray) -> int:
