@@ -1,6 +1,6 @@
 """Plans against a wrong model: open loop, closed loop, and robust planning + closed loop.
 
-    python benchmarks/robustness.py [--problems 10] [--executions 20] [--robust 4] [--workers 2]
+    python benchmarks/robustness.py [--problems 10] [--executions 20] [--robust 4] [--pushes 8] [--workers 2]
 
 Problems of the benchmark suite (`--problems` of them, evenly spread over its sorted list:
 slides, turns, tips and flips of the polyflap and the box) are planned on the nominal
@@ -47,10 +47,11 @@ def suite_problems(count: int) -> list[Path]:
     return [files[round(i)] for i in np.linspace(0, len(files) - 1, min(count, len(files)))]
 
 
-def plans(path: Path, robust: int, time_limit: float) -> tuple[Plan, Plan]:
+def plans(path: Path, robust: int, time_limit: float, pushes: int) -> tuple[Plan, Plan]:
     """The problem at `path` planned on the nominal model, plainly and with robust push selection."""
     problem = Problem.load(path)
-    nominal = dataclasses.replace(problem, planner=dataclasses.replace(problem.planner, time_limit=time_limit))
+    settings = dataclasses.replace(problem.planner, time_limit=time_limit, pushes=pushes)
+    nominal = dataclasses.replace(problem, planner=settings)
     robust_problem = dataclasses.replace(nominal, planner=dataclasses.replace(nominal.planner, robust=robust))
     return plan(nominal, workers=1), plan(robust_problem, workers=1)
 
@@ -73,13 +74,13 @@ def drifts(planned: Plan, draws: int) -> tuple[int, int]:
     return drifted, draws * len(planned.pushes)
 
 
-def drift_problem(path: Path, draws: int, robust: int, time_limit: float) -> dict:
-    plain, sturdy = plans(path, robust, time_limit)
+def drift_problem(path: Path, draws: int, robust: int, time_limit: float, pushes: int) -> dict:
+    plain, sturdy = plans(path, robust, time_limit, pushes)
     return {"plain": (plain.success, *drifts(plain, draws)), "robust": (sturdy.success, *drifts(sturdy, draws))}
 
 
-def one_problem(path: Path, executions: int, robust: int, time_limit: float) -> dict:
-    plain, sturdy = plans(path, robust, time_limit)
+def one_problem(path: Path, executions: int, robust: int, time_limit: float, pushes: int) -> dict:
+    plain, sturdy = plans(path, robust, time_limit, pushes)
     index = plain.problem.seed
     run = ExecutionConfig(trials=executions, seed=index, workers=1)
     closed = dataclasses.replace(run, closed_loop=True)
@@ -105,6 +106,7 @@ def main(
     time_limit: float = 120.0,
     drift_only: bool = False,
     draws: int = 20,
+    pushes: int = 8,
 ) -> None:
     """Args:
     problems: How many problems of the suite.
@@ -114,12 +116,14 @@ def main(
     time_limit: Planning budget [s].
     drift_only: Only count the pushes that drift from their prediction (no execution, no replanning).
     draws: With --drift-only, perturbed worlds per push.
+    pushes: N, candidate pushes per local-planner iteration, for both plans.
     """
     paths = suite_problems(problems)
     problems = len(paths)
+    job, first = (drift_problem, draws) if drift_only else (one_problem, executions)
+    with ProcessPoolExecutor(workers) as pool:
+        rows = list(pool.map(job, paths, *([value] * problems for value in (first, robust, time_limit, pushes))))
     if drift_only:
-        with ProcessPoolExecutor(workers) as pool:
-            rows = list(pool.map(drift_problem, paths, *([value] * problems for value in (draws, robust, time_limit))))
         for path, row in zip(paths, rows, strict=True):
             counts = (f"{k} planned {v[0]}, {v[1]}/{v[2]} pushes drifted" for k, v in row.items())
             print(f"{path.stem}: " + ", ".join(counts))
@@ -128,8 +132,6 @@ def main(
             drifted, runs = (sum(r[name][i] for r in rows) for i in (1, 2))
             print(f"{name:<8} {drifted / max(runs, 1):>10.1%} {drifted / (problems * draws):>21.2f}")
         return
-    with ProcessPoolExecutor(workers) as pool:
-        rows = list(pool.map(one_problem, paths, *([value] * problems for value in (executions, robust, time_limit))))
     for path, row in zip(paths, rows, strict=True):
         print(
             f"{path.stem}: planned {row['planned']}, "
