@@ -244,3 +244,25 @@ def test_a_katana_plan_executed_on_the_unperturbed_model_ends_where_planned(kata
     report = execute_plan(katana_plan, Perturbation(), ExecutionConfig(trials=1))
     assert report["success_rate"] == 1.0
     assert report["per_trial"][0]["final_pose"] == katana_plan.final_pose.tolist()
+
+
+def test_a_katana_repair_pushes_the_object_back_with_joint_trajectories(katana_plan):
+    from pushplan.execution import repair
+    from pushplan.poses import rotation_error_deg, translation_error
+    from pushplan.pushes import run_planned
+
+    cfg = katana_plan.problem.planner
+    model, world = World(KATANA), World(KATANA)
+    missed = katana_plan.pushes[0]
+    off = missed.pose.copy()
+    off[0] -= 0.02  # 2 cm short of the prediction, towards the arm's base
+
+    def near(pose, predicted):
+        return translation_error(pose, predicted) <= 0.01 and rotation_error_deg(pose, predicted) <= 5.0
+
+    world.settle_at(off, cfg.settle_time)
+    fix = repair(model, world, missed, cfg, np.random.default_rng(0), near)
+    assert fix and all(planned.push.joints is not None for planned in fix)
+    for planned in fix:
+        run_planned(world, planned.push, planned.periods, cfg.dt, cfg.settle_time)
+    assert near(world.object_pose(), missed.pose)
