@@ -29,13 +29,11 @@ import numpy as np
 import tyro
 
 from pushplan import Plan, Problem, plan
-from pushplan.execution import ExecutionConfig, execute_plan
+from pushplan.execution import ExecutionConfig, execute_plan, near
 from pushplan.perturbation import Perturbation, displaced, real_world
-from pushplan.poses import rotation_error_deg, translation_error
 from pushplan.pushes import run_planned
 
 PERTURBATION = Perturbation(friction=0.3, mass=0.2, com=0.01, pose=0.005)
-DRIFT_M, DRIFT_DEG = ExecutionConfig.drift_m, ExecutionConfig.drift_deg  # when a closed loop looks again
 
 
 SUITE = Path(__file__).parent / "suite"
@@ -67,9 +65,7 @@ def drifts(planned: Plan, draws: int) -> tuple[int, int]:
             world = real_world(planned.problem.scene, factors)
             world.settle_at(displaced(before, factors), cfg.settle_time)
             run_planned(world, push.push, push.periods, cfg.dt, cfg.settle_time)
-            pose = world.object_pose()
-            off_m, off_deg = translation_error(pose, push.pose), rotation_error_deg(pose, push.pose)
-            drifted += bool(off_m > DRIFT_M or off_deg > DRIFT_DEG)
+            drifted += not near(world.object_pose(), push.pose, ExecutionConfig())
         before = push.pose
     return drifted, draws * len(planned.pushes)
 

@@ -134,8 +134,8 @@ def test_robust_score_runs_the_push_on_each_copy_as_executed_and_adds_the_spread
 
 def test_a_repair_brings_the_object_back_near_the_prediction_it_missed(easy_plan):
     from pushplan import World
-    from pushplan.execution import repair
-    from pushplan.poses import rotation_error_deg, translation_error
+    from pushplan.execution import near, repair
+    from pushplan.poses import translation_error
     from pushplan.pushes import run_planned
 
     problem, cfg = easy_plan.problem, easy_plan.problem.planner
@@ -145,14 +145,11 @@ def test_a_repair_brings_the_object_back_near_the_prediction_it_missed(easy_plan
     off[0] += 0.03  # the push left the object 3 cm to the side of its prediction
     world.settle_at(off, cfg.settle_time)
 
-    def near(pose, predicted):
-        return translation_error(pose, predicted) <= 0.01 and rotation_error_deg(pose, predicted) <= 5.0
-
-    assert not near(world.object_pose(), missed.pose)
-    fix = repair(model, world, missed, cfg, np.random.default_rng(0), near)
+    assert not near(world.object_pose(), missed.pose, ExecutionConfig())
+    fix = repair(model, world, missed, cfg, np.random.default_rng(0), ExecutionConfig())
     assert 1 <= len(fix) <= cfg.max_pushes_per_edge
-    assert near(fix[-1].pose, missed.pose)
+    assert near(fix[-1].pose, missed.pose, ExecutionConfig())
     for planned in fix:  # on a world like the model the repair does what it predicts (to the settling's mm)
         run_planned(world, planned.push, planned.periods, cfg.dt, cfg.settle_time)
         assert translation_error(world.object_pose(), planned.pose) < 0.003
-    assert near(world.object_pose(), missed.pose)
+    assert near(world.object_pose(), missed.pose, ExecutionConfig())

@@ -247,8 +247,7 @@ def test_a_katana_plan_executed_on_the_unperturbed_model_ends_where_planned(kata
 
 
 def test_a_katana_repair_pushes_the_object_back_with_joint_trajectories(katana_plan):
-    from pushplan.execution import repair
-    from pushplan.poses import rotation_error_deg, translation_error
+    from pushplan.execution import ExecutionConfig, near, repair
     from pushplan.pushes import run_planned
 
     cfg = katana_plan.problem.planner
@@ -257,12 +256,9 @@ def test_a_katana_repair_pushes_the_object_back_with_joint_trajectories(katana_p
     off = missed.pose.copy()
     off[0] -= 0.02  # 2 cm short of the prediction, towards the arm's base
 
-    def near(pose, predicted):
-        return translation_error(pose, predicted) <= 0.01 and rotation_error_deg(pose, predicted) <= 5.0
-
     world.settle_at(off, cfg.settle_time)
-    fix = repair(model, world, missed, cfg, np.random.default_rng(0), near)
+    fix = repair(model, world, missed, cfg, np.random.default_rng(0), ExecutionConfig())
     assert fix and all(planned.push.joints is not None for planned in fix)
     for planned in fix:
         run_planned(world, planned.push, planned.periods, cfg.dt, cfg.settle_time)
-    assert near(world.object_pose(), missed.pose)
+    assert near(world.object_pose(), missed.pose, ExecutionConfig())

@@ -19,7 +19,6 @@ import dataclasses
 import math
 import statistics
 import time
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -112,13 +111,25 @@ def still_reaches(model: World, world: World, pushes: list[PlannedPush], goal: P
     return within_tolerance(model.object_pose(), goal, cfg)
 
 
+def near(pose: Pose, predicted: Pose, cfg: ExecutionConfig) -> bool:
+    """Within the closed loop's drift tolerance of `predicted`: no more than `drift_m` and `drift_deg` away."""
+    return bool(
+        translation_error(pose, predicted) <= cfg.drift_m and rotation_error_deg(pose, predicted) <= cfg.drift_deg
+    )
+
+
 def repair(
-    model: World, world: World, missed: PlannedPush, cfg: PlannerConfig, rng: np.random.Generator, near: Callable
+    model: World,
+    world: World,
+    missed: PlannedPush,
+    cfg: PlannerConfig,
+    rng: np.random.Generator,
+    tolerance: ExecutionConfig,
 ) -> list[PlannedPush]:
     """Pushes planned on the nominal `model`, from where the object is in `world`, back to the `missed` prediction.
 
     One edge of the local push planner (scoring on the model alone) towards the missed
-    pose, stopping once `near(pose, missed.pose)` holds (not at the planner's epsilon,
+    pose, stopping once it is `near` it by `tolerance` (not at the planner's epsilon,
     which is coarser), with REPAIR_WIDTH times the pushes per iteration and the failures
     allowed; [] if it does not get there.
     """
@@ -128,10 +139,12 @@ def repair(
     )
     local = LocalPushPlanner(model, wide, rng)
     try:
-        chain = local.extend(model.snapshot(), model.object_pose(), missed.pose, done=lambda p: near(p, missed.pose))
+        chain = local.extend(
+            model.snapshot(), model.object_pose(), missed.pose, done=lambda p: near(p, missed.pose, tolerance)
+        )
     finally:
         local.close()
-    if not chain or not near(chain[-1].pose, missed.pose):
+    if not chain or not near(chain[-1].pose, missed.pose, tolerance):
         return []
     return [PlannedPush(o.push, o.periods, o.pose, model.resting_face(o.pose), missed.node) for o in chain]
 
@@ -146,11 +159,6 @@ def _execute_once(plan: Plan, perturbation: Perturbation, cfg: ExecutionConfig, 
 
     def reached(pose: Pose) -> bool:
         return within_tolerance(pose, plan.goal_pose, pcfg)
-
-    def near(pose: Pose, predicted: Pose) -> bool:
-        return bool(
-            translation_error(pose, predicted) <= cfg.drift_m and rotation_error_deg(pose, predicted) <= cfg.drift_deg
-        )
 
     model = World(problem.scene)
     repair_rng = np.random.default_rng([cfg.seed, trial, 1])
@@ -168,10 +176,10 @@ def _execute_once(plan: Plan, perturbation: Perturbation, cfg: ExecutionConfig, 
             observed = world.object_pose()
             if reached(observed):
                 break
-            if near(observed, pushes[i - 1].pose):
+            if near(observed, pushes[i - 1].pose, cfg):
                 continue
             # Reuse the plan where it still fits: a later node the object has landed near,
-            later = [j for j in range(i, len(pushes)) if near(observed, pushes[j].pose)]
+            later = [j for j in range(i, len(pushes)) if near(observed, pushes[j].pose, cfg)]
             if later:
                 i = later[-1] + 1
                 continue
@@ -181,7 +189,7 @@ def _execute_once(plan: Plan, perturbation: Perturbation, cfg: ExecutionConfig, 
             # ... or a few pushes bring the object back to where the plan expected it.
             if repairs < cfg.max_repairs:
                 clock = time.perf_counter()
-                fix = repair(model, world, pushes[i - 1], pcfg, repair_rng, near)
+                fix = repair(model, world, pushes[i - 1], pcfg, repair_rng, cfg)
                 repair_time += time.perf_counter() - clock
                 repairs += 1
                 if fix:
