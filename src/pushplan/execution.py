@@ -104,7 +104,7 @@ def observe_on(model: World, world: World) -> None:
 
 
 def still_reaches(model: World, world: World, pushes: list[PlannedPush], goal: Pose, cfg: PlannerConfig) -> bool:
-    """Whether `pushes`, run on the nominal `model` from where `world` has the object, end near `goal`."""
+    """Whether `pushes`, run on the nominal `model` from where `world` has the object, end at `goal` (its tolerance)."""
     observe_on(model, world)
     for planned in pushes:
         push_ops.run_planned(model, planned.push, planned.periods, cfg.dt, cfg.settle_time)
