@@ -64,7 +64,7 @@ def test_an_interrupted_ray_sweep_resumes_with_only_the_missing_trials(tmp_path,
     args = ["experiment", "--out", str(out), "--pushes", "4", "8", "--trials", "4", "--time-limit", "120"]
     args += ["--max-iterations", "10", "--workers", "1", "--executor", "ray"]
     command = [sys.executable, "-m", "pushplan.cli", *args]
-    errors = tmp_path / "stderr.txt"  # read back if the sweep does not end as a Ctrl-C should
+    errors = tmp_path / "stderr.txt"  # its first lines name the problem if the sweep does not end as Ctrl-C should
     with errors.open("w") as stderr:
         sweep = subprocess.Popen(command, stderr=stderr, preexec_fn=hear_ctrl_c)
     results = out / "results.jsonl"
@@ -74,7 +74,7 @@ def test_an_interrupted_ray_sweep_resumes_with_only_the_missing_trials(tmp_path,
             break
         time.sleep(0.05)
     sweep.send_signal(signal.SIGINT)  # Ctrl-C
-    assert sweep.wait(timeout=120) == 130, errors.read_text()[-2000:]
+    assert sweep.wait(timeout=120) == 130, errors.read_text()[:2000]
     done_before = {json.loads(line)["key"] for line in results.read_text().splitlines()}
     assert 1 <= len(done_before) < 8
     totals = []

@@ -247,7 +247,7 @@ def run_trials(
         raise PushplanError(f"workers must be a positive integer, got {workers}")
     ray, started = _connect_ray(executor.address, workers) if executor.kind == "ray" else (None, False)
     try:
-        return _run_trials(out, settings, jobs, workers, progress, ray)
+        return _run_trials(out, settings, jobs, workers, progress, ray, started)
     finally:
         if started:
             ray.shutdown()
@@ -260,6 +260,7 @@ def _run_trials(
     workers: int,
     progress: Callable[[int, int], None] | None,
     ray: Any,
+    own_ray: bool,
 ) -> dict[str, dict[str, Any]]:
     out.mkdir(parents=True, exist_ok=True)
     (out / "plans").mkdir(exist_ok=True)
@@ -296,7 +297,7 @@ def _run_trials(
                 progress(done, total)
 
         if ray is not None:
-            _run_on_ray(ray, todo, record)
+            _run_on_ray(ray, todo, record, own_ray)
         elif workers == 1 or len(todo) <= 1:
             for job in todo:
                 record(_run_locally(job))
@@ -368,8 +369,14 @@ def _connect_ray(address: str | None, workers: int) -> tuple[Any, bool]:
     return ray, True
 
 
-def _run_on_ray(ray: Any, todo: list[Job], record: Callable[[dict[str, Any]], None]) -> None:
-    """Every job as a Ray task (one CPU each); Ray retries a task that raises or loses its node."""
+def _run_on_ray(ray: Any, todo: list[Job], record: Callable[[dict[str, Any]], None], own_ray: bool) -> None:
+    """Every job as a Ray task (one CPU each); Ray retries a task that raises or loses its node.
+
+    Interrupted, the tasks left stop with the Ray session when this run started it (its
+    shutdown ends the job); in a session of the caller's they are cancelled. Not forced:
+    force-cancelling a task that is just finishing crashes Ray 2.61's driver ("Tried to
+    complete task that was not pending").
+    """
     task = ray.remote(num_cpus=1, max_retries=TRIAL_ATTEMPTS - 1, retry_exceptions=True)(_call)
     pending = {task.remote(job.function, job.args): job for job in todo}
     try:
@@ -385,8 +392,9 @@ def _run_on_ray(ray: Any, todo: list[Job], record: Callable[[dict[str, Any]], No
                     row = _failure(job, err, TRIAL_ATTEMPTS)
                 record(row)
     finally:
-        for ref in pending:
-            ray.cancel(ref, force=True)
+        if not own_ray:
+            for ref in pending:
+                ray.cancel(ref)
 
 
 def _call(function: Callable[..., dict[str, Any]], args: tuple) -> dict[str, Any]:
