@@ -145,11 +145,12 @@ def test_a_repair_brings_the_object_back_near_the_prediction_it_missed(easy_plan
     off[0] += 0.03  # the push left the object 3 cm to the side of its prediction
     world.settle_at(off, cfg.settle_time)
 
-    assert not near(world.object_pose(), missed.pose, ExecutionConfig())
-    fix = repair(model, world, missed, cfg, np.random.default_rng(0), ExecutionConfig())
+    tolerance = ExecutionConfig()
+    assert not near(world.object_pose(), missed.pose, tolerance)
+    fix = repair(model, world, missed, cfg, np.random.default_rng(0), tolerance)
     assert 1 <= len(fix) <= cfg.max_pushes_per_edge
-    assert near(fix[-1].pose, missed.pose, ExecutionConfig())
+    assert near(fix[-1].pose, missed.pose, tolerance)
     for planned in fix:  # on a world like the model the repair does what it predicts (to the settling's mm)
         run_planned(world, planned.push, planned.periods, cfg.dt, cfg.settle_time)
         assert translation_error(world.object_pose(), planned.pose) < 0.003
-    assert near(world.object_pose(), missed.pose, ExecutionConfig())
+    assert near(world.object_pose(), missed.pose, tolerance)
