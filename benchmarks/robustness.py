@@ -13,27 +13,33 @@ replans; targets: closed loop >= 95%, robust planning halving the replans.
 
 is the quick look, with no execution and no replanning (no wall clock in it): each push
 of the plain and of the robust plan is run `--draws` times on a fresh perturbed world,
-from its predicted start displaced as drawn, and counted as drifted when it settles more
-than 1 cm or 5 degrees from its predicted pose, which is when a closed loop would look
-for a way on. Prints the drift rate per push and the drifts per plan execution.
+from its predicted start displaced as drawn (the push moved with the object, as a closed
+loop runs it), and counted as drifted when it settles more than 1 cm or 5 degrees from
+its predicted pose, which is when a closed loop would look for a way on. Prints the drift
+rate per push and the drifts per plan execution.
+
+With `--out FILE`, each problem's row is kept as it is done, and a run with the same
+settings carries on where an interrupted one stopped.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import json
 import statistics
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 import numpy as np
 import tyro
 
 from pushplan import Plan, Problem, plan
-from pushplan.execution import ExecutionConfig, execute_plan, near
+from pushplan.execution import ExecutionConfig, closed_push, execute_plan, near
 from pushplan.perturbation import Perturbation, displaced, real_world
 from pushplan.pushes import run_planned
 
 PERTURBATION = Perturbation(friction=0.3, mass=0.2, com=0.01, pose=0.005)
+MODES = ("open loop", "closed loop", "robust + closed loop")
 
 
 SUITE = Path(__file__).parent / "suite"
@@ -64,7 +70,7 @@ def drifts(planned: Plan, draws: int) -> tuple[int, int]:
             factors = PERTURBATION.draw(rng)
             world = real_world(planned.problem.scene, factors)
             world.settle_at(displaced(before, factors), cfg.settle_time)
-            run_planned(world, push.push, push.periods, cfg.dt, cfg.settle_time)
+            run_planned(world, closed_push(world, push, before, cfg.dt), push.periods, cfg.dt, cfg.settle_time)
             drifted += not near(world.object_pose(), push.pose, ExecutionConfig())
         before = push.pose
     return drifted, draws * len(planned.pushes)
@@ -103,6 +109,7 @@ def main(
     drift_only: bool = False,
     draws: int = 20,
     pushes: int = 8,
+    out: Path | None = None,
 ) -> None:
     """Args:
     problems: How many problems of the suite.
@@ -113,32 +120,52 @@ def main(
     drift_only: Only count the pushes that drift from their prediction (no execution, no replanning).
     draws: With --drift-only, perturbed worlds per push.
     pushes: N, candidate pushes per local-planner iteration, for both plans.
+    out: JSON-lines file that keeps each problem's row as it is done; a run with the same
+        settings skips the problems it already holds (an interrupted run resumes).
     """
     paths = suite_problems(problems)
-    problems = len(paths)
     job, first = (drift_problem, draws) if drift_only else (one_problem, executions)
+    settings = {"drift_only": drift_only, "runs": first, "robust": robust, "time_limit": time_limit, "pushes": pushes}
+    rows = saved_rows(out, settings)
     with ProcessPoolExecutor(workers) as pool:
-        rows = list(pool.map(job, paths, *([value] * problems for value in (first, robust, time_limit, pushes))))
+        futures = {
+            pool.submit(job, path, first, robust, time_limit, pushes): path for path in paths if path.stem not in rows
+        }
+        for future in as_completed(futures):
+            stem = futures[future].stem
+            rows[stem] = json.loads(json.dumps(future.result()))  # tuples as lists, as read back
+            if out is not None:
+                with out.open("a") as file:
+                    file.write(json.dumps({"problem": stem, "settings": settings, **rows[stem]}) + "\n")
+            print(row_line(stem, rows[stem], drift_only), flush=True)
+    table = [rows[path.stem] for path in paths]
     if drift_only:
-        for path, row in zip(paths, rows, strict=True):
-            counts = (f"{k} planned {v[0]}, {v[1]}/{v[2]} pushes drifted" for k, v in row.items())
-            print(f"{path.stem}: " + ", ".join(counts))
         print(f"{'plan':<8} {'drift rate':>10} {'drifts per execution':>21}")
         for name in ("plain", "robust"):
-            drifted, runs = (sum(r[name][i] for r in rows) for i in (1, 2))
-            print(f"{name:<8} {drifted / max(runs, 1):>10.1%} {drifted / (problems * draws):>21.2f}")
+            drifted, runs = (sum(r[name][i] for r in table) for i in (1, 2))
+            print(f"{name:<8} {drifted / max(runs, 1):>10.1%} {drifted / (len(table) * draws):>21.2f}")
         return
-    for path, row in zip(paths, rows, strict=True):
-        print(
-            f"{path.stem}: planned {row['planned']}, "
-            + ", ".join(f"{k} {v[0]:.0%} ({v[1]} replans, {v[2]} repairs)" for k, v in row.items() if k != "planned")
-        )
     print(f"{'mode':<22} {'success':>8} {'replans':>8} {'replans/execution':>18} {'repairs':>8} {'planning [s]':>13}")
-    for mode in ("open loop", "closed loop", "robust + closed loop"):
-        rate = statistics.mean(r[mode][0] for r in rows)
-        replans, repairs, seconds = (sum(r[mode][i] for r in rows) for i in (1, 2, 3))
-        runs = problems * executions
+    for mode in MODES:
+        rate = statistics.mean(r[mode][0] for r in table)
+        replans, repairs, seconds = (sum(r[mode][i] for r in table) for i in (1, 2, 3))
+        runs = len(table) * executions
         print(f"{mode:<22} {rate:>8.0%} {replans:>8d} {replans / runs:>18.2f} {repairs:>8d} {seconds / runs:>13.1f}")
+
+
+def saved_rows(out: Path | None, settings: dict) -> dict[str, dict]:
+    """The rows `out` already holds for a run with these `settings`, by problem."""
+    if out is None or not out.exists():
+        return {}
+    lines = (json.loads(line) for line in out.read_text().splitlines() if line.strip())
+    return {r.pop("problem"): r for r in lines if r.pop("settings") == settings}
+
+
+def row_line(stem: str, row: dict, drift_only: bool) -> str:
+    if drift_only:
+        return f"{stem}: " + ", ".join(f"{k} planned {v[0]}, {v[1]}/{v[2]} pushes drifted" for k, v in row.items())
+    modes = ", ".join(f"{k} {row[k][0]:.0%} ({row[k][1]} replans, {row[k][2]} repairs)" for k in MODES)
+    return f"{stem}: planned {row['planned']}, {modes}"
 
 
 if __name__ == "__main__":

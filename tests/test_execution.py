@@ -28,16 +28,17 @@ def test_closed_loop_reaches_the_goal_where_open_loop_misses(easy_plan):
 
 def test_the_rest_of_a_plan_still_reaches_the_goal_from_its_start_but_not_from_far_off(easy_plan):
     from pushplan import World
-    from pushplan.execution import still_reaches
+    from pushplan.execution import befores_of, still_reaches
 
     problem = easy_plan.problem
     model, world = World(problem.scene), World(problem.scene)
     world.place_at_rest(problem.start, problem.planner.settle_time)
-    assert still_reaches(model, world, easy_plan.pushes, easy_plan.goal_pose, problem.planner)
+    befores = befores_of(easy_plan.start_pose, easy_plan.pushes)
+    assert still_reaches(model, world, easy_plan.pushes, befores, easy_plan.goal_pose, problem.planner)
     far = world.object_pose()
-    far[0] += 0.10  # 10 cm to the side of where the plan starts: its pushes miss or land elsewhere
+    far[0] += 0.10  # 10 cm to the side of where the plan starts: the pushes follow it, and end 10 cm off
     world.settle_at(far, problem.planner.settle_time)
-    assert not still_reaches(model, world, easy_plan.pushes, easy_plan.goal_pose, problem.planner)
+    assert not still_reaches(model, world, easy_plan.pushes, befores, easy_plan.goal_pose, problem.planner)
 
 
 def test_lower_friction_moves_the_tipping_height_up():

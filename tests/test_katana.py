@@ -262,3 +262,19 @@ def test_a_katana_repair_pushes_the_object_back_with_joint_trajectories(katana_p
     for planned in fix:
         run_planned(world, planned.push, planned.periods, cfg.dt, cfg.settle_time)
     assert near(world.object_pose(), missed.pose, ExecutionConfig())
+
+
+def test_a_katana_push_anchored_to_a_moved_object_is_realised_along_the_moved_line(katana_plan):
+    from pushplan.pushes import anchored, run_planned
+
+    cfg = katana_plan.problem.planner
+    world = World(KATANA)
+    planned, first = katana_plan.start_pose, katana_plan.pushes[0]
+    moved = planned.copy()
+    moved[1] += 0.01  # 1 cm to the side of where the plan expects the object
+    observed = world.settle_at(moved, cfg.settle_time)
+    push = anchored(world, first.push, planned, observed, cfg.dt)
+    assert push.joints is not None and not np.array_equal(push.joints.line, first.push.joints.line)
+    np.testing.assert_allclose(push.start[:2] - first.push.start[:2], observed[:2] - planned[:2], atol=2e-3)
+    assert run_planned(world, push, first.periods, cfg.dt, cfg.settle_time)
+    assert np.linalg.norm(world.object_pose()[:2] - observed[:2]) > 0.01  # the moved line still reaches the object

@@ -52,6 +52,33 @@ def test_off_centre_push_turns_the_way_its_moment_says(offset):
     assert abs(np.degrees(yaw)) > 5.0
 
 
+def test_a_push_anchored_to_the_moved_object_moves_it_as_planned():
+    # A uniform table: the physics is the same after a turn and shift in the plane.
+    from pushplan.poses import quat_mul, translation_error, yaw_quat
+
+    world = World(SceneConfig(object="box", size=(0.1, 0.1, 0.1), friction=MU))
+    planned = world.place_at_rest(Placement(0.0, 0.0, 0.0, "-z"), 3.0)
+    push = Push(np.array([-0.1, 0.02, 0.03]), np.array([0.1, 0.02, 0.03]), 0.1)
+    assert push_ops.execute(world, push, 20, 0.05, 3.0)
+    outcome = world.object_pose()
+    yaw, shift = np.radians(25.0), np.array([0.03, -0.02])
+    turn = np.array([[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]])
+    moved = planned.copy()
+    moved[:2] += shift
+    moved[3:] = quat_mul(yaw_quat(yaw), planned[3:])
+    expected = outcome.copy()
+    expected[:2] = turn @ outcome[:2] + shift
+    expected[3:] = quat_mul(yaw_quat(yaw), outcome[3:])
+    lands = []
+    for line in (push_ops.anchored(world, push, planned, moved, 0.05), push):
+        world.settle_at(moved, 3.0)
+        assert push_ops.execute(world, line, 20, 0.05, 3.0)
+        landed = world.object_pose()
+        lands.append((translation_error(landed, expected), rotation_error_deg(landed, expected)))
+    assert lands[0][0] < 1e-3 and lands[0][1] < 0.5  # where the plan meant, turned and shifted with the object
+    assert lands[1][0] > 0.01  # the same line in the table's frame pushes the moved box elsewhere
+
+
 def test_simulate_command_reports_the_outcome(capsys):
     from pushplan.cli import main
 

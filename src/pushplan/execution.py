@@ -103,12 +103,33 @@ def observe_on(model: World, world: World) -> None:
         model.set_arm(world.arm_setpoint())
 
 
-def still_reaches(model: World, world: World, pushes: list[PlannedPush], goal: Pose, cfg: PlannerConfig) -> bool:
-    """Whether `pushes`, run on the nominal `model` from where `world` has the object, end at `goal` (its tolerance)."""
+def still_reaches(
+    model: World, world: World, pushes: list[PlannedPush], befores: list[Pose], goal: Pose, cfg: PlannerConfig
+) -> bool:
+    """Whether `pushes`, run on the nominal `model` from where `world` has the object, end at `goal` (its tolerance).
+
+    Each push is `anchored` as the closed loop would run it: from its planned start pose
+    in `befores` to where the model has the object then.
+    """
     observe_on(model, world)
-    for planned in pushes:
-        push_ops.run_planned(model, planned.push, planned.periods, cfg.dt, cfg.settle_time)
+    for planned, before in zip(pushes, befores, strict=True):
+        push_ops.run_planned(
+            model, closed_push(model, planned, before, cfg.dt), planned.periods, cfg.dt, cfg.settle_time
+        )
     return within_tolerance(model.object_pose(), goal, cfg)
+
+
+def closed_push(world: World, planned: PlannedPush, before: Pose, dt: float) -> push_ops.Push:
+    """The push a closed loop runs for `planned` (planned from `before`): `anchored` to the object, on the same face."""
+    observed, face = world.object_pose(), world.resting_face()
+    if np.array_equal(observed, before) or face is None or face != world.resting_face(before):
+        return planned.push
+    return push_ops.anchored(world, planned.push, before, observed, dt)
+
+
+def befores_of(start: Pose, pushes: list[PlannedPush]) -> list[Pose]:
+    """The pose each push is planned from: `start`, then each push's predicted outcome."""
+    return [start] + [p.pose for p in pushes[:-1]]
 
 
 def near(pose: Pose, predicted: Pose, cfg: ExecutionConfig) -> bool:
@@ -163,10 +184,12 @@ def _execute_once(plan: Plan, perturbation: Perturbation, cfg: ExecutionConfig, 
     model = World(problem.scene)
     repair_rng = np.random.default_rng([cfg.seed, trial, 1])
     pushes, i, replans, replan_time, executed, skipped = list(plan.pushes), 0, 0, 0.0, 0, 0
+    befores = befores_of(plan.start_pose, pushes)
     repairs, repair_time = 0, 0.0
     while True:
         if i < len(pushes):
-            if push_ops.run_planned(world, pushes[i].push, pushes[i].periods, pcfg.dt, pcfg.settle_time):
+            push = closed_push(world, pushes[i], befores[i], pcfg.dt) if cfg.closed_loop else pushes[i].push
+            if push_ops.run_planned(world, push, pushes[i].periods, pcfg.dt, pcfg.settle_time):
                 executed += 1
             else:
                 skipped += 1
@@ -184,7 +207,7 @@ def _execute_once(plan: Plan, perturbation: Perturbation, cfg: ExecutionConfig, 
                 i = later[-1] + 1
                 continue
             # ... or the rest of it still reaches the goal from here, on the model,
-            if still_reaches(model, world, pushes[i:], plan.goal_pose, pcfg):
+            if still_reaches(model, world, pushes[i:], befores[i:], plan.goal_pose, pcfg):
                 continue
             # ... or a few pushes bring the object back to where the plan expected it.
             if repairs < cfg.max_repairs:
@@ -193,7 +216,7 @@ def _execute_once(plan: Plan, perturbation: Perturbation, cfg: ExecutionConfig, 
                 repair_time += time.perf_counter() - clock
                 repairs += 1
                 if fix:
-                    pushes[i:i] = fix
+                    pushes[i:i], befores[i:i] = fix, befores_of(observed, fix)
                     continue
         elif not cfg.closed_loop or reached(world.object_pose()):
             break
@@ -212,7 +235,7 @@ def _execute_once(plan: Plan, perturbation: Perturbation, cfg: ExecutionConfig, 
             raise KeyboardInterrupt
         replan_time += time.perf_counter() - clock
         replans += 1
-        pushes, i = list(fresh.pushes), 0
+        pushes, befores, i = list(fresh.pushes), befores_of(fresh.start_pose, fresh.pushes), 0
     final = world.object_pose()
     return {
         "trial": trial,

@@ -239,6 +239,30 @@ def run_planned(world: World, push: Push, periods: int, dt: float, settle_time: 
     return True
 
 
+def anchored(world: World, push: Push, planned: Pose, observed: Pose, dt: float) -> Push:
+    """`push` moved with the object: turned and shifted in the plane as the object is from `planned` to `observed`.
+
+    A closed loop that sees the object elsewhere than the plan expected pushes it where
+    the plan meant to, relative to the object. The arm's push is realised anew along the
+    moved line, from where `world` holds the arm (as planned where it cannot be).
+    """
+    turn = quat_to_mat(observed[3:]) @ quat_to_mat(planned[3:]).T
+    yaw = math.atan2(turn[1, 0] - turn[0, 1], turn[0, 0] + turn[1, 1])
+    cos, sin = math.cos(yaw), math.sin(yaw)
+
+    def moved(point: np.ndarray) -> np.ndarray:
+        x, y = point[:2] - planned[:2]
+        return np.array([cos * x - sin * y + observed[0], sin * x + cos * y + observed[1], point[2]])
+
+    line = Push(moved(push.start), moved(push.end), push.speed)
+    if push.joints is None:
+        return line
+    motion = world.arm.realise(line.start, line.end, line.speed, dt, seed=0)
+    if motion is None or len(motion.line) < len(push.joints.line):
+        return push
+    return Push(line.start, line.end, line.speed, motion)
+
+
 def _pick(u: float, weights: np.ndarray) -> int:
     """The index that `u` in [0, 1] picks with probability proportional to `weights` (for uniform `u`)."""
     cumulative = np.cumsum(weights)
