@@ -339,7 +339,7 @@ def execute(
             moved up to C [m], start moved up to P [m] and turned up to P [rad]. Empty: the model itself.
         trials: How many perturbed worlds.
         seed: Seed of the perturbations.
-        closed_loop: Observe the object after every push and replan from it when it drifted from the plan.
+        closed_loop: Observe the object before and after every push; push it where it is, replan when it drifted.
         replan_time: Budget of one replanning [s].
         workers: Workers simulating candidate pushes when replanning; 0: all cores.
     """

@@ -3,12 +3,13 @@
 A plan is computed on the nominal model; a real object's friction, mass and centre of
 mass, and where it really starts, are never exactly the modelled ones. `execute_plan`
 runs the plan on K "real" worlds perturbed at random within given ranges. Open loop,
-the pushes run as planned. Closed loop, the settled pose is observed after every push;
-when it has drifted from the plan's prediction, execution skips ahead to a later plan
-node the object has landed near, or carries on if the rest of the plan, simulated on the
-nominal model from the observed pose, still reaches the goal, or repairs: one edge of the
-local push planner, on the model, brings the object back near the prediction it missed,
-and the plan goes on from there. Otherwise the planner is asked again, from the observed
+the pushes run as planned. Closed loop, each push is anchored to the object where it is
+observed (`pushes.anchored`), and the settled pose is observed after every push; when it
+has drifted from the plan's prediction, execution skips ahead to a later plan node the
+object has landed near, or carries on if the rest of the plan, simulated on the nominal
+model from the observed pose, still reaches the goal, or repairs: one edge of the local
+push planner, on the model, brings the object back near the prediction it missed, and
+the plan goes on from there. Otherwise the planner is asked again, from the observed
 pose, with a short budget, on its nominal model, and execution carries on with the new
 plan.
 """
