@@ -157,8 +157,15 @@ def saved_rows(out: Path | None, settings: dict) -> dict[str, dict]:
     """The rows `out` already holds for a run with these `settings`, by problem."""
     if out is None or not out.exists():
         return {}
-    lines = (json.loads(line) for line in out.read_text().splitlines() if line.strip())
-    return {r.pop("problem"): r for r in lines if r.pop("settings") == settings}
+    rows = {}
+    for line in out.read_text().splitlines():
+        try:
+            row = json.loads(line)
+        except json.JSONDecodeError:
+            continue  # a line cut off by a killed run: that problem runs again
+        if row.pop("settings") == settings:
+            rows[row.pop("problem")] = row
+    return rows
 
 
 def row_line(stem: str, row: dict, drift_only: bool) -> str:

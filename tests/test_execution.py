@@ -7,9 +7,10 @@ from pushplan.execution import ExecutionConfig, execute_plan
 from pushplan.perturbation import Perturbation, real_world
 
 
-def test_zero_perturbation_reproduces_the_plan_exactly(easy_plan):
-    report = execute_plan(easy_plan, Perturbation(), ExecutionConfig(trials=3))
-    assert report["success_rate"] == 1.0 and report["replans"] == 0
+@pytest.mark.parametrize("closed_loop", [False, True])
+def test_zero_perturbation_reproduces_the_plan_exactly(easy_plan, closed_loop):
+    report = execute_plan(easy_plan, Perturbation(), ExecutionConfig(trials=3, closed_loop=closed_loop))
+    assert report["success_rate"] == 1.0 and report["replans"] == 0 and report["repairs"] == 0
     for trial in report["per_trial"]:
         assert trial["final_pose"] == easy_plan.final_pose.tolist()
         assert trial["pushes_executed"] == len(easy_plan.pushes)

@@ -130,7 +130,7 @@ def closed_push(world: World, planned: PlannedPush, before: Pose, dt: float) -> 
 
 def befores_of(start: Pose, pushes: list[PlannedPush]) -> list[Pose]:
     """The pose each push is planned from: `start`, then each push's predicted outcome."""
-    return [start] + [p.pose for p in pushes[:-1]]
+    return [start, *(p.pose for p in pushes)][: len(pushes)]
 
 
 def near(pose: Pose, predicted: Pose, cfg: ExecutionConfig) -> bool:
