@@ -45,6 +45,7 @@ def plan(
     workers: int = 0,
     robust: int | None = None,
     planner: PlannerName = "two-level",
+    view: bool = False,
 ) -> int:
     """Plan pushes from start to goal and write OUT/plan.json.
 
@@ -66,6 +67,8 @@ def plan(
             The plan does not depend on it.
         robust: K: score every candidate push also on K perturbed copies of the model (planner.robust_* ranges).
         planner: Which planner: the paper's two-level RRT, or a baseline (see `pushplan bench`).
+        view: Watch the tree grow in the browser (http://127.0.0.1:8080; pip install 'pushplan[view]'), then look
+            around the plan there until Ctrl-C.
     """
     prob = Problem.load(problem) if problem is not None else Problem()
     if robot is None and problem is None:
@@ -87,6 +90,8 @@ def plan(
     if workers < 0:
         raise PushplanError(f"--workers must be 0 (all cores) or more, got {workers}")
     target = _writable(out) / "plan.json"
+    if view and planner != "two-level":
+        raise PushplanError(f"--view watches the two-level planner; view a {planner} plan with `pushplan view`")
     if planner != "two-level":
         with console.status(f"planning with {planner} ..."):
             result = plan_with(planner, prob, workers=workers or None)
@@ -100,8 +105,18 @@ def plan(
                 f"{p.best_rotation_deg:.1f} deg from the goal (rho {p.best_rho:.3f}), {p.elapsed_s:.0f} s"
             )
 
-        result = TwoLevelRRT(prob, progress=show, workers=workers or None).plan()
-    return _report_plan(result, target)
+        if not view:
+            result = TwoLevelRRT(prob, progress=show, workers=workers or None).plan()
+            return _report_plan(result, target)
+        from pushplan.view import plan_viewed
+
+        def both(live: Callable[[Progress], None]) -> Plan:
+            return TwoLevelRRT(prob, progress=lambda p: (show(p), live(p)), workers=workers or None).plan()
+
+        result, serve = plan_viewed(prob, both)
+    code = _report_plan(result, target)
+    serve()
+    return code
 
 
 def _report_plan(result: Plan, target: Path) -> int:
@@ -163,6 +178,25 @@ def replay_plan(
         )
     )
     return 0 if result.agrees else 1
+
+
+def view(plan: Annotated[Path, tyro.conf.Positional], port: int = 8080, host: str = "127.0.0.1") -> int:
+    """Look around a plan in the browser: the scene in 3D, a timeline over its pushes, the tree (until Ctrl-C).
+
+    Needs the optional extra: pip install 'pushplan[view]'.
+
+    Args:
+        plan: A plan.json written by `pushplan plan`.
+        port: Port to serve the page on (0: any free port; a busy one: the next free one).
+        host: Address to serve on (127.0.0.1: this machine only; from elsewhere, forward the port:
+            ssh -L 8080:127.0.0.1:8080 HOST).
+    """
+    from pushplan.view import require_viser, view_plan
+
+    loaded = Plan.load(plan)
+    require_viser()
+    view_plan(loaded, host, port)
+    return 0
 
 
 def simulate(
@@ -412,6 +446,7 @@ def main(argv: list[str] | None = None) -> int:
     commands = {
         "plan": plan,
         "replay": replay_plan,
+        "view": view,
         "simulate": simulate,
         "execute": execute,
         "experiment": experiment,

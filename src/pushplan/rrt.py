@@ -33,6 +33,10 @@ class Progress:
     best_translation_m: float
     best_rotation_deg: float
     elapsed_s: float
+    node_pose: Pose | None = None
+    """The node this iteration added to the tree, `(7,)`, or None if it added none."""
+    node_parent: int = -1
+    """That node's parent in the tree (the root is node 0)."""
 
 
 class TwoLevelRRT:
@@ -154,6 +158,8 @@ class TwoLevelRRT:
                             float(translation_error(b, self.goal)),
                             float(rotation_error_deg(b, self.goal)),
                             time.perf_counter() - clock,
+                            chain[-1].pose if chain else None,
+                            near if chain else -1,
                         )
                     )
         except KeyboardInterrupt:

@@ -1,0 +1,319 @@
+"""The viewer's page: a plan with its timeline, push lines and tree (`PlanPage`), or planning live (`LivePage`)."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import math
+import threading
+import time
+
+import numpy as np
+import viser
+
+from pushplan.plan import Plan
+from pushplan.poses import Pose, rho, rotation_error_deg, translation_error
+from pushplan.problem import Problem
+from pushplan.rrt import Progress
+from pushplan.view.scene import OBJECT_BODY, Recording, SceneNodes, add_phantom, body_poses, record
+from pushplan.viz.render import CameraConfig
+from pushplan.world import World
+
+TREE_LIFT = 0.2
+"""The tree is drawn this far above its nodes' object positions [m], clear of the objects."""
+NODE_SIZE = 0.012
+"""[m]"""
+EDGE_RGB = (150, 150, 150)
+PATH_RGB = (220, 30, 30)
+"""The solution path's edges."""
+PUSH_RGB = (255, 140, 0)
+"""The current push's line; the others are grey."""
+CONTACT_RGB = (150, 0, 0)
+"""Where the current push meets the object."""
+CAMERA_ZOOM = 0.6
+"""The page's first camera stands this fraction of the videos' camera distance from the point it looks at."""
+SPEEDS = ("0.25x", "0.5x", "1x", "2x", "4x")
+LIVE_PERIOD = 0.25
+"""The live page is redrawn at most this often [s], away from the planner's thread."""
+
+
+def start_server(host: str, port: int) -> viser.ViserServer:
+    """A viser server on `host`:`port` (0: any free port; a busy one: the next free one), looking at the workspace."""
+    with contextlib.redirect_stdout(io.StringIO()):  # viser's own banner: the caller prints the URL
+        server = viser.ViserServer(host=host, port=port, label="pushplan", verbose=False)
+    server.scene.set_up_direction("+z")
+    camera = CameraConfig()  # the rendered videos' camera, a little closer
+    az, el = math.radians(camera.azimuth), math.radians(camera.elevation)
+    forward = np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
+    server.initial_camera.position = np.array(camera.lookat) - CAMERA_ZOOM * camera.distance * forward
+    server.initial_camera.look_at = camera.lookat
+    server.initial_camera.up = (0.0, 0.0, 1.0)
+    return server
+
+
+def url(server: viser.ViserServer) -> str:
+    return f"http://{server.get_host()}:{server.get_port()}"
+
+
+def rho_colours(values: np.ndarray) -> np.ndarray:
+    """Viridis colours `(n, 3)` uint8 for rho values: yellow near the goal, purple far from it."""
+    from matplotlib import colormaps
+
+    top = float(values.max()) if len(values) and values.max() > 0 else 1.0
+    return (255 * colormaps["viridis"](1.0 - values / top)[:, :3]).astype(np.uint8)
+
+
+def draw_tree(server: viser.ViserServer, poses: np.ndarray, parents: list[int], goal: Pose, diameter: float, path=()):
+    """The tree's nodes (coloured by rho to the goal) and edges above the table, the edges of `path` emphasised;
+    the nodes' handle."""
+    points = poses[:, :3] + np.array([0.0, 0.0, TREE_LIFT])
+    colours = rho_colours(rho(poses, goal, diameter))
+    nodes = server.scene.add_point_cloud(
+        "/tree/nodes", points, colours, point_size=NODE_SIZE, point_shape="circle", precision="float32"
+    )
+    children = [i for i, p in enumerate(parents) if p >= 0]
+    if children:
+        segments = np.stack([points[[parents[i] for i in children]], points[children]], axis=1)
+        server.scene.add_line_segments("/tree/edges", segments, EDGE_RGB, thickness=0.002)
+    if len(path) > 1:
+        along = np.stack([points[list(path[:-1])], points[list(path[1:])]], axis=1)
+        server.scene.add_line_segments("/tree/path", along, PATH_RGB, thickness=0.005)
+    return nodes
+
+
+def screenshot_button(server: viser.ViserServer) -> None:
+    """A button that renders the client's view and sends it to the browser as a PNG download."""
+    button = server.gui.add_button("screenshot", icon=viser.Icon.CAMERA, hint="Download the view as a PNG")
+
+    @button.on_click
+    def _(event: viser.GuiEvent) -> None:
+        import imageio.v3 as iio
+
+        client = event.client
+        if client is None:
+            return
+        height, width = client.camera.image_height or 720, client.camera.image_width or 1280
+        image = client.get_render(height=height, width=width, transport_format="png", timeout=30.0)
+        buffer = io.BytesIO()
+        iio.imwrite(buffer, image, extension=".png")
+        client.send_file_download("pushplan-view.png", buffer.getvalue(), save_immediately=True)
+
+
+class PlanPage:
+    """A plan on the page: the replayed scene, a timeline over its pushes, the current push, the tree."""
+
+    def __init__(self, server: viser.ViserServer, plan: Plan, world: World, recording: Recording) -> None:
+        self.server, self.plan, self.rec = server, plan, recording
+        self.diameter = plan.problem.scene.diameter
+        self.n = len(plan.pushes)
+        self.scene = SceneNodes(server, world.model, recording.frames[0])
+        add_phantom(server, world.model, plan.goal_pose)
+        self._draw_tree()
+        self._lock = threading.RLock()
+        self._playing = threading.Event()
+        self._closed = threading.Event()
+        self.push, self.after = 0, False  # nothing shown yet
+        self._summary()
+        if self.n == 0:
+            server.gui.add_markdown("The plan has no pushes: the object starts within the goal tolerance.")
+            return
+        lines = np.array([[p.push.start, p.push.end] for p in plan.pushes])
+        self.all_pushes = server.scene.add_line_segments("/pushes/all", lines, (110, 110, 110), thickness=0.002)
+
+        with server.gui.add_folder("timeline"):
+            self.slider = server.gui.add_slider("push", min=1, max=max(self.n, 2), step=1, initial_value=1)
+            self.after_box = server.gui.add_checkbox("after the push", False)
+            self.steps = server.gui.add_button_group("step", ("first", "prev", "next", "last"))
+            self.play_button = server.gui.add_button("play", icon=viser.Icon.PLAYER_PLAY)
+            self.speed = server.gui.add_dropdown("speed", SPEEDS, initial_value="1x")
+            self.panel = server.gui.add_markdown("")
+        with server.gui.add_folder("show"):
+            self.tree_box = server.gui.add_checkbox("tree", True)
+            self.pushes_box = server.gui.add_checkbox("all pushes", True)
+            screenshot_button(server)
+
+        self.slider.on_update(self._slid)
+        self.after_box.on_update(self._slid)
+        self.steps.on_click(lambda e: self.step(e.target.value))
+        self.play_button.on_click(lambda _: self.toggle_play())
+        self.tree_box.on_update(lambda _: setattr(self.tree, "visible", self.tree_box.value))
+        self.pushes_box.on_update(lambda _: setattr(self.all_pushes, "visible", self.pushes_box.value))
+        self.show_push(1, False)
+        self._thread = threading.Thread(target=self._run, name="pushplan-view-player", daemon=True)
+        self._thread.start()
+
+    # --- the timeline ------------------------------------------------------------------------
+    def step(self, which: str) -> None:
+        """first / prev / next / last push, as the step buttons do."""
+        self.pause()
+        if which == "first":
+            self.show_push(1, False)
+        elif which == "last":
+            self.show_push(self.n, True)
+        else:
+            self.show_push(min(max(self.push + (1 if which == "next" else -1), 1), self.n), self.after)
+
+    def _slid(self, event: viser.GuiEvent) -> None:
+        if event.client is not None:  # moved by a user, not by the page itself
+            self.show_push(min(int(self.slider.value), self.n), self.after_box.value)
+
+    def show_push(self, push: int, after: bool) -> None:
+        """The scene at rest before (or after) push `push` (1-based), that push highlighted."""
+        self.pause()
+        with self._lock:
+            self.after = bool(after)
+            self._show_frame(self.rec.keys[push] if after else self.rec.keys[push - 1], push)
+            self.after_box.value = self.after
+
+    def toggle_play(self) -> None:
+        if self._playing.is_set():
+            self.pause()
+            return
+        with self._lock:
+            start = self.rec.keys[self.push] if self.after else self.rec.keys[self.push - 1]
+            self._from = 0 if start >= self.rec.keys[-1] else start
+            self._clock = time.perf_counter()
+            self.play_button.label, self.play_button.icon = "pause", viser.Icon.PLAYER_PAUSE
+            self._playing.set()
+
+    def pause(self) -> None:
+        if self._playing.is_set():
+            self._playing.clear()
+            self.play_button.label, self.play_button.icon = "play", viser.Icon.PLAYER_PLAY
+
+    def close(self) -> None:
+        self._playing.clear()
+        self._closed.set()
+
+    def _run(self) -> None:
+        """Playback: the recorded frames in simulated time (times the speed), while playing."""
+        last = self.rec.keys[-1]
+        while not self._closed.is_set():
+            if not self._playing.wait(timeout=0.5):
+                continue
+            with self._lock:
+                speed = float(self.speed.value.rstrip("x"))
+                frame = min(self._from + int((time.perf_counter() - self._clock) * self.rec.fps * speed), last)
+                self._show_frame(frame, max(1, self.rec.push_at(frame)))
+                if frame >= last:
+                    self.after = True
+                    self.after_box.value = True
+                    self.pause()
+            time.sleep(0.5 / self.rec.fps)
+
+    def _show_frame(self, frame: int, push: int) -> None:
+        with self.server.atomic():
+            self.scene.show(self.rec.frames[frame], self.rec.moving)
+            if push != self.push:
+                self.push = push
+                self.slider.value = push
+                self._draw_push(push)
+
+    def _draw_push(self, push: int) -> None:
+        planned, scene = self.plan.pushes[push - 1], self.server.scene
+        start, end = planned.push.start, planned.push.end
+        scene.add_line_segments("/pushes/current/line", np.array([[start, end]]), PUSH_RGB, thickness=0.006)
+        scene.add_icosphere("/pushes/current/start", radius=0.008, color=PUSH_RGB, position=start)
+        scene.add_icosphere("/pushes/current/end", radius=0.005, color=(90, 60, 0), position=end)
+        contact = self.rec.contacts[push - 1]
+        scene.add_icosphere(
+            "/pushes/current/contact",
+            radius=0.007,
+            color=CONTACT_RGB,
+            position=contact if contact is not None else start,
+            visible=contact is not None,
+        )
+        goal, pose = self.plan.goal_pose, planned.pose
+        where = f"{contact[0]:.3f}, {contact[1]:.3f}, {contact[2]:.3f} m" if contact is not None else "none"
+        self.panel.content = (
+            f"**push {push} of {self.n}** (tree node {planned.node})  \n"
+            f"after it: rho to the goal {float(rho(pose, goal, self.diameter)):.4f}, "
+            f"{float(translation_error(pose, goal)) * 100:.2f} cm and {float(rotation_error_deg(pose, goal)):.1f} deg "
+            f"from it, resting on {planned.face or 'no face'}  \n"
+            f"duration {planned.periods * self.plan.problem.planner.dt:.2f} s at {planned.push.speed:.2f} m/s; "
+            f"contact at {where}"
+        )
+
+    # --- the rest ----------------------------------------------------------------------------
+    def _draw_tree(self) -> None:
+        tree = self.plan.tree
+        poses = np.asarray(tree.get("poses", []), dtype=float).reshape(-1, 7)
+        self.tree = self.server.scene.add_frame("/tree", show_axes=False)
+        self.nodes = None
+        if len(poses):
+            self.nodes = draw_tree(
+                self.server, poses, list(tree["parents"]), self.plan.goal_pose, self.diameter, self.plan.path
+            )
+
+    def _summary(self) -> None:
+        p, s = self.plan, self.plan.stats
+        word = "reached the goal" if p.success else f"did not reach the goal ({s.get('stop_reason', '?')})"
+        self.server.gui.add_markdown(
+            f"**{word}**: {p.translation_error_m * 100:.2f} cm and {p.rotation_error_deg:.1f} deg from it "
+            f"(rho {p.goal_distance:.4f}); {self.n} pushes, {s.get('nodes', len(p.tree.get('poses', [])))} nodes, "
+            f"{p.problem.scene.robot}, {p.problem.scene.object}, seed {p.problem.seed}.  \n"
+            "Tree: node colour is rho to the goal (yellow near, purple far); red: the solution path."
+        )
+
+
+class LivePage:
+    """The scene of a problem and its tree as the planner grows it; `progress` is the planner's callback."""
+
+    def __init__(self, server: viser.ViserServer, problem: Problem) -> None:
+        self.server, self.problem = server, problem
+        world = World(problem.scene)
+        self.world = world
+        start = world.placement_pose(problem.start)
+        world.place_object(start)
+        self.goal = world.placement_pose(problem.goal)
+        self.scene = SceneNodes(server, world.model, body_poses(world))
+        self._object = world.model.body(OBJECT_BODY).id
+        add_phantom(server, world.model, self.goal)
+        server.scene.add_frame("/tree", show_axes=False)
+        self.nodes = None
+        """The tree's nodes on the page, once drawn."""
+        self.panel = server.gui.add_markdown("planning ...")
+        self._poses, self._parents = [start], [-1]
+        self._latest: Progress | None = None
+        self._drawn = 0
+        self._lock = threading.Lock()
+        self._done = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="pushplan-view-live", daemon=True)
+        self._thread.start()
+
+    def progress(self, p: Progress) -> None:
+        """The planner's progress callback: keep the news, draw it later on the page's own thread."""
+        with self._lock:
+            if p.node_pose is not None:
+                self._poses.append(p.node_pose)
+                self._parents.append(p.node_parent)
+            self._latest = p
+
+    def finish(self, plan: Plan) -> PlanPage:
+        """Planning is over: the page shows `plan` instead (replayed, with its timeline)."""
+        self._done.set()
+        self._thread.join()
+        world, recording = record(plan)
+        self.server.scene.reset()
+        self.server.gui.reset()
+        return PlanPage(self.server, plan, world, recording)
+
+    def _run(self) -> None:
+        while not self._done.wait(LIVE_PERIOD):
+            with self._lock:
+                latest, poses, parents = self._latest, np.array(self._poses), list(self._parents)
+            if latest is None:
+                continue
+            with self.server.atomic():
+                if len(poses) != self._drawn:
+                    self.nodes = draw_tree(self.server, poses, parents, self.goal, self.problem.scene.diameter)
+                    best = poses[int(np.argmin(rho(poses, self.goal, self.problem.scene.diameter)))]
+                    shown = self.scene.shown.copy()
+                    shown[self._object] = best  # the object's body pose is its free joint's pose
+                    self.scene.show(shown, [self._object])
+                    self._drawn = len(poses)
+                self.panel.content = (
+                    f"**planning**: {latest.nodes} nodes, {latest.iteration} iterations, {latest.elapsed_s:.0f} s  \n"
+                    f"best: rho {latest.best_rho:.4f}, {latest.best_translation_m * 100:.1f} cm and "
+                    f"{latest.best_rotation_deg:.1f} deg from the goal (the object is shown there)"
+                )
