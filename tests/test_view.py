@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+import signal
 import subprocess
 import sys
 import time
@@ -19,7 +20,7 @@ from pushplan.scene.robots import FINGER_RADIUS
 
 viser = pytest.importorskip("viser", reason="the viewer's optional extra: pip install 'pushplan[view]'")
 
-from pushplan.view.page import LivePage, PlanPage, start_server  # noqa: E402
+from pushplan.view.page import LivePage, PlanPage, start_server, stop_server  # noqa: E402
 from pushplan.view.scene import SceneNodes, record  # noqa: E402
 
 SHAPES = """
@@ -45,7 +46,7 @@ SHAPES = """
 def server():
     s = start_server("127.0.0.1", 0)
     yield s
-    s.stop()
+    stop_server(s)
 
 
 def test_every_drawn_geom_of_any_body_becomes_a_scene_node_of_its_size_and_colour(server):
@@ -197,3 +198,30 @@ def test_a_real_browser_draws_the_plan_and_steps_to_its_last_push(easy_plan, tmp
     from chromium import living_in_group
 
     assert not living_in_group(server.pid)
+
+
+def test_plan_view_shows_planning_live_then_serves_the_plan_until_ctrl_c(tmp_path):
+    from conftest import easy_problem, hear_ctrl_c
+
+    easy_problem(seed=3).save(tmp_path / "problem.toml")
+    out = tmp_path / "out"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "pushplan.cli", "plan", "--problem", str(tmp_path / "problem.toml")]
+        + ["--workers", "1", "--out", str(out), "--view"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=hear_ctrl_c,
+    )
+    try:
+        summary, serving = proc.stdout.readline(), proc.stdout.readline()
+        assert summary.startswith("reached the goal") and str(out / "plan.json") in summary
+        assert re.match(r"viewing the plan at http://127\.0\.0\.1:\d+ \(Ctrl-C to stop\)", serving)
+        assert Plan.load(out / "plan.json").success
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=30) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert "watching the planner at http://127.0.0.1:" in proc.stderr.read()

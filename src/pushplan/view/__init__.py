@@ -7,8 +7,6 @@ has its own World and MjData, apart from any planner's.
 
 from __future__ import annotations
 
-import contextlib
-import io
 import sys
 import threading
 from collections.abc import Callable
@@ -83,12 +81,13 @@ def _started(host: str, port: int):
 
 
 def _serve_until_interrupted(server, page, message: str) -> None:
-    print(message, flush=True)
+    from pushplan.view.page import stop_server
+
     try:
+        print(message, flush=True)
         threading.Event().wait()
     except KeyboardInterrupt:
         pass
     finally:
         page.close()
-        with contextlib.redirect_stdout(io.StringIO()):
-            server.stop()
+        stop_server(server)

@@ -42,6 +42,10 @@ def start_server(host: str, port: int) -> viser.ViserServer:
     with contextlib.redirect_stdout(io.StringIO()):  # viser's own banner: the caller prints the URL
         server = viser.ViserServer(host=host, port=port, label="pushplan", verbose=False)
     server.scene.set_up_direction("+z")
+    # Plain lights, no shadows, no environment map: the page draws quickly even where WebGL runs on the CPU.
+    server.scene.configure_environment_map(None)
+    server.scene.configure_default_lights(enabled=True, cast_shadow=False)
+    server.scene.add_light_hemisphere("/sky", sky_color=(255, 255, 255), ground_color=(120, 110, 100), intensity=1.5)
     camera = CameraConfig()  # the rendered videos' camera, a little closer
     az, el = math.radians(camera.azimuth), math.radians(camera.elevation)
     forward = np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
@@ -49,6 +53,11 @@ def start_server(host: str, port: int) -> viser.ViserServer:
     server.initial_camera.look_at = camera.lookat
     server.initial_camera.up = (0.0, 0.0, 1.0)
     return server
+
+
+def stop_server(server: viser.ViserServer) -> None:
+    with contextlib.redirect_stdout(io.StringIO()):  # viser says it stopped
+        server.stop()
 
 
 def url(server: viser.ViserServer) -> str:
@@ -112,7 +121,7 @@ class PlanPage:
         self._lock = threading.RLock()
         self._playing = threading.Event()
         self._closed = threading.Event()
-        self.push, self.after = 0, False  # nothing shown yet
+        self.push, self.after, self.frame = 0, False, 0  # no push shown yet
         self._summary()
         if self.n == 0:
             server.gui.add_markdown("The plan has no pushes: the object starts within the goal tolerance.")
@@ -145,13 +154,13 @@ class PlanPage:
     # --- the timeline ------------------------------------------------------------------------
     def step(self, which: str) -> None:
         """first / prev / next / last push, as the step buttons do."""
-        self.pause()
-        if which == "first":
-            self.show_push(1, False)
-        elif which == "last":
-            self.show_push(self.n, True)
-        else:
-            self.show_push(min(max(self.push + (1 if which == "next" else -1), 1), self.n), self.after)
+        with self._lock:  # clicks are handled on several threads: one step at a time
+            if which == "first":
+                self.show_push(1, False)
+            elif which == "last":
+                self.show_push(self.n, True)
+            else:
+                self.show_push(min(max(self.push + (1 if which == "next" else -1), 1), self.n), self.after)
 
     def _slid(self, event: viser.GuiEvent) -> None:
         if event.client is not None:  # moved by a user, not by the page itself
@@ -159,27 +168,28 @@ class PlanPage:
 
     def show_push(self, push: int, after: bool) -> None:
         """The scene at rest before (or after) push `push` (1-based), that push highlighted."""
-        self.pause()
         with self._lock:
+            self.pause()
             self.after = bool(after)
             self._show_frame(self.rec.keys[push] if after else self.rec.keys[push - 1], push)
             self.after_box.value = self.after
 
     def toggle_play(self) -> None:
-        if self._playing.is_set():
-            self.pause()
-            return
+        """Play from the frame shown (from the start, when that is the end), or pause."""
         with self._lock:
-            start = self.rec.keys[self.push] if self.after else self.rec.keys[self.push - 1]
-            self._from = 0 if start >= self.rec.keys[-1] else start
+            if self._playing.is_set():
+                self.pause()
+                return
+            self._from = 0 if self.frame >= self.rec.keys[-1] else self.frame
             self._clock = time.perf_counter()
             self.play_button.label, self.play_button.icon = "pause", viser.Icon.PLAYER_PAUSE
             self._playing.set()
 
     def pause(self) -> None:
-        if self._playing.is_set():
-            self._playing.clear()
-            self.play_button.label, self.play_button.icon = "play", viser.Icon.PLAYER_PLAY
+        with self._lock:
+            if self._playing.is_set():
+                self._playing.clear()
+                self.play_button.label, self.play_button.icon = "play", viser.Icon.PLAYER_PLAY
 
     def close(self) -> None:
         self._playing.clear()
@@ -192,6 +202,8 @@ class PlanPage:
             if not self._playing.wait(timeout=0.5):
                 continue
             with self._lock:
+                if not self._playing.is_set():  # paused while this thread waited for the lock
+                    continue
                 speed = float(self.speed.value.rstrip("x"))
                 frame = min(self._from + int((time.perf_counter() - self._clock) * self.rec.fps * speed), last)
                 self._show_frame(frame, max(1, self.rec.push_at(frame)))
@@ -202,6 +214,7 @@ class PlanPage:
             time.sleep(0.5 / self.rec.fps)
 
     def _show_frame(self, frame: int, push: int) -> None:
+        self.frame = frame
         with self.server.atomic():
             self.scene.show(self.rec.frames[frame], self.rec.moving)
             if push != self.push:
@@ -259,8 +272,9 @@ class PlanPage:
 class LivePage:
     """The scene of a problem and its tree as the planner grows it; `progress` is the planner's callback."""
 
-    def __init__(self, server: viser.ViserServer, problem: Problem) -> None:
-        self.server, self.problem = server, problem
+    def __init__(self, server: viser.ViserServer, problem: Problem, period: float = LIVE_PERIOD) -> None:
+        """`period`: the page is redrawn at most this often [s]."""
+        self.server, self.problem, self.period = server, problem, period
         world = World(problem.scene)
         self.world = world
         start = world.placement_pose(problem.start)
@@ -291,15 +305,19 @@ class LivePage:
 
     def finish(self, plan: Plan) -> PlanPage:
         """Planning is over: the page shows `plan` instead (replayed, with its timeline)."""
-        self._done.set()
-        self._thread.join()
+        self.close()
         world, recording = record(plan)
         self.server.scene.reset()
         self.server.gui.reset()
         return PlanPage(self.server, plan, world, recording)
 
+    def close(self) -> None:
+        """Stop drawing."""
+        self._done.set()
+        self._thread.join()
+
     def _run(self) -> None:
-        while not self._done.wait(LIVE_PERIOD):
+        while not self._done.wait(self.period):
             with self._lock:
                 latest, poses, parents = self._latest, np.array(self._poses), list(self._parents)
             if latest is None:

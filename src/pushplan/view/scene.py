@@ -105,7 +105,9 @@ class SceneNodes:
             )
             self.frames.append(frame)
             for geom in drawn_geoms(model, body):
-                self.geoms[geom] = add_geom(server.scene, f"{root}/body{body}/geom{geom}", model, geom)
+                handle = add_geom(server.scene, f"{root}/body{body}/geom{geom}", model, geom)
+                if handle is not None:
+                    self.geoms[geom] = handle
         self.shown = poses.copy()
 
     def show(self, poses: np.ndarray, bodies: np.ndarray | None = None) -> None:
