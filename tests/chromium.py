@@ -82,11 +82,14 @@ class Chromium:
                 found.set()
         found.set()
 
-    def call(self, method: str, **params) -> dict:
-        """One DevTools command to the page (to the browser before it has one); its result (events are dropped)."""
+    def call(self, method: str, *, to_browser: bool = False, **params) -> dict:
+        """One DevTools command to the page (to the browser itself, or before there is a page); its result.
+
+        Events that arrive meanwhile are dropped.
+        """
         ident = next(self._ids)
         message = {"id": ident, "method": method, "params": params}
-        if self._session is not None:
+        if self._session is not None and not to_browser:
             message["sessionId"] = self._session
         self.ws.send(json.dumps(message))
         while True:
@@ -110,6 +113,10 @@ class Chromium:
         while json.loads(self.ws.recv(timeout=max(0.1, end - time.monotonic()))).get("method") != "Page.loadEventFired":
             pass
         return time.perf_counter() - clock
+
+    def save_downloads(self, folder: str) -> None:
+        """Files the page downloads go to `folder`."""
+        self.call("Browser.setDownloadBehavior", to_browser=True, behavior="allow", downloadPath=str(folder))
 
     def evaluate(self, expression: str):
         """The value of a JavaScript expression in the page (a promise is awaited)."""

@@ -23,6 +23,7 @@ viser = pytest.importorskip("viser", reason="the viewer's optional extra: pip in
 from pushplan.view.page import LivePage, PlanPage, start_server, stop_server  # noqa: E402
 from pushplan.view.scene import SceneNodes, record  # noqa: E402
 
+CLICK = "[...document.querySelectorAll('button')].find(b => b.textContent.trim() === '{}').click()"
 SHAPES = """
 <mujoco>
   <asset><mesh name="tetra" vertex="0 0 0  0.1 0 0  0 0.1 0  0 0 0.1"/></asset>
@@ -92,6 +93,20 @@ def test_recording_ends_each_push_where_replay_does_and_finds_where_the_finger_m
         assert np.linalg.norm(planned.push.start + t * line - contact) < FINGER_RADIUS + 0.005
 
 
+def test_an_arm_plan_is_recorded_with_the_arm_moving_through_its_joint_trajectories():
+    from pushplan import plan
+    from test_katana import katana_problem
+
+    arm_plan = plan(katana_problem(max_nodes=4), workers=2)
+    assert arm_plan.pushes
+    world, rec = record(arm_plan)
+    links = [world.model.body(f"katana_link{i}").id for i in range(1, 6)]
+    assert set(links) <= set(rec.moving) and world.model.body("katana_base").id not in rec.moving
+    # Between the settled states the arm approaches, pushes and retreats: more frames than its pushes' durations.
+    assert len(rec.frames) > rec.fps * sum(p.periods * arm_plan.problem.planner.dt for p in arm_plan.pushes)
+    assert all(c is not None for c in rec.contacts)
+
+
 def test_the_timeline_steps_and_plays_through_the_recorded_frames(server, easy_plan):
     world, rec = record(easy_plan)
     page = PlanPage(server, easy_plan, world, rec)
@@ -153,6 +168,8 @@ def test_view_without_viser_says_how_to_install_it(easy_plan, tmp_path, capsys, 
 
 
 def test_a_real_browser_draws_the_plan_and_steps_to_its_last_push(easy_plan, tmp_path):
+    import imageio.v3 as iio
+
     from chromium import Chromium, colour_pixels, distinct_colours, executable
 
     if executable() is None:
@@ -182,13 +199,22 @@ def test_a_real_browser_draws_the_plan_and_steps_to_its_last_push(easy_plan, tmp
         assert browser.evaluate("document.querySelectorAll('[role=slider]').length") >= 1
         buttons = browser.evaluate("[...document.querySelectorAll('button')].map(b => b.textContent.trim())")
         assert {"first", "prev", "next", "last", "play"} <= set(buttons)
-        browser.evaluate("[...document.querySelectorAll('button')].find(b => b.textContent.trim() === 'last').click()")
+        browser.evaluate(CLICK.format("last"))
 
         def changed(image: np.ndarray) -> bool:
             return np.count_nonzero(np.abs(image.astype(int) - before).sum(axis=2) > 60) > 500
 
         after = browser.wait_for(changed, timeout=60)
         assert colour_pixels(after, flange) > 200  # still the object, moved
+
+        downloads = tmp_path / "downloads"
+        browser.save_downloads(downloads)
+        browser.evaluate(CLICK.format("screenshot"))
+        end = time.monotonic() + 60
+        while not list(downloads.glob("*.png")) and time.monotonic() < end:
+            time.sleep(0.2)
+        shot = iio.imread(next(downloads.glob("*.png")))
+        assert shot.shape[0] > 100 and colour_pixels(shot[..., :3], flange) > 100  # the view, as a PNG
     finally:
         if browser is not None:
             browser.close()
