@@ -5,7 +5,8 @@
 Plans the default problem for each seed three ways, interleaved: without the viewer,
 with the live page served (no browser on it: the browser is on another machine), and,
 with --browser, with headless Chromium on the page too, on this machine. Each way runs
---repeats times and keeps the shortest (the least disturbed by other work on the machine).
+--repeats times, in alternating order, and keeps the shortest (the least disturbed by other
+work on the machine).
 Prints each seed's planning time (wall clock) and this process's CPU time while it
 planned (the planner and, when served, the page's threads: what the viewer adds to the
 planner's process, whatever else the machine runs), then the median ratios to planning
@@ -53,8 +54,8 @@ def main(
     for seed in range(seeds):
         problem = Problem(scene=SceneConfig(robot=robot), planner=dataclasses.replace(PlannerConfig()), seed=seed)
         plans, runs = {}, {m: [] for m in modes}
-        for _ in range(repeats):
-            for mode in modes:
+        for r in range(repeats):
+            for mode in modes if r % 2 == 0 else modes[::-1]:  # the order alternates: drift in load cancels
                 plans[mode], cpu_s = plan_once(problem, mode, workers, period)
                 runs[mode].append((plans[mode].stats["wall_time_s"], cpu_s))
         for mode in modes:

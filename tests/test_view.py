@@ -160,6 +160,14 @@ def test_view_refuses_a_missing_or_malformed_plan_in_one_line(tmp_path, capsys):
     assert "not found" in lines[0] and "bad.json" in lines[1]
 
 
+def test_view_refuses_a_port_or_host_it_cannot_serve_on(easy_plan, tmp_path, capsys):
+    easy_plan.save(tmp_path / "plan.json")
+    assert main(["view", str(tmp_path / "plan.json"), "--port", "70000"]) == 2
+    assert main(["view", str(tmp_path / "plan.json"), "--host", "192.0.2.1"]) == 2  # TEST-NET-1: no machine's own
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert "--port must be between 0" in lines[0] and "cannot serve on --host 192.0.2.1" in lines[1]
+
+
 def test_view_without_viser_says_how_to_install_it(easy_plan, tmp_path, capsys, monkeypatch):
     easy_plan.save(tmp_path / "plan.json")
     monkeypatch.setitem(sys.modules, "viser", None)  # as if not installed: importing it raises ImportError

@@ -7,6 +7,7 @@ has its own World and MjData, apart from any planner's.
 
 from __future__ import annotations
 
+import socket
 import sys
 import threading
 from collections.abc import Callable
@@ -36,7 +37,7 @@ def view_plan(plan: Plan, host: str = "127.0.0.1", port: int = 8080) -> None:
     from pushplan.view.page import PlanPage, url
     from pushplan.view.scene import record
 
-    _check_port(port)
+    _check_address(host, port)
     world, recording = record(plan)
     server = _started(host, port)
     page = PlanPage(server, plan, world, recording)
@@ -65,15 +66,22 @@ def plan_viewed(
     return result, serve
 
 
-def _check_port(port: int) -> None:
+def _check_address(host: str, port: int) -> None:
+    """Refuse a port out of range, or a host this machine cannot serve on (viser would try port after port)."""
     if not (isinstance(port, int) and 0 <= port <= 65535):
         raise PushplanError(f"--port must be between 0 (any free port) and 65535, got {port}")
+    try:
+        family, kind, _, _, address = socket.getaddrinfo(host, 0, type=socket.SOCK_STREAM)[0]
+        with socket.socket(family, kind) as probe:
+            probe.bind(address)
+    except OSError as err:
+        raise PushplanError(f"cannot serve on --host {host}: {err.strerror or err}") from None
 
 
 def _started(host: str, port: int):
     from pushplan.view.page import start_server
 
-    _check_port(port)
+    _check_address(host, port)
     try:
         return start_server(host, port)
     except OSError as err:
