@@ -23,10 +23,11 @@ import time
 from pathlib import Path
 from typing import Literal
 
+import numpy as np
 import tyro
 
 from pushplan import Plan, PlannerConfig, Problem, SceneConfig, TwoLevelRRT
-from pushplan.view.page import LIVE_PERIOD, LivePage, start_server, stop_server, url
+from pushplan.view.page import LIVE_PERIOD, LivePage, draw_tree, start_server, stop_server, url
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from chromium import Chromium
@@ -68,6 +69,9 @@ def main(
             + f"; {len(plans['none'].pushes)} pushes; plans {'identical' if same else 'DIFFER'}",
             flush=True,
         )
+    print(
+        f"one redraw of the live page (a 100-node tree): {redraw_ms():.2f} ms of CPU; at most {1 / period:.0f} a second"
+    )
     for mode in modes[1:]:
         for name, values in (("wall", wall), ("cpu", cpu)):
             ratios = [t / t0 for t, t0 in zip(values[mode], values["none"], strict=True)]
@@ -76,6 +80,23 @@ def main(
                 f"{statistics.median(values['none']):.2f} s without the viewer; per-seed ratio median "
                 f"{statistics.median(ratios):.3f} (min {min(ratios):.3f}, max {max(ratios):.3f})"
             )
+
+
+def redraw_ms(nodes: int = 100, repeats: int = 200) -> float:
+    """CPU time of one redraw of the live page's tree [ms]: what the page's thread takes from the planner."""
+    rng = np.random.default_rng(0)
+    poses = np.tile([0.0, 0.0, 0.01, 1.0, 0.0, 0.0, 0.0], (nodes, 1))
+    poses[:, :2] = rng.uniform(-0.25, 0.25, (nodes, 2))
+    parents = [-1] + [int(rng.integers(i)) for i in range(1, nodes)]
+    server = start_server("127.0.0.1", 0)
+    try:
+        draw_tree(server, poses, parents, poses[-1], 1.0)
+        clock = time.process_time()
+        for _ in range(repeats):
+            draw_tree(server, poses, parents, poses[-1], 1.0)
+        return (time.process_time() - clock) / repeats * 1000
+    finally:
+        stop_server(server)
 
 
 def plan_once(problem: Problem, mode: str, workers: int, period: float) -> tuple[Plan, float]:

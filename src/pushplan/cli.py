@@ -105,17 +105,16 @@ def plan(
                 f"{p.best_rotation_deg:.1f} deg from the goal (rho {p.best_rho:.3f}), {p.elapsed_s:.0f} s"
             )
 
-        if not view:
-            result = TwoLevelRRT(prob, progress=show, workers=workers or None).plan()
-            return _report_plan(result, target)
-        from pushplan.view import plan_viewed
+        watch = None
+        if view:
+            from pushplan.view import LiveView
 
-        def both(live: Callable[[Progress], None]) -> Plan:
-            return TwoLevelRRT(prob, progress=lambda p: (show(p), live(p)), workers=workers or None).plan()
-
-        result, serve = plan_viewed(prob, both)
+            watch = LiveView(prob)
+        progress = show if watch is None else lambda p: (show(p), watch.progress(p))
+        result = TwoLevelRRT(prob, progress=progress, workers=workers or None).plan()
     code = _report_plan(result, target)
-    serve()
+    if watch is not None:
+        watch.serve(result)
     return code
 
 

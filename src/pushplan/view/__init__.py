@@ -44,26 +44,26 @@ def view_plan(plan: Plan, host: str = "127.0.0.1", port: int = 8080) -> None:
     _serve_until_interrupted(server, page, f"viewing the plan at {url(server)} (Ctrl-C to stop)")
 
 
-def plan_viewed(
-    problem: Problem, work: Callable[[Callable[[Progress], None]], Plan], host: str = "127.0.0.1", port: int = 8080
-) -> tuple[Plan, Callable[[], None]]:
-    """Run `work(progress)` (a planner told `progress` after every iteration) with its tree shown live on a page.
+class LiveView:
+    """A page showing the planner's tree as it grows: pass `progress` to the planner, then `serve(plan)`."""
 
-    Returns the plan and a function that serves it on the same page until Ctrl-C.
-    """
-    require_viser()
-    from pushplan.view.page import LivePage, url
+    def __init__(self, problem: Problem, host: str = "127.0.0.1", port: int = 8080) -> None:
+        """Start serving at http://HOST:PORT (printed on stderr)."""
+        require_viser()
+        from pushplan.view.page import LivePage, url
 
-    server = _started(host, port)
-    live = LivePage(server, problem)
-    print(f"watching the planner at {url(server)}", file=sys.stderr, flush=True)
-    result = work(live.progress)
+        self.server = _started(host, port)
+        self.page = LivePage(self.server, problem)
+        self.progress: Callable[[Progress], None] = self.page.progress
+        """The planner's progress callback."""
+        print(f"watching the planner at {url(self.server)}", file=sys.stderr, flush=True)
 
-    def serve() -> None:
-        page = live.finish(result)
-        _serve_until_interrupted(server, page, f"viewing the plan at {url(server)} (Ctrl-C to stop)")
+    def serve(self, plan: Plan) -> None:
+        """Show the finished `plan` on the same page until Ctrl-C."""
+        from pushplan.view.page import url
 
-    return result, serve
+        page = self.page.finish(plan)
+        _serve_until_interrupted(self.server, page, f"viewing the plan at {url(self.server)} (Ctrl-C to stop)")
 
 
 def _check_address(host: str, port: int) -> None:
