@@ -1,6 +1,7 @@
 """The command line as a user meets it: exit codes, one-line errors, files written or not."""
 
 import json
+import re
 import subprocess
 import sys
 
@@ -29,13 +30,60 @@ def test_plan_then_replay(easy_file, tmp_path):
     assert data["success"] and data["problem"]["start"]["y"] == -0.06
     replayed = run("replay", str(out / "plan.json"))
     assert replayed.returncode == 0, replayed.stderr
-    assert json.loads(replayed.stdout)["agrees"]
+    # For people: one rounded line, no float noise such as 4.7e-18.
+    assert "replayed 3 pushes" in replayed.stdout and "agrees with the plan" in replayed.stdout
+    assert not re.search(r"\de-\d\d", replayed.stdout) and len(replayed.stdout.splitlines()) == 1
+    assert json.loads(run("replay", str(out / "plan.json"), "--json").stdout)["agrees"]
 
 
 def test_budget_ran_out_exits_1_and_still_writes_the_plan(easy_file, tmp_path):
     result = run("plan", "--problem", str(easy_file), "--max-nodes", "2", "--out", str(tmp_path))
     assert result.returncode == 1
     assert json.loads((tmp_path / "plan.json").read_text())["success"] is False
+    assert "did not reach the goal" in result.stdout and "tolerance 2 cm and 10 deg" in result.stdout
+
+
+def test_flags_override_only_what_they_name_in_the_problem_file(easy_file, tmp_path):
+    result = run(
+        "plan", "--problem", str(easy_file), "--max-nodes", "2", "--planner.goal-tolerance-m", "0.03",
+        "--scene.friction=0.6", "--out", str(tmp_path),
+    )  # fmt: skip
+    assert result.returncode in (0, 1), result.stderr
+    problem = json.loads((tmp_path / "plan.json").read_text())["problem"]
+    assert problem["planner"]["max_nodes"] == 2 and problem["planner"]["goal_tolerance_m"] == 0.03
+    assert problem["scene"]["friction"] == 0.6
+    # What no flag named stays as the file has it.
+    assert problem["planner"]["max_iterations"] == 80 and problem["start"]["y"] == -0.06
+    assert problem["scene"]["robot"] == "finger"
+
+
+def test_a_box_problem_with_no_faces_plans(tmp_path):
+    """Faces left out rest the object on its first stable face, at the start and the goal alike."""
+    path = tmp_path / "box.toml"
+    path.write_text('[scene]\nobject = "box"\n')
+    planned = run("plan", "--problem", str(path), "--out", str(tmp_path))
+    assert planned.returncode == 0, planned.stderr
+    data = json.loads((tmp_path / "plan.json").read_text())
+    assert data["success"] and "face" not in data["problem"]["start"] and "face" not in data["problem"]["goal"]
+    assert data["pushes"][-1]["resting_face"] == "-z"
+    assert run("replay", str(tmp_path / "plan.json")).returncode == 0
+
+
+def test_plan_help_shows_every_setting_with_its_real_default(tmp_path):
+    from pushplan import PlannerConfig, SceneConfig
+
+    shown = run("plan", "--help").stdout
+    for config, table in ((PlannerConfig, "planner"), (SceneConfig, "scene")):
+        for name in config.__dataclass_fields__:
+            assert f"--{table}.{name.replace('_', '-')}" in shown
+    for flag, default in (("--pushes INT", "8"), ("--time-limit FLOAT", "300.0"), ("--max-nodes INT", "1000")):
+        assert flag in shown and f"(default: {default})" in shown
+    assert "(default: None)" not in shown.split("planner options")[1]  # no planner setting hides its default
+    assert "(default: katana)" in shown  # the robot of `pushplan plan` without a problem file
+    # With a problem file the defaults shown are the file's; a shipped problem is named from anywhere.
+    (tmp_path / "few.toml").write_text("[planner]\npushes = 4\n")
+    assert "(default: 4)" in run("plan", "--problem", str(tmp_path / "few.toml"), "--help").stdout
+    assert "(default: box)" in run("plan", "--problem", "box", "--help", cwd=tmp_path).stdout
 
 
 def test_ctrl_c_writes_the_best_plan_so_far(tmp_path):
@@ -81,13 +129,16 @@ def test_a_replay_that_disagrees_exits_1(easy_file, tmp_path):
     assert run("replay", str(tmp_path / "plan.json")).returncode == 1
 
 
-def test_example_problem_file_loads():
-    from pathlib import Path
+def test_shipped_problem_files_load():
+    from pushplan import Problem, SceneConfig
+    from pushplan.problem import shipped_problems
 
-    from pushplan import Problem
-
-    problem = Problem.load(Path(__file__).parents[1] / "examples" / "default_problem.toml")
-    assert problem == Problem()
+    assert Problem.load("default") == Problem()  # the file lists the default problem
+    assert Problem().start.face == "a" and Problem().goal.face == "b"  # the paper's flip
+    box = Problem(scene=SceneConfig(object="box")).validated()
+    assert box.start.face is None and box.goal.face is None  # the box's first stable face, both
+    for name in shipped_problems():
+        Problem.load(name).validated()
 
 
 BAD_PROBLEMS = {
@@ -142,6 +193,15 @@ def test_bad_problem_file_is_one_line_exit_2_and_no_plan(name, tmp_path):
         ["experiment", "--out", "exp", "--time-limit", "nan"],
         ["plots", "."],
         ["execute", "missing.json"],
+        ["plan", "--foo"],
+        ["plan", "--pushes", "many"],
+        ["plan", "--robot", "arm"],
+        ["plan", "--scene.size", "0.1,0.1"],
+        ["plan", "--seed"],
+        ["dance"],
+        [],
+        ["replay"],
+        ["replay", "--camera.lookat", "0,0"],
     ],
 )
 def test_bad_arguments_are_one_line_exit_2(args, tmp_path):
@@ -149,6 +209,40 @@ def test_bad_arguments_are_one_line_exit_2(args, tmp_path):
     assert result.returncode == 2, result.stderr
     assert_one_line_error(result)
     assert not list(tmp_path.rglob("plan.json"))
+
+
+@pytest.mark.parametrize(
+    ("args", "named"),
+    [
+        (["plan", "--time-limit", "-5"], "--time-limit must be a number above 0"),
+        (["plan", "--planner.time-limit", "-5"], "--planner.time-limit must be"),
+        (["plan", "--start", "0,0,0,z"], "--start 'z' is not a face of the polyflap"),
+        (["plan", "--foo"], "unknown option --foo"),
+        (["plan", "--pushes", "many"], "--pushes must be an integer, got 'many'"),
+        (["simulate", "--push=-0.2,0,0.03:0.1,0,0.03", "--speed", "-0.1"], "--speed must be a number above 0"),
+        (["simulate", "--push=-0.2,0,0.03:0.1,0,0.03", "--object", "box", "--face", "a"], "--face 'a' is not a face"),
+    ],
+)
+def test_errors_name_what_the_user_typed(args, named, tmp_path):
+    result = run(*args, cwd=tmp_path)
+    assert result.returncode == 2
+    assert_one_line_error(result)
+    assert named in result.stderr and "10000000.0" not in result.stderr
+
+
+def test_a_bad_setting_in_a_problem_file_names_the_file(tmp_path):
+    path = tmp_path / "wrong.toml"
+    path.write_text("[goal]\nx = 0.0\ny = 0.1\nface = 'c'\n")
+    result = run("plan", "--problem", str(path))
+    assert result.returncode == 2
+    assert f"{path}: goal.face 'c' is not a face of the polyflap" in result.stderr
+
+
+def test_simulate_says_when_the_push_never_touches_the_object():
+    missed = run("simulate", "--object", "box", "--push=-0.2,0.3,0.03:0.1,0.3,0.03")
+    assert missed.returncode == 0 and "never touched the box" in missed.stdout
+    hit = run("simulate", "--object", "box", "--push=-0.2,0,0.03:0.1,0,0.03")
+    assert hit.returncode == 0 and "the box moved 16." in hit.stdout and not re.search(r"\de-\d", hit.stdout)
 
 
 def test_replay_renders_frames_and_a_video(easy_file, tmp_path):
@@ -170,15 +264,36 @@ def test_replay_renders_frames_and_a_video(easy_file, tmp_path):
     bad = run("replay", str(tmp_path / "plan.json"), "--video", str(tmp_path / "plan.txt"))
     assert bad.returncode == 2
     assert_one_line_error(bad)
+    # The camera's point takes commas, as every other option.
+    turned = run(
+        "replay", str(tmp_path / "plan.json"), "--frames", str(tmp_path / "f2"), "--camera.lookat", "0.1,0,0.05",
+        "--width", "160", "--height", "120",
+    )  # fmt: skip
+    assert turned.returncode == 0, turned.stderr
 
 
-def test_execute_writes_execution_json_beside_the_plan(easy_file, tmp_path):
+def test_replay_of_a_problem_file_says_what_it_is(easy_file):
+    result = run("replay", str(easy_file))
+    assert result.returncode == 2
+    assert_one_line_error(result)
+    assert "is a problem file, not a plan" in result.stderr
+
+
+def test_execute_writes_its_report_beside_the_plan_one_file_per_loop(easy_file, tmp_path):
     assert run("plan", "--problem", str(easy_file), "--out", str(tmp_path)).returncode == 0
     result = run("execute", str(tmp_path / "plan.json"), "--trials", "3")
     assert result.returncode == 0, result.stderr
-    report = json.loads((tmp_path / "execution.json").read_text())
+    assert "open loop: 100% of 3" in result.stdout and "replans" not in result.stdout  # nothing to replan open loop
+    report = json.loads((tmp_path / "execution-open.json").read_text())
     assert report["trials"] == 3 and report["success_rate"] == 1.0 and report["replans"] == 0
     assert len(report["per_trial"]) == 3
+    closed = run("execute", str(tmp_path / "plan.json"), "--trials", "1", "--closed-loop")
+    assert closed.returncode == 0, closed.stderr
+    assert "closed loop" in closed.stdout and "replans" in closed.stdout
+    assert json.loads((tmp_path / "execution-closed.json").read_text())["closed_loop"]
+    assert json.loads((tmp_path / "execution-open.json").read_text())["trials"] == 3  # both kept
+    named = run("execute", str(tmp_path / "plan.json"), "--trials", "1", "--out", str(tmp_path / "mine.json"))
+    assert named.returncode == 0 and json.loads((tmp_path / "mine.json").read_text())["trials"] == 1
     for bad in ("friction=-0.1", "mass=5", "pose=0.5", "com=x"):
         refused = run("execute", str(tmp_path / "plan.json"), "--perturb", bad)
         assert refused.returncode == 2
@@ -206,6 +321,26 @@ def test_broken_plan_file_is_refused(easy_file, tmp_path):
         result = run("replay", str(tmp_path / "plan.json"))
         assert result.returncode == 2
         assert_one_line_error(result)
+
+
+def test_a_plan_whose_problem_was_edited_is_refused(easy_file, tmp_path):
+    assert run("plan", "--problem", str(easy_file), "--out", str(tmp_path)).returncode == 0
+    good = json.loads((tmp_path / "plan.json").read_text())
+    moved_goal = json.loads(json.dumps(good))
+    moved_goal["problem"]["goal"]["y"] = 0.05
+    other = json.loads(json.dumps(good))
+    other["problem"] = {"seed": 3}
+    for edited in (moved_goal, other):
+        (tmp_path / "plan.json").write_text(json.dumps(edited))
+        for command in ("replay", "execute"):
+            result = run(command, str(tmp_path / "plan.json"))
+            assert result.returncode == 2
+            assert_one_line_error(result)
+            assert "not the one it was planned for" in result.stderr
+    # A plan written before plans carried the digest still loads.
+    del good["problem_digest"]
+    (tmp_path / "plan.json").write_text(json.dumps(good))
+    assert run("replay", str(tmp_path / "plan.json")).returncode == 0
 
 
 def test_malformed_flags_are_usage_errors_without_traceback():

@@ -82,8 +82,9 @@ def test_a_push_anchored_to_the_moved_object_moves_it_as_planned():
 def test_simulate_command_reports_the_outcome(capsys):
     from pushplan.cli import main
 
-    assert main(["simulate", "--object", "box", "--push=-0.2,0,0.03:0.1,0,0.03"]) == 0
+    assert main(["simulate", "--object", "box", "--push=-0.2,0,0.03:0.1,0,0.03", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
+    assert out["touched"]
     assert set(out) >= {"pose", "translation_m", "rotation_deg", "resting_face"}
     assert out["resting_face"] == "-z" and out["rotation_deg"] < 0.5
     # The finger centre ends at x = 0.1; the box's back face is then r = 0.015 m ahead of it.

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from pushplan import World
-from pushplan.viz.render import CameraConfig, Renderer, render_plan
+from pushplan.viz.render import CameraConfig, PushMark, Renderer, render_plan
 
 W, H = 320, 240
 
@@ -53,13 +53,25 @@ def test_goal_phantom_and_both_flanges_are_visible(easy_plan):
     assert (neutral_grey(start_img) & at_start).sum() > 100
 
 
+def orange(img):
+    r, g, b = (img[..., i].astype(int) for i in range(3))
+    return (r > 200) & (g > 70) & (g < 160) & (b < 60)
+
+
 def test_render_plan_writes_key_frames_and_video(easy_plan, tmp_path):
     written = render_plan(easy_plan, video=tmp_path / "plan.mp4", frames=tmp_path / "frames", width=W, height=H, fps=10)
     import imageio.v3 as iio
 
-    pngs = sorted((tmp_path / "frames").glob("*.png"))
-    assert len(pngs) == len(easy_plan.pushes) + 2  # start, every push, final
-    assert all(iio.imread(p).shape == (H, W, 3) for p in pngs)
+    pngs = sorted((tmp_path / "frames").glob("*_*.png"))
+    assert [p.name for p in pngs] == ["00_start.png"] + [
+        f"{i:02d}_push.png" for i in range(1, len(easy_plan.pushes) + 1)
+    ]
+    images = [iio.imread(p) for p in pngs]
+    assert all(img.shape == (H, W, 3) for img in images)
+    # No two frames alike (the last push's is the final pose: no copy of it); each push's line is drawn.
+    assert len({img.tobytes() for img in images}) == len(images)
+    sheet = iio.imread(tmp_path / "frames" / "sheet.png")
+    assert sheet.shape[0] >= H and sheet.shape[1] >= len(images) * W  # all of them on one page
     assert tmp_path / "plan.mp4" in written
     import imageio.v2 as imageio
 
@@ -70,6 +82,39 @@ def test_render_plan_writes_key_frames_and_video(easy_plan, tmp_path):
     periods = sum(p.periods for p in easy_plan.pushes)
     assert len(video) >= periods * easy_plan.problem.planner.dt * 10
     assert not list(tmp_path.glob(".*tmp*"))
+
+
+def test_a_push_frame_shows_the_push_line_contact_and_number(easy_plan):
+    world = World(easy_plan.problem.scene)
+    renderer = Renderer(world, None, W, H, CameraConfig())
+    world.place_object(easy_plan.start_pose)
+    plain = renderer.render()
+    start, end = np.array([0.0, -0.25, 0.03]), np.array([0.0, -0.1, 0.03])
+    renderer.mark = PushMark(2, 5, start, end, end + [0.0, 0.05, 0.0], contact=np.array([0.0, -0.16, 0.03]))
+    marked = renderer.render()
+    renderer.close()
+    assert orange(plain).sum() == 0 and orange(marked).sum() > 50  # the line
+    cyan = (marked[..., 0] < 60) & (marked[..., 1] > 150) & (marked[..., 2] > 170)
+    assert cyan.sum() > 5  # the contact
+    caption = np.any(marked[: H // 8, : W // 3] != plain[: H // 8, : W // 3], axis=2)
+    assert caption.sum() > 100  # "push 2 of 5" in the top left corner
+
+
+def test_the_parked_finger_leaves_no_trace_in_the_picture(easy_plan):
+    """It waits 0.8 m above the table centre, out of the picture, but its shadow was a dark disc there."""
+    world = World(easy_plan.problem.scene)
+    renderer = Renderer(world, None, W, H, CameraConfig())
+    world.place_object(easy_plan.start_pose)
+    parked = renderer.render()
+    world.set_finger(np.array([5.0, 5.0, 0.8]), np.zeros(3))
+    world.place_object(easy_plan.start_pose)  # parks it again
+    world.set_finger(np.array([5.0, 5.0, 0.8]), np.zeros(3))
+    import mujoco
+
+    mujoco.mj_forward(world.model, world.data)
+    gone = renderer.render()
+    renderer.close()
+    assert np.array_equal(parked, gone)
 
 
 def test_bad_frame_size_is_refused(easy_plan):

@@ -1,95 +1,132 @@
-"""The `pushplan` command: plan, replay and simulate (tyro over plain functions)."""
+"""The `pushplan` command: one small function per command, each given to tyro, which makes its flags.
+
+`plan` takes its settings as the problem's own dataclasses (`--scene.*`, `--planner.*`: every key of
+a problem file is a flag), with the problem file's values (if any) as their defaults, so a flag
+overrides only what the user gave. Every error, tyro's own included, is one `pushplan: error:` line
+and exit 2.
+"""
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import sys
-from collections.abc import Callable, Iterable
+import typing
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
-from typing import Annotated, Literal, TypeVar
+from typing import Annotated, Any, Literal, TypeVar
 
 import numpy as np
 import tyro
 from rich import progress as rich_progress
 from rich.console import Console
+from tyro.constructors import ConstructorRegistry, PrimitiveConstructorSpec, PrimitiveTypeInfo, StructTypeInfo
 
 from pushplan import pushes as push_ops
 from pushplan.baselines import PLANNERS, PlannerName, plan_with
 from pushplan.bench import DEFAULT_SUITE, BenchConfig
-from pushplan.errors import PushplanError
+from pushplan.errors import InvalidSetting, PushplanError
 from pushplan.execution import ExecutionConfig
 from pushplan.experiments import Executor, ExperimentConfig, failed
 from pushplan.plan import Plan, replay, write_json_atomic
 from pushplan.poses import rotation_error_deg, translation_error
-from pushplan.problem import Placement, PlannerConfig, Problem, SceneConfig, parse_placement
+from pushplan.problem import (
+    Placement,
+    PlannerConfig,
+    Problem,
+    SceneConfig,
+    parse_placement,
+    problem_path,
+    read_problem_file,
+)
 from pushplan.rrt import Progress, TwoLevelRRT, default_workers
+from pushplan.scene.objects import make_object
 from pushplan.viz.render import CameraConfig
-from pushplan.world import World
+from pushplan.world import World, resting_face
 
 console = Console(stderr=True)
 T = TypeVar("T")
 DEFAULT_CAMERA = CameraConfig()
 
 
-def plan(
-    problem: Path | None = None,
-    robot: Literal["finger", "katana"] | None = None,
-    pushes: int | None = None,
-    seed: int | None = None,
-    time_limit: float | None = None,
-    max_nodes: int | None = None,
-    start: Annotated[str | None, tyro.conf.arg(metavar="X,Y,YAW_DEG[,FACE]")] = None,
-    goal: Annotated[str | None, tyro.conf.arg(metavar="X,Y,YAW_DEG[,FACE]")] = None,
-    out: Path = Path("pushplan-out"),
-    workers: int = 0,
-    robust: int | None = None,
-    planner: PlannerName = "two-level",
-) -> int:
+@dataclasses.dataclass(frozen=True)
+class PlanCommand:
     """Plan pushes from start to goal and write OUT/plan.json.
 
     With no options: the paper's flip problem (polyflap on flange a, goal 28 cm away on flange b),
-    pushed by the Katana arm.
-    Exit 0 when the goal is reached, 1 when the budget ran out (the best plan is still written).
-
-    Args:
-        problem: TOML problem file (see examples/); options below override it.
-        robot: The pusher: the Katana arm (the default without a problem file), or the free-flying finger.
-        pushes: N, random pushes tried per local-planner iteration.
-        seed: Seed of every random draw.
-        time_limit: Wall-clock budget [s].
-        max_nodes: Most nodes in the RRT.
-        start: Start placement: centre of mass at X, Y [m], turned YAW_DEG, resting on FACE.
-        goal: Goal placement, as for start.
-        out: Output folder for plan.json.
-        workers: Workers simulating candidate pushes (this process and worker processes); 0: all cores.
-            The plan does not depend on it.
-        robust: K: score every candidate push also on K perturbed copies of the model (planner.robust_* ranges).
-        planner: Which planner: the paper's two-level RRT, or a baseline (see `pushplan bench`).
+    pushed by the Katana arm. With --problem FILE: that problem (its robot: finger unless it says
+    otherwise); every flag given overrides the file's value, every flag left out keeps it (the
+    defaults shown are the file's). Short forms: --pushes, --time-limit, --max-nodes, --robust
+    (--planner.*), --robot (--scene.robot).
+    Exit 0 when the goal is reached, 1 when the budget ran out (the best plan is still written), 2: bad input.
     """
-    prob = Problem.load(problem) if problem is not None else Problem()
-    if robot is None and problem is None:
-        robot = "katana"
-    scene_changes = {"robot": robot} if robot is not None else {}
-    planner_changes = {
-        k: v
-        for k, v in (("pushes", pushes), ("time_limit", time_limit), ("max_nodes", max_nodes), ("robust", robust))
-        if v is not None
-    }
-    prob = dataclasses.replace(
-        prob,
-        scene=dataclasses.replace(prob.scene, **scene_changes),
-        planner=dataclasses.replace(prob.planner, **planner_changes),
-        start=parse_placement(start, "start") if start is not None else prob.start,
-        goal=parse_placement(goal, "goal") if goal is not None else prob.goal,
-        seed=seed if seed is not None else prob.seed,
-    ).validated()
-    if workers < 0:
-        raise PushplanError(f"--workers must be 0 (all cores) or more, got {workers}")
-    target = _writable(out) / "plan.json"
-    if planner != "two-level":
-        with console.status(f"planning with {planner} ..."):
-            result = plan_with(planner, prob, workers=workers or None)
+
+    problem: Annotated[Path | None, tyro.conf.arg(help_behavior_hint="(default: the paper's flip problem)")] = None
+    """TOML problem file, or the name of one shipped with pushplan: default, box, cylinder."""
+    start: Annotated[
+        str | None, tyro.conf.arg(metavar="X,Y,YAW_DEG[,FACE]", help_behavior_hint="(default: the problem's)")
+    ] = None
+    """Start: centre of mass at X, Y [m], turned YAW_DEG, resting on FACE (left out: the object's first stable face)."""
+    goal: Annotated[
+        str | None, tyro.conf.arg(metavar="X,Y,YAW_DEG[,FACE]", help_behavior_hint="(default: the problem's)")
+    ] = None
+    """Goal, as for start."""
+    out: Path = Path("pushplan-out")
+    """Output folder for plan.json."""
+    workers: int = 0
+    """Workers simulating candidate pushes (this process and worker processes); 0: all cores.
+    The plan does not depend on it."""
+    planner: PlannerName = "two-level"
+    """Which planner: the paper's two-level RRT, or a baseline (see `pushplan bench`)."""
+    seed: int = 0
+    """Seed of every random draw."""
+    scene: SceneConfig = dataclasses.field(default_factory=lambda: SceneConfig(robot="katana"))
+    settings: Annotated[PlannerConfig, tyro.conf.arg(name="planner")] = dataclasses.field(default_factory=PlannerConfig)
+
+    @classmethod
+    def defaults(cls, args: list[str]) -> tuple[PlanCommand, dict[str, Any]]:
+        """The defaults for these arguments: the problem file's values if `--problem` is among them; its tables."""
+        path = _flag_value(args, "--problem")
+        if path is None:
+            return cls(), {}
+        path = problem_path(path)
+        data = read_problem_file(path)
+        prob = Problem.from_file_dict(data, path)
+        return cls(problem=path, seed=prob.seed, scene=prob.scene, settings=prob.planner), data
+
+    def problem_of(self, tables: dict[str, Any]) -> Problem:
+        """The problem these settings make; a start or goal neither given nor in the file is the object's default."""
+        start = parse_placement(self.start, "start") if self.start is not None else None
+        goal = parse_placement(self.goal, "goal") if self.goal is not None else None
+        if self.problem is not None:
+            loaded = Problem.from_dict(tables, str(self.problem))
+            start = start or (loaded.start if "start" in tables else None)
+            goal = goal or (loaded.goal if "goal" in tables else None)
+        return Problem(scene=self.scene, start=start, goal=goal, planner=self.settings, seed=self.seed)
+
+
+SHORT_FLAGS = {
+    "--pushes": "planner.pushes",
+    "--time-limit": "planner.time_limit",
+    "--max-nodes": "planner.max_nodes",
+    "--robust": "planner.robust",
+    "--robot": "scene.robot",
+}
+"""Flags `plan` has had from the start, each a short form of one problem setting."""
+
+
+def plan(command: PlanCommand, args: list[str]) -> int:
+    """Run `pushplan plan` as parsed from `args`."""
+    _, tables = PlanCommand.defaults(args)
+    prob = _validated(command.problem_of(tables), _typed_flags(args), command.problem)
+    if command.workers < 0:
+        raise PushplanError(f"--workers must be 0 (all cores) or more, got {command.workers}")
+    target = _writable(command.out) / "plan.json"
+    workers = command.workers or None
+    if command.planner != "two-level":
+        with console.status(f"planning with {command.planner} ..."):
+            result = plan_with(command.planner, prob, workers=workers)
         return _report_plan(result, target)
 
     with console.status("planning ...") as status:
@@ -100,17 +137,23 @@ def plan(
                 f"{p.best_rotation_deg:.1f} deg from the goal (rho {p.best_rho:.3f}), {p.elapsed_s:.0f} s"
             )
 
-        result = TwoLevelRRT(prob, progress=show, workers=workers or None).plan()
+        result = TwoLevelRRT(prob, progress=show, workers=workers).plan()
     return _report_plan(result, target)
 
 
 def _report_plan(result: Plan, target: Path) -> int:
     result.save(target)
-    s = result.stats
-    word = "reached the goal" if result.success else f"did not reach the goal ({s['stop_reason']})"
+    s, cfg = result.stats, result.problem.planner
+    distance = f"{result.translation_error_m * 100:.2f} cm and {result.rotation_error_deg:.2f} deg from it"
+    if result.success:
+        word = f"reached the goal: {distance}"
+    else:
+        word = (
+            f"did not reach the goal ({s['stop_reason']}): {distance}, tolerance "
+            f"{cfg.goal_tolerance_m * 100:g} cm and {cfg.goal_tolerance_deg:g} deg"
+        )
     print(
-        f"{word}: {result.translation_error_m * 100:.2f} cm and {result.rotation_error_deg:.2f} deg from it "
-        f"(rho {result.goal_distance:.4f}); {len(result.pushes)} pushes, {s['nodes']} nodes, "
+        f"{word} (rho {result.goal_distance:.4f}); {len(result.pushes)} pushes, {s['nodes']} nodes, "
         f"{s['iterations']} iterations, {s['wall_time_s']:.1f} s; wrote {target}"
     )
     return 0 if result.success else 1
@@ -124,6 +167,7 @@ def replay_plan(
     width: int = 640,
     height: int = 480,
     camera: CameraConfig = DEFAULT_CAMERA,
+    json_output: Annotated[bool, tyro.conf.arg(name="json")] = False,
 ) -> int:
     """Re-execute a plan open loop on a fresh simulator and compare with its final pose.
 
@@ -132,65 +176,107 @@ def replay_plan(
     Args:
         plan: A plan.json written by `pushplan plan`.
         video: Also write the replay as a video (e.g. out.mp4), with the goal as a green phantom.
-        frames: Also write PNG key frames here: the start, the end of every push, the final pose.
+        frames: Also write PNG key frames here: the start and the end of every push, each push's line drawn.
         fps: Video frame rate (real time).
         width: Frame width [pixels].
         height: Frame height [pixels].
-        camera: Where the fixed camera looks from.
+        camera: Where the fixed camera looks from (default: framing the workspace).
+        json_output: Print the result as one JSON object (full precision) instead of a summary.
     """
     loaded = Plan.load(plan)
     if video is not None or frames is not None:
-        from pushplan.viz.render import render_plan
-
-        if video is not None and video.suffix.lower() not in (".mp4", ".mkv", ".avi", ".mov", ".gif"):
-            raise PushplanError(f"--video must end in .mp4, .mkv, .avi, .mov or .gif, got {video}")
-        with rich_progress.Progress(console=console, transient=True) as bar:
-            task = bar.add_task("rendering", total=len(loaded.pushes))
-            written = render_plan(
-                loaded, video, frames, width, height, fps, camera, lambda done, _: bar.update(task, completed=done)
-            )
-        console.print(f"wrote {len(written)} files" + (f" (video {video})" if video is not None else ""))
+        _render(loaded, video, frames, width, height, fps, camera)
     result = replay(loaded)
-    print(
-        json.dumps(
-            {
-                "final_pose": result.final_pose.tolist(),
-                "planned_final_pose": loaded.final_pose.tolist(),
-                "translation_diff_m": result.translation_diff_m,
-                "rotation_diff_deg": result.rotation_diff_deg,
-                "agrees": result.agrees,
-            }
+    if json_output:
+        print(
+            json.dumps(
+                {
+                    "final_pose": result.final_pose.tolist(),
+                    "planned_final_pose": loaded.final_pose.tolist(),
+                    "translation_diff_m": result.translation_diff_m,
+                    "rotation_diff_deg": result.rotation_diff_deg,
+                    "agrees": result.agrees,
+                }
+            )
         )
-    )
+    else:
+        scene, final = loaded.problem.scene, result.final_pose
+        face = resting_face(make_object(scene.object, scene.size, scene.mass), final)
+        if result.agrees:
+            verdict = "agrees with the plan (to 1e-6 m and 1e-4 deg)"
+        else:
+            verdict = (
+                f"does NOT agree with the plan: {result.translation_diff_m * 100:.3f} cm and "
+                f"{result.rotation_diff_deg:.3f} deg from its final pose"
+            )
+        print(
+            f"replayed {len(loaded.pushes)} pushes: the {scene.object} ends {_pose_text(final, face)}, "
+            f"{translation_error(final, loaded.goal_pose) * 100:.2f} cm and "
+            f"{rotation_error_deg(final, loaded.goal_pose):.2f} deg from the goal; {verdict}"
+        )
     return 0 if result.agrees else 1
+
+
+def _render(loaded: Plan, video: Path | None, frames: Path | None, width: int, height: int, fps: int, camera) -> None:
+    """Render `loaded`'s replay to a video and/or key frames, with a progress bar of simulated time."""
+    from pushplan.viz.render import render_plan
+
+    if video is not None and video.suffix.lower() not in (".mp4", ".mkv", ".avi", ".mov", ".gif"):
+        raise PushplanError(f"--video must end in .mp4, .mkv, .avi, .mov or .gif, got {video}")
+    columns = [*rich_progress.Progress.get_default_columns(), rich_progress.TextColumn("{task.fields[push]}")]
+    with rich_progress.Progress(*columns, console=console, transient=True) as bar:
+        task = bar.add_task("rendering", total=None, push="")
+
+        def tick(done: float, total: float, push: int) -> None:
+            bar.update(task, completed=done, total=total, push=f"push {push} of {len(loaded.pushes)}")
+
+        written = render_plan(loaded, video, frames, width, height, fps, camera, tick)
+    console.print(f"wrote {len(written)} files" + (f" (video {video})" if video is not None else ""))
+
+
+def _pose_text(pose: np.ndarray, face: str | None) -> str:
+    """Where an object is, for people: its centre in cm (rounded to 0.1 mm) and the face it rests on."""
+    on = f"on face {face}" if face is not None else "on no face"
+    return f"at x {pose[0] * 100:.2f} cm, y {pose[1] * 100:.2f} cm, {on}"
+
+
+SIMULATE_FLAGS = {
+    "planner.push_speed": "--speed",
+    "scene.friction": "--friction",
+    "scene.size": "--size",
+    "scene.object": "--object",
+    "start.face": "--face",
+    "goal.face": "--face",
+}
+"""The problem settings `simulate` takes, by the flags that set them."""
 
 
 def simulate(
     push: Annotated[str, tyro.conf.arg(metavar="X0,Y0,Z0:X1,Y1,Z1")],
     object: Literal["polyflap", "box", "cylinder"] = "polyflap",
-    size: Annotated[str | None, tyro.conf.arg(metavar="SX,SY,SZ")] = None,
+    size: Annotated[str | None, tyro.conf.arg(metavar="SX,SY,SZ", help_behavior_hint="(default: the object's)")] = None,
     friction: float = SceneConfig.friction,
-    face: str | None = None,
+    face: Annotated[str | None, tyro.conf.arg(help_behavior_hint="(default: the object's first stable face)")] = None,
     speed: float = PlannerConfig.push_speed,
+    json_output: Annotated[bool, tyro.conf.arg(name="json")] = False,
 ) -> int:
-    """Simulate one straight finger push on an object at rest at the origin, and print the outcome as JSON.
+    """Simulate one straight finger push on an object at rest at the origin, and print what it did.
 
     Args:
         push: The finger centre's line, from X0,Y0,Z0 to X1,Y1,Z1 (world frame, metres; table top at z = 0).
         object: The object, at rest with its centre above x = y = 0, yaw 0.
         size: Full extents [m] (polyflap: flange length, width, thickness; cylinder: diameter, diameter, height).
         friction: Object-table friction coefficient.
-        face: The face it rests on (default: the object's first).
+        face: The face it rests on.
         speed: Finger speed [m/s].
+        json_output: Print the outcome as one JSON object (full precision) instead of a summary.
     """
     scene = SceneConfig(
         object=object, size=tuple(_numbers(size, 3, "--size").tolist()) if size else None, friction=friction
     )
     cfg = dataclasses.replace(PlannerConfig(), push_speed=speed)
-    prob = dataclasses.replace(
-        Problem(), scene=scene, planner=cfg, start=Placement(0.0, 0.0, 0.0, face), goal=Placement(0.0, 0.0, 0.0, face)
-    )
-    prob.validated()
+    at_origin = Placement(0.0, 0.0, 0.0, face)
+    prob = _validated(Problem(scene=scene, planner=cfg, start=at_origin, goal=at_origin), SIMULATE_FLAGS)
     ends = push.split(":")
     if len(ends) != 2:
         raise PushplanError(f"--push must be X0,Y0,Z0:X1,Y1,Z1, got {push!r}")
@@ -201,21 +287,34 @@ def simulate(
         raise PushplanError(f"--push must keep the finger centre at least {push_ops.TABLE_CLEARANCE} m above the table")
     world = World(scene)
     before = world.place_at_rest(prob.start, cfg.settle_time)
-    if not push_ops.begin(world, line):
-        raise PushplanError("--push starts with the finger inside the object")
+    if world.finger_clearance(line.start) < 0.0:
+        raise PushplanError(f"--push starts with the finger inside the {object}")
+    touches = push_ops.approach_inplace(world, line) is not None
     rested = push_ops.execute(world, line, line.periods(cfg.dt), cfg.dt, cfg.settle_time)
     after = world.object_pose()
-    print(
-        json.dumps(
-            {
-                "pose": after.tolist(),
-                "translation_m": float(translation_error(after, before)),
-                "rotation_deg": float(rotation_error_deg(after, before)),
-                "resting_face": world.resting_face(),
-                "at_rest": rested,
-            }
+    moved_m, turned_deg = float(translation_error(after, before)), float(rotation_error_deg(after, before))
+    if json_output:
+        print(
+            json.dumps(
+                {
+                    "pose": after.tolist(),
+                    "translation_m": moved_m,
+                    "rotation_deg": turned_deg,
+                    "resting_face": world.resting_face(),
+                    "at_rest": rested,
+                    "touched": touches,
+                }
+            )
         )
-    )
+    elif not touches:
+        where = _pose_text(after, world.resting_face())
+        print(f"the push never touched the {object} (its line passes it by): it rests where it was, {where}")
+    else:
+        print(
+            f"the {object} moved {moved_m * 100:.2f} cm and turned {turned_deg:.1f} deg; it ends "
+            f"{_pose_text(after, world.resting_face())}, "
+            + ("at rest" if rested else "still moving after the settle time")
+        )
     return 0
 
 
@@ -328,10 +427,14 @@ def execute(
     closed_loop: bool = False,
     replan_time: float = ExecutionConfig.replan_time,
     workers: int = 0,
+    out: Annotated[
+        Path | None,
+        tyro.conf.arg(help_behavior_hint="(default: execution-open.json or execution-closed.json beside the plan)"),
+    ] = None,
 ) -> int:
     """Execute a plan on perturbed "real" worlds and report how often it still reaches the goal.
 
-    Writes execution.json beside the plan. Exit 0 when every trial reached the goal, 1 otherwise.
+    Exit 0 when every trial reached the goal, 1 otherwise.
 
     Args:
         plan: A plan.json written by `pushplan plan`.
@@ -342,6 +445,7 @@ def execute(
         closed_loop: Observe the object before and after every push; push it where it is, replan when it drifted.
         replan_time: Budget of one replanning [s].
         workers: Workers simulating candidate pushes when replanning; 0: all cores.
+        out: The report (JSON) to write.
     """
     from pushplan.execution import execute_plan
     from pushplan.perturbation import Perturbation
@@ -355,18 +459,26 @@ def execute(
     if not (replan_time > 0 and replan_time < 1e6):
         raise PushplanError(f"--replan-time must be a positive number of seconds, got {replan_time}")
     cfg = ExecutionConfig(trials, seed, closed_loop, replan_time=replan_time, workers=workers or default_workers())
-    target = _writable(plan.parent) / "execution.json"
+    loop = "closed" if closed_loop else "open"
+    target = out if out is not None else plan.parent / f"execution-{loop}.json"
+    _writable(target.parent)
     with console.status(f"executing on {trials} perturbed worlds ..."):
         report = execute_plan(loaded, perturbation, cfg)
     write_json_atomic(target, report)
     t, r = report["translation_error_m"], report["rotation_error_deg"]
-    print(
-        f"{'closed' if closed_loop else 'open'} loop: {report['success_rate']:.0%} of {trials} reached the goal; "
+    line = (
+        f"{loop} loop: {report['success_rate']:.0%} of {trials} reached the goal; "
         f"error median {t['median'] * 100:.1f} cm / {r['median']:.1f} deg, 90th percentile {t['p90'] * 100:.1f} cm / "
-        f"{r['p90']:.1f} deg, max {t['max'] * 100:.1f} cm / {r['max']:.1f} deg; {report['repairs']} repairs "
-        f"({report['repair_time_s']:.1f} s), {report['replans']} replans ({report['replan_time_s']:.1f} s); "
-        f"wrote {target}"
+        f"{r['p90']:.1f} deg, max {t['max'] * 100:.1f} cm / {r['max']:.1f} deg"
     )
+    if closed_loop:
+        line += (
+            f"; {report['repairs']} repairs ({report['repair_time_s']:.1f} s), "
+            f"{report['replans']} replans ({report['replan_time_s']:.1f} s)"
+        )
+    print(f"{line}; wrote {target}")
+    if not closed_loop and report["success_rate"] == 0.0:
+        print("no trial reached the goal open loop: try --closed-loop, which observes the object and corrects")
     return 0 if report["success_rate"] == 1.0 else 1
 
 
@@ -407,19 +519,209 @@ def _writable(folder: Path) -> Path:
     return folder
 
 
+def _flag_value(args: list[str], flag: str) -> str | None:
+    """The value given to `flag` in `args` (`--flag VALUE` or `--flag=VALUE`), the last one if several; None if none."""
+    value = None
+    for i, token in enumerate(args):
+        if token == flag and i + 1 < len(args):
+            value = args[i + 1]
+        elif token.startswith(flag + "="):
+            value = token[len(flag) + 1 :]
+    return value
+
+
+def _typed_flags(args: list[str]) -> dict[str, str]:
+    """Settings given as flags in `args`: setting (`planner.time_limit`) -> flag as typed (`--time-limit`)."""
+    flags = {}
+    for token in args:
+        if token.startswith("--"):
+            flag = token.split("=", 1)[0]
+            flags[SHORT_FLAGS.get(flag, flag[2:].replace("-", "_"))] = flag
+    return flags
+
+
+def _validated(problem: Problem, flags: dict[str, str], source: Path | None = None) -> Problem:
+    """`problem.validated()`, a bad setting named as the user gave it: by its flag, else by the file it came from."""
+    try:
+        return problem.validated()
+    except InvalidSetting as err:
+        for key in (err.key, err.key.split(".")[0]):
+            if key in flags:
+                raise err.named(flags[key]) from None
+        if source is not None:
+            raise err.named(f"{source}: {err.key}") from None
+        raise
+
+
+REGISTRY = ConstructorRegistry()
+"""How `pushplan`'s flags read: numbers in tuples with commas, and the short flags of `plan`."""
+
+
+@REGISTRY.primitive_rule
+def _comma_separated(info: PrimitiveTypeInfo) -> PrimitiveConstructorSpec | None:
+    """A tuple of numbers (or None) is one comma-separated argument, as every option here: `--scene.size 0.1,0.1,0.2`.
+
+    A tuple of any length also takes its numbers space-separated (`experiment --pushes 4 8 12`).
+    """
+    kind, optional = info.type, False
+    members = typing.get_args(kind)
+    if type(None) in members and len(members) == 2:
+        kind, optional = next(m for m in members if m is not type(None)), True
+    items = typing.get_args(kind)
+    if typing.get_origin(kind) is not tuple or not items or items[0] not in (int, float):
+        return None
+    number, length = items[0], None if items[-1] is Ellipsis else len(items)
+    if any(item not in (number, Ellipsis) for item in items):
+        return None
+    word = number.__name__.upper()
+
+    def parse(tokens: list[str]) -> tuple | None:
+        text = ",".join(tokens)
+        if optional and text.lower() == "none":
+            return None
+        try:
+            values = tuple(number(v) for v in text.split(",") if v.strip())
+        except ValueError:
+            values = ()
+        if not values or (length is not None and len(values) != length):
+            raise ValueError(
+                f"must be {length or 'some'} comma-separated {'integers' if number is int else 'numbers'}, got {text!r}"
+            )
+        return values
+
+    return PrimitiveConstructorSpec(
+        nargs=1 if length is not None else "+",
+        metavar=",".join([word] * length) if length is not None else f"{word},...",
+        instance_from_str=parse,
+        is_instance=lambda value: (optional and value is None) or isinstance(value, tuple),
+        str_from_instance=lambda value: ["None" if value is None else ",".join(f"{v:g}" for v in value)],
+    )
+
+
+_SHORT_FORMS = {
+    ("planner", key.split(".")[1]) if key.startswith("planner") else ("scene", key.split(".")[1]): flag
+    for flag, key in SHORT_FLAGS.items()
+}
+_CONFIGS = {PlannerConfig: "planner", SceneConfig: "scene"}
+_struct_busy: list[bool] = []
+
+
+@REGISTRY.struct_rule
+def _short_flags(info: StructTypeInfo) -> Any:
+    """The problem's configs as tyro would make them, with `plan`'s short flags as aliases of their settings."""
+    if info.type not in _CONFIGS or _struct_busy:
+        return None
+    _struct_busy.append(True)
+    try:
+        spec = ConstructorRegistry.get_struct_spec(info)  # tyro's own rule (this one steps aside)
+    finally:
+        _struct_busy.pop()
+    table = _CONFIGS[info.type]
+
+    def aliased(field: Any) -> Any:
+        flag = _SHORT_FORMS.get((table, field.name))
+        if flag is None:
+            return field
+        return dataclasses.replace(field, type=Annotated[field.type, tyro.conf.arg(aliases=(flag,))])
+
+    return dataclasses.replace(spec, fields=tuple(aliased(f) for f in spec.fields))
+
+
+@contextlib.contextmanager
+def _one_line_errors(args: list[str]) -> Iterator[None]:
+    """Turn tyro's own errors (unknown option, bad value ...) into one PushplanError line.
+
+    tyro's hook for them is marked experimental (`tyro._errors`, pinned in pyproject.toml); without it,
+    tyro prints its own message box and exits 2.
+    """
+    try:
+        from tyro._errors import on_parse_error
+    except ImportError:
+        yield
+        return
+    with on_parse_error(lambda event: _parse_error(event, args)):
+        yield
+
+
+def _parse_error(event: Any, args: list[str]) -> None:
+    """Raise the PushplanError that says what tyro's parse `event` is, in the words the user typed."""
+    kind, prog = type(event).__name__, getattr(event, "prog", "pushplan")
+    try:
+        name = _typed_name(getattr(event, "argument", None), args)
+        if kind == "UnrecognizedArgs":
+            token = event.tokens[0]
+            if prog == "pushplan" and not token.startswith("-"):
+                text = f"unknown command {token!r}; choose one of {', '.join(COMMANDS)}"
+            else:
+                text = f"unknown option {token}" if token.startswith("-") else f"unexpected argument {token!r}"
+        elif kind == "InvalidChoice":
+            text = f"{name} must be one of {', '.join(event.choices)}, got {event.value!r}"
+        elif kind == "BadValue":
+            text = f"{name} needs a value" if event.reason == "too_few_values" else f"{name} takes no value"
+        elif kind == "MissingArgs":
+            text = "missing " + ", ".join(_typed_name(a.arg, args) for a in event.missing_arguments)
+        elif kind == "MissingSubcommand":
+            text = f"choose a command: {', '.join(COMMANDS)}"
+        elif kind == "InstantiationFailure":
+            text = f"{name} {_value_problem(event.message)}"
+        else:
+            text = f"the command line is not understood ({kind})"
+    except Exception:  # the event's internals are tyro's: never let reading them hide the error
+        text = f"the command line is not understood ({kind})"
+    raise PushplanError(f"{text} (see {prog} --help)")
+
+
+def _typed_name(argument: Any, args: list[str]) -> str:
+    """The flag (or positional name) of a tyro argument, spelled as the user typed it where they did."""
+    if argument is None:
+        return "an argument"
+    name = argument.display_name()
+    for alias in argument.field.argconf.aliases or ():
+        if any(t == alias or t.startswith(alias + "=") for t in args):
+            return alias
+    return name if name.startswith("-") else name.upper()
+
+
+def _value_problem(message: str) -> str:
+    """tyro's (Python's) complaint about a value, said plainly."""
+    first = message.strip().splitlines()[0]
+    for python, plain in (
+        ("invalid literal for int() with base 10: ", "an integer"),
+        ("could not convert string to float: ", "a number"),
+    ):
+        if python in first:
+            return f"must be {plain}, got {first.split(python, 1)[1]}"
+    return first if first.startswith("must") else f"has a bad value: {first}"
+
+
+COMMANDS: dict[str, Callable[..., int]] = {
+    "plan": plan,
+    "replay": replay_plan,
+    "simulate": simulate,
+    "execute": execute,
+    "experiment": experiment,
+    "bench": bench,
+    "plots": plots,
+}
+"""Every command: a function whose parameters tyro makes into flags (`plan`'s are `PlanCommand`'s fields)."""
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the `pushplan` console script."""
-    commands = {
-        "plan": plan,
-        "replay": replay_plan,
-        "simulate": simulate,
-        "execute": execute,
-        "experiment": experiment,
-        "bench": bench,
-        "plots": plots,
-    }
+    args = sys.argv[1:] if argv is None else list(argv)
     try:
-        return int(tyro.extras.subcommand_cli_from_dict(commands, args=argv, prog="pushplan"))
+        with _one_line_errors(args):
+            name, rest = (args[0], args[1:]) if args and args[0] in COMMANDS else (None, args)
+            if name is None:  # the overview, `--help`, or an unknown command: tyro says which
+                overview = {k: (PlanCommand if k == "plan" else f) for k, f in COMMANDS.items()}
+                tyro.extras.subcommand_cli_from_dict(overview, args=args, prog="pushplan", registry=REGISTRY)
+                return 2
+            prog = f"pushplan {name}"
+            if name == "plan":
+                defaults, _ = PlanCommand.defaults(rest)
+                command = tyro.cli(PlanCommand, args=rest, prog=prog, default=defaults, registry=REGISTRY)
+                return plan(command, rest)
+            return int(tyro.cli(COMMANDS[name], args=rest, prog=prog, registry=REGISTRY))
     except PushplanError as err:
         print(f"pushplan: error: {err}", file=sys.stderr)
         return 2

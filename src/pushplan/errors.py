@@ -3,3 +3,19 @@
 
 class PushplanError(Exception):
     """Bad input or an impossible request; the message names the problem in one line."""
+
+
+class InvalidSetting(PushplanError):
+    """A setting out of range: `key` names it as in a problem file (`planner.push_speed`), `text` says what is wrong.
+
+    Whoever knows how the user gave the setting (a flag, a file) can name it so with `named`.
+    """
+
+    def __init__(self, key: str, text: str) -> None:
+        super().__init__(f"{key} {text}")
+        self.key = key
+        self.text = text
+
+    def named(self, name: str) -> PushplanError:
+        """The same error, naming the setting as `name` (e.g. the flag `--speed`)."""
+        return PushplanError(f"{name} {self.text}")

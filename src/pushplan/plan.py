@@ -12,7 +12,7 @@ from typing import Any
 from pushplan import pushes as push_ops
 from pushplan.errors import PushplanError
 from pushplan.poses import Pose, as_pose, rho, rotation_error_deg, translation_error
-from pushplan.problem import Problem
+from pushplan.problem import Problem, dict_digest
 from pushplan.pushes import Push
 from pushplan.world import World
 
@@ -99,6 +99,7 @@ class Plan:
             "pushes": [p.to_dict(dt) for p in self.pushes],
             "seed": self.problem.seed,
             "problem": self.problem.to_dict(),
+            "problem_digest": self.problem.digest(),
             "path": self.path,
             "tree": self.tree,
             "stats": self.stats,
@@ -106,11 +107,19 @@ class Plan:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], source: str = "plan") -> Plan:
+        """Build from the plan.json form; refuse it if its problem no longer matches its `problem_digest`.
+
+        (Plans written before the digest have none and load unchecked.)
+        """
+        if data.get("schema") != SCHEMA:
+            raise PushplanError(f"{source} is not a pushplan plan (schema {data.get('schema')!r}, expected {SCHEMA!r})")
+        digest = data.get("problem_digest")
+        if digest is not None and (not isinstance(data.get("problem"), dict) or dict_digest(data["problem"]) != digest):
+            raise PushplanError(
+                f"{source}: its problem is not the one it was planned for (the problem_digest differs): "
+                "plan that problem again instead of editing the plan"
+            )
         try:
-            if data.get("schema") != SCHEMA:
-                raise PushplanError(
-                    f"{source} is not a pushplan plan (schema {data.get('schema')!r}, expected {SCHEMA!r})"
-                )
             problem = Problem.from_dict(data["problem"], f"{source}: problem").validated()
             pushes = [PlannedPush.from_dict(p) for p in data["pushes"]]
             arm = problem.scene.robot == "katana"
@@ -141,8 +150,14 @@ class Plan:
             data = json.loads(path.read_text())
         except FileNotFoundError:
             raise PushplanError(f"plan file not found: {path}") from None
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        except (OSError, UnicodeDecodeError) as err:
             raise PushplanError(f"cannot read plan file {path}: {err}") from None
+        except json.JSONDecodeError as err:
+            if path.suffix.lower() == ".toml":
+                raise PushplanError(
+                    f"{path} is a problem file, not a plan: plan it first (pushplan plan --problem {path})"
+                ) from None
+            raise PushplanError(f"{path} is not a plan file (not JSON: {err})") from None
         if not isinstance(data, dict):
             raise PushplanError(f"{path} is not a pushplan plan")
         return cls.from_dict(data, str(path))

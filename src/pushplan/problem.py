@@ -7,16 +7,19 @@ without planning. Defaults are the paper's set-up (section III) where it gives o
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import json
 import math
 import tomllib
 from dataclasses import dataclass, field
+from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
 
 import tomli_w
 
-from pushplan.errors import PushplanError
-from pushplan.scene.objects import ObjectKind, make_object
+from pushplan.errors import InvalidSetting, PushplanError
+from pushplan.scene.objects import DEFAULT_FACES, ObjectKind, make_object
 from pushplan.scene.robots import KATANA_MIN_REACH, KATANA_REACH, katana_base, katana_reaches
 
 
@@ -106,18 +109,36 @@ class Placement:
     y: float
     yaw_deg: float = 0.0
     face: str | None = None
-    """The face on the table (`a` or `b` for the polyflap); None: the object's first face."""
+    """The face on the table (`a` or `b` for the polyflap); None: the object's first stable face."""
+
+
+DEFAULT_START = (0.0, -0.14)
+"""Where the default problem's object starts [m] ..."""
+DEFAULT_GOAL = (0.0, 0.14)
+"""... and where it should go: 28 cm on, as in the paper's example."""
 
 
 @dataclass(frozen=True)
 class Problem:
-    """A full planning problem."""
+    """A full planning problem.
+
+    A start or goal left out (None) is the default problem's: the object at `DEFAULT_START` /
+    `DEFAULT_GOAL`, yaw 0, on the faces the object names for it (the polyflap: `a`, then `b`, the
+    paper's flip; a box or cylinder: its first stable face for both). After construction both are
+    always a `Placement`.
+    """
 
     scene: SceneConfig = field(default_factory=SceneConfig)
-    start: Placement = field(default_factory=lambda: Placement(0.0, -0.14, 0.0, "a"))
-    goal: Placement = field(default_factory=lambda: Placement(0.0, 0.14, 0.0, "b"))
+    start: Placement | None = None
+    goal: Placement | None = None
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     seed: int = 0
+
+    def __post_init__(self) -> None:
+        faces = DEFAULT_FACES.get(self.scene.object, (None, None))
+        for name, xy, face in (("start", DEFAULT_START, faces[0]), ("goal", DEFAULT_GOAL, faces[1])):
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, Placement(*xy, 0.0, face))
 
     def validated(self) -> Problem:
         """Check every field; return self, or raise PushplanError naming the bad one."""
@@ -127,8 +148,12 @@ class Problem:
         for name, place in (("start", self.start), ("goal", self.goal)):
             _check_placement(name, place, self.scene, [f.name for f in shape.faces])
         if not isinstance(self.seed, int) or isinstance(self.seed, bool) or self.seed < 0:
-            raise PushplanError(f"seed must be a non-negative integer, got {self.seed!r}")
+            raise InvalidSetting("seed", f"must be a non-negative integer, got {self.seed!r}")
         return self
+
+    def digest(self) -> str:
+        """SHA-256 of the problem's dict form (keys sorted): what a plan file checks its problem against."""
+        return dict_digest(self.to_dict())
 
     def to_dict(self) -> dict[str, Any]:
         """Plain nested dict (the TOML and plan.json form); None fields are left out."""
@@ -153,23 +178,60 @@ class Problem:
             kwargs["seed"] = data["seed"]
         return cls(**kwargs)
 
+    @classmethod
+    def from_file_dict(cls, data: dict[str, Any], path: str | Path) -> Problem:
+        """`from_dict(data)` validated, a bad setting named with the file it came from."""
+        try:
+            return cls.from_dict(data, str(path)).validated()
+        except InvalidSetting as err:
+            raise err.named(f"{path}: {err.key}") from None
+
     def save(self, path: str | Path) -> None:
         """Write as TOML."""
         Path(path).write_text(tomli_w.dumps(self.to_dict()))
 
     @classmethod
     def load(cls, path: str | Path) -> Problem:
-        """Read a TOML problem file and validate it."""
-        path = Path(path)
-        try:
-            data = tomllib.loads(path.read_text())
-        except FileNotFoundError:
-            raise PushplanError(f"problem file not found: {path}") from None
-        except (OSError, UnicodeDecodeError) as err:
-            raise PushplanError(f"cannot read problem file {path}: {err}") from None
-        except tomllib.TOMLDecodeError as err:
-            raise PushplanError(f"{path} is not valid TOML: {err}") from None
-        return cls.from_dict(data, str(path)).validated()
+        """Read a TOML problem file (or a problem shipped with pushplan, by name: see `problem_path`); validate it."""
+        path = problem_path(path)
+        return cls.from_file_dict(read_problem_file(path), path)
+
+
+SHIPPED = resources.files("pushplan") / "problems"
+"""Problem files that ship with the package (package data): `default.toml`, `box.toml`, `cylinder.toml`."""
+
+
+def shipped_problems() -> list[str]:
+    """Names of the problems shipped with pushplan."""
+    return sorted(p.name.removesuffix(".toml") for p in SHIPPED.iterdir() if p.name.endswith(".toml"))
+
+
+def problem_path(path: str | Path) -> Path:
+    """`path` itself, or, for a bare name that is no file (`default`), the shipped problem file of that name."""
+    path = Path(path)
+    shipped = SHIPPED / f"{path}.toml"
+    if not path.exists() and path.suffix == "" and len(path.parts) == 1 and shipped.is_file():
+        return Path(str(shipped))
+    return path
+
+
+def read_problem_file(path: Path) -> dict[str, Any]:
+    """The TOML file's tables as a dict, or one readable error."""
+    try:
+        return tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        names = ", ".join(shipped_problems())
+        raise PushplanError(f"problem file not found: {path} (shipped problems, by name: {names})") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise PushplanError(f"cannot read problem file {path}: {err}") from None
+    except tomllib.TOMLDecodeError as err:
+        raise PushplanError(f"{path} is not valid TOML: {err}") from None
+
+
+def dict_digest(data: dict[str, Any]) -> str:
+    """SHA-256 (hex) of a JSON-able dict, independent of key order and spacing."""
+    text = json.dumps(data, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def parse_placement(text: str, name: str) -> Placement:
@@ -185,37 +247,42 @@ def parse_placement(text: str, name: str) -> Placement:
 
 
 def validate_scene(scene: SceneConfig) -> None:
-    make_object(scene.object, scene.size, scene.mass)
+    tries = (("scene.object", None, None), ("scene.size", scene.size, None), ("scene.mass", None, scene.mass))
+    for key, size, mass in tries:
+        try:
+            make_object(scene.object, size, mass)
+        except PushplanError as err:
+            raise InvalidSetting(key, f"is refused: {err}") from None
     _positive("scene.friction", scene.friction, upper=5.0, allow_zero=True)
     _positive("scene.finger_friction", scene.finger_friction, upper=5.0, allow_zero=True)
     _positive("scene.timestep", scene.timestep, upper=0.01)
     if scene.robot not in ("finger", "katana"):
-        raise PushplanError(f"unknown robot {scene.robot!r}; choose finger or katana")
+        raise InvalidSetting("scene.robot", f"must be finger or katana, got {scene.robot!r}")
     ws = scene.workspace
     if (
         not isinstance(ws, (tuple, list))
         or len(ws) != 4
         or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in ws)
     ):
-        raise PushplanError(f"scene.workspace must be 4 finite numbers x_min, x_max, y_min, y_max, got {ws}")
+        raise InvalidSetting("scene.workspace", f"must be 4 finite numbers x_min, x_max, y_min, y_max, got {ws}")
     if not (ws[0] < ws[1] and ws[2] < ws[3]) or max(abs(v) for v in ws) > 2.0:
-        raise PushplanError(f"scene.workspace must have x_min < x_max and y_min < y_max within 2 m, got {list(ws)}")
+        raise InvalidSetting("scene.workspace", f"must have x_min < x_max and y_min < y_max within 2 m, got {list(ws)}")
 
 
 def validate_planner(cfg: PlannerConfig) -> None:
     if not isinstance(cfg.robust, int) or isinstance(cfg.robust, bool) or not 0 <= cfg.robust <= 64:
-        raise PushplanError(f"planner.robust must be an integer from 0 to 64, got {cfg.robust!r}")
+        raise InvalidSetting("planner.robust", f"must be an integer from 0 to 64, got {cfg.robust!r}")
     if cfg.robust_mode not in ("expected", "worst"):
-        raise PushplanError(f"planner.robust_mode must be expected or worst, got {cfg.robust_mode!r}")
+        raise InvalidSetting("planner.robust_mode", f"must be expected or worst, got {cfg.robust_mode!r}")
     for name, upper in (("robust_friction", 0.9), ("robust_mass", 0.9), ("robust_com", 0.05), ("robust_pose", 0.05)):
         _positive(f"planner.{name}", getattr(cfg, name), upper=upper, allow_zero=True)
     for name in ("pushes", "max_pushes_per_edge", "max_failures", "max_nodes", "max_iterations"):
         value = getattr(cfg, name)
         if not isinstance(value, int) or isinstance(value, bool) or value < 1:
-            raise PushplanError(f"planner.{name} must be a positive integer, got {value!r}")
+            raise InvalidSetting(f"planner.{name}", f"must be a positive integer, got {value!r}")
     # The line's start must leave the finger outside the object: d above the tip radius.
     if not (isinstance(cfg.push_distance, (int, float)) and 0.02 <= cfg.push_distance <= 1.0):
-        raise PushplanError(f"planner.push_distance must be a number from 0.02 to 1.0 m, got {cfg.push_distance!r}")
+        raise InvalidSetting("planner.push_distance", f"must be a number from 0.02 to 1 m, got {cfg.push_distance!r}")
     _positive("planner.push_speed", cfg.push_speed, upper=2.0)
     _positive("planner.dt", cfg.dt, upper=1.0)
     _positive("planner.epsilon", cfg.epsilon, upper=1.0)
@@ -225,33 +292,36 @@ def validate_planner(cfg: PlannerConfig) -> None:
     _positive("planner.settle_time", cfg.settle_time, upper=60.0)
     _positive("planner.goal_bias", cfg.goal_bias, upper=1.0, allow_zero=True)
     if cfg.sampling not in ("stable", "uniform"):
-        raise PushplanError(f"planner.sampling must be stable or uniform, got {cfg.sampling!r}")
+        raise InvalidSetting("planner.sampling", f"must be stable or uniform, got {cfg.sampling!r}")
 
 
 def _positive(name: str, value: Any, upper: float, allow_zero: bool = False) -> None:
     ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
     if not ok or value < 0 or (value == 0 and not allow_zero) or value > upper:
-        low = "0" if allow_zero else "above 0"
-        raise PushplanError(f"{name} must be a number from {low} to {upper}, got {value!r}")
+        within = f"from 0 to {upper:g}" if allow_zero else f"above 0 and at most {upper:g}"
+        raise InvalidSetting(name, f"must be a number {within}, got {value!r}")
 
 
 def _check_placement(name: str, place: Placement, scene: SceneConfig, faces: list[str]) -> None:
     values = (place.x, place.y, place.yaw_deg)
     if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in values):
-        raise PushplanError(f"{name} pose must have finite numbers x, y, yaw_deg, got {list(values)}")
+        raise InvalidSetting(name, f"must have finite numbers x, y, yaw_deg, got {list(values)}")
     x0, x1, y0, y1 = scene.workspace
     if not (x0 <= place.x <= x1 and y0 <= place.y <= y1):
-        raise PushplanError(
-            f"{name} position ({place.x}, {place.y}) is off the workspace x [{x0}, {x1}], y [{y0}, {y1}] on the table"
+        raise InvalidSetting(
+            name, f"position ({place.x}, {place.y}) is off the workspace x [{x0}, {x1}], y [{y0}, {y1}] on the table"
         )
     if scene.robot == "katana" and not katana_reaches(scene, place.x, place.y):
         bx, by, _ = katana_base(scene)
-        raise PushplanError(
-            f"{name} position ({place.x}, {place.y}) is out of the katana arm's reach: it must be {KATANA_MIN_REACH} "
-            f"to {KATANA_REACH} m from its base at ({bx:.2f}, {by:.2f})"
+        raise InvalidSetting(
+            name,
+            f"position ({place.x}, {place.y}) is out of the katana arm's reach: it must be {KATANA_MIN_REACH} "
+            f"to {KATANA_REACH} m from its base at ({bx:.2f}, {by:.2f})",
         )
     if place.face is not None and place.face not in faces:
-        raise PushplanError(f"unknown {name} face {place.face!r} for a {scene.object}; faces: {', '.join(faces)}")
+        raise InvalidSetting(
+            f"{name}.face", f"{place.face!r} is not a face of the {scene.object}; faces: {', '.join(faces)}"
+        )
 
 
 def _check_keys(data: dict, allowed: set[str], where: str) -> None:
@@ -270,10 +340,10 @@ def _build(kind: type, data: Any, where: str) -> Any:
         if isinstance(value, list):
             value = tuple(value)
         kwargs[key] = value
-    try:
-        return kind(**kwargs)
-    except TypeError as err:
-        raise PushplanError(f"{where}: {err}") from None
+    missing = [f.name for f in fields.values() if f.default is dataclasses.MISSING and f.name not in kwargs]
+    if missing:
+        raise PushplanError(f"{where}: missing key {missing[0]!r}")
+    return kind(**kwargs)
 
 
 def _drop_none(value: Any) -> Any:

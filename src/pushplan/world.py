@@ -256,7 +256,7 @@ class World:
 
     def placement_pose(self, place: Placement) -> Pose:
         """The resting pose of a placement: the face's stable orientation turned by yaw."""
-        face = place.face or self.shape.faces[0].name
+        face = place.face or next(iter(self.rest))  # the first stable face
         if face not in self.rest:
             stable = ", ".join(self.rest)
             raise PushplanError(f"the {self.shape.kind} does not rest stably on face {face!r}; stable faces: {stable}")

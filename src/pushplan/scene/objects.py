@@ -104,6 +104,9 @@ DEFAULT_SIZES: dict[str, tuple[float, float, float]] = {
     "cylinder": (0.08, 0.08, 0.12),  # diameter, diameter, height
 }
 DEFAULT_MASSES = {"polyflap": 0.25, "box": 0.5, "cylinder": 0.4}
+DEFAULT_FACES: dict[str, tuple[str | None, str | None]] = {"polyflap": ("a", "b")}
+"""The faces of the default problem's start and goal: the polyflap's is the paper's flip; an object
+not named here rests on its first stable face at both (None)."""
 
 
 def make_object(

@@ -9,6 +9,7 @@ in the environment of the whole process.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import sys
 from collections.abc import Callable
@@ -21,24 +22,45 @@ from pushplan import pushes as push_ops
 from pushplan.errors import PushplanError
 from pushplan.plan import Plan
 from pushplan.poses import quat_to_mat
+from pushplan.scene.robots import FINGER_PARK
 from pushplan.world import World
 
 PHANTOM_RGBA = (0.15, 0.85, 0.30, 0.35)
 """The goal phantom: translucent green, as the paper's wire-frame goal."""
+LINE_RGBA = (1.0, 0.45, 0.0, 1.0)
+"""A key frame's push line, from the finger's start to where it stopped: orange ..."""
+CONTACT_RGBA = (0.0, 0.85, 0.95, 1.0)
+"""... with a cyan ball where the finger first touched the object."""
 
 
 @dataclass(frozen=True)
 class CameraConfig:
-    """A fixed camera aimed at the workspace."""
+    """A fixed camera; the default frames the default workspace (0.5 x 0.6 m) and the arm's base beside it."""
 
     azimuth: float = 135.0
     """[deg] about the vertical."""
-    elevation: float = -30.0
+    elevation: float = -45.0
     """[deg]; negative looks down."""
-    distance: float = 1.25
+    distance: float = 0.95
     """From the point looked at [m]."""
-    lookat: tuple[float, float, float] = (-0.08, 0.0, 0.12)
+    lookat: tuple[float, float, float] = (-0.1, 0.0, 0.05)
     """The point looked at [m]."""
+
+
+@dataclass(frozen=True)
+class PushMark:
+    """What a key frame shows of push `number` (of `total`)."""
+
+    number: int
+    total: int
+    start: np.ndarray
+    """Where the finger starts the push [m] ..."""
+    end: np.ndarray
+    """... where it stopped (the push is interrupted when rho rises) ..."""
+    line_end: np.ndarray
+    """... and where its line would have ended."""
+    contact: np.ndarray | None
+    """The finger's centre in the first control period it touched the object (None: not yet)."""
 
 
 class Renderer:
@@ -73,6 +95,8 @@ class Renderer:
         self._camera.azimuth, self._camera.elevation = camera.azimuth, camera.elevation
         self._camera.distance, self._camera.lookat[:] = camera.distance, camera.lookat
         self._phantom = [] if goal_pose is None else self._phantom_geoms(goal_pose)
+        self.mark: PushMark | None = None
+        """The push drawn into the next frames (None: none)."""
 
     def _phantom_geoms(self, pose: np.ndarray) -> list[tuple]:
         mujoco, rot = self._mujoco, quat_to_mat(pose[3:])
@@ -87,15 +111,59 @@ class Renderer:
 
     def render(self) -> np.ndarray:
         """The current frame, `(height, width, 3)` uint8."""
-        mujoco = self._mujoco
         self._renderer.update_scene(self.world.data, self._camera)
-        scene = self._renderer.scene
+        self._hide_parked()
         for kind, size, pos, mat in self._phantom:
-            if scene.ngeom >= scene.maxgeom:
-                break
-            mujoco.mjv_initGeom(scene.geoms[scene.ngeom], kind, size, pos, mat, np.array(PHANTOM_RGBA, np.float32))
-            scene.ngeom += 1
-        return self._renderer.render().copy()
+            self._add(kind, size, pos, mat, PHANTOM_RGBA)
+        if self.mark is None:
+            return self._renderer.render().copy()
+        self._draw_mark(self.mark)
+        return caption(self._renderer.render(), f"push {self.mark.number} of {self.mark.total}")
+
+    def _add(self, kind, size, pos, mat, rgba, label: str = "") -> object | None:
+        """Add one decoration to the scene about to be drawn; the geom, or None when the scene is full."""
+        scene = self._renderer.scene
+        if scene.ngeom >= scene.maxgeom:
+            return None
+        geom = scene.geoms[scene.ngeom]
+        self._mujoco.mjv_initGeom(
+            geom, kind, np.asarray(size, float), np.asarray(pos, float), mat, np.array(rgba, np.float32)
+        )
+        geom.label = label
+        scene.ngeom += 1
+        return geom
+
+    def _hide_parked(self) -> None:
+        """Leave out what waits at the finger's parking place, 0.8 m above the table centre.
+
+        It is out of the picture, but its shadow was a dark disc on the table centre.
+        """
+        mujoco, model, data = self._mujoco, self.world.model, self.world.data
+        scene = self._renderer.scene
+        for i in range(scene.ngeom):
+            geom = scene.geoms[i]
+            if geom.objtype != mujoco.mjtObj.mjOBJ_GEOM or geom.objid < 0:
+                continue
+            body = model.geom_bodyid[geom.objid]
+            if body > 0 and np.linalg.norm(data.xpos[body] - FINGER_PARK) < 1e-6:
+                geom.rgba[3] = 0.0
+                geom.size[:] = 0.0
+                geom.pos[2] = -100.0
+
+    def _draw_mark(self, mark: PushMark) -> None:
+        """Push `mark`: its whole line thin, the part the finger ran as an arrow, the first contact as a ball."""
+        mujoco = self._mujoco
+        sphere, eye = mujoco.mjtGeom.mjGEOM_SPHERE, np.eye(3).flatten()
+        self._add(sphere, [0.005, 0, 0], mark.start, eye, LINE_RGBA)
+        for kind, width, end, rgba in (
+            (mujoco.mjtGeom.mjGEOM_CAPSULE, 0.002, mark.line_end, (*LINE_RGBA[:3], 0.45)),
+            (mujoco.mjtGeom.mjGEOM_ARROW, 0.005, mark.end, LINE_RGBA),
+        ):
+            geom = self._add(kind, [0, 0, 0], mark.start, eye, rgba)
+            if geom is not None and np.linalg.norm(end - mark.start) > 1e-6:
+                mujoco.mjv_connector(geom, kind, width, mark.start, end)
+        if mark.contact is not None:
+            self._add(sphere, [0.007, 0, 0], mark.contact, eye, CONTACT_RGBA)
 
     def close(self) -> None:
         self._renderer.close()
@@ -109,13 +177,14 @@ def render_plan(
     height: int = 480,
     fps: int = 30,
     camera: CameraConfig | None = None,
-    progress: Callable[[int, int], None] | None = None,
+    progress: Callable[[int, int, int], None] | None = None,
 ) -> list[Path]:
     """Replay `plan` on a fresh World, writing a video and/or PNG key frames; the files written.
 
-    Key frames: the start, the settled object after every push, and the final pose. The
-    video shows the replay in real time at `fps` frames a second. `progress(done, total)`
-    is told after every push.
+    Key frames: `00_start.png`, then `NN_push.png` with the object where push NN left it and that
+    push drawn (`PushMark`), and `sheet.png`, all of them on one page. The video shows the replay in
+    real time at `fps` frames a second, each push drawn while it runs. `progress(done, total, push)`
+    is told after every control period (`done` of `total`) of push number `push`.
     """
     import imageio.v3 as iio
 
@@ -125,7 +194,9 @@ def render_plan(
     world = World(plan.problem.scene)
     renderer = Renderer(world, plan.goal_pose, width, height, camera or CameraConfig())
     written: list[Path] = []
+    images: list[np.ndarray] = []
     writer = None
+    total, done = sum(p.periods for p in plan.pushes), 0
     try:
         try:
             for folder in [frames, video.parent if video is not None else None]:
@@ -144,16 +215,38 @@ def render_plan(
         def key_frame(name: str) -> None:
             if frames is not None:
                 path = frames / f"{name}.png"
-                iio.imwrite(path, renderer.render())
+                image = renderer.render()
+                images.append(image if renderer.mark is not None else caption(image, "start (goal: green)"))
+                iio.imwrite(path, images[-1])
                 written.append(path)
 
         key_frame("00_start")
         for i, planned in enumerate(plan.pushes, start=1):
-            push_ops.execute(world, planned.push, planned.periods, cfg.dt, cfg.settle_time)
+            push, step = planned.push, planned.push.speed * cfg.dt
+            unit = (push.end - push.start) / push.length
+
+            def along(distance: float, push=push, unit=unit) -> np.ndarray:
+                return push.start + min(distance, push.length) * unit
+
+            renderer.mark = PushMark(i, len(plan.pushes), push.start, along(planned.periods * step), push.end, None)
+            # push_ops.execute, a control period at a time, to see where the finger first touches.
+            if push_ops.begin(world, push):
+                for period in range(planned.periods):
+                    push_ops.advance(world, push, period, cfg.dt)
+                    if renderer.mark.contact is None and world.finger_touches_object():
+                        renderer.mark = dataclasses.replace(renderer.mark, contact=along((period + 1) * step))
+                    done += 1
+                    if progress is not None:
+                        progress(done, total, i)
+                push_ops.finish(world, push, planned.periods, cfg.settle_time)
+            else:
+                world.park_finger()  # as push_ops.execute does: never leave the finger inside the object
             key_frame(f"{i:02d}_push")
-            if progress is not None:
-                progress(i, len(plan.pushes))
-        key_frame(f"{len(plan.pushes) + 1:02d}_final")
+        renderer.mark = None
+        if frames is not None:
+            path = frames / "sheet.png"
+            iio.imwrite(path, contact_sheet(images))
+            written.append(path)
         if writer is not None:
             writer.close()
             writer = None
@@ -165,6 +258,32 @@ def render_plan(
             tmp.unlink(missing_ok=True)
         renderer.close()
     return written
+
+
+def caption(image: np.ndarray, text: str) -> np.ndarray:
+    """`image` `(h, w, 3)` with `text` written in its top left corner, white on a dark box."""
+    from PIL import Image, ImageDraw, ImageFont
+
+    picture = Image.fromarray(image)
+    draw = ImageDraw.Draw(picture, "RGBA")
+    font = ImageFont.load_default(size=max(10, image.shape[0] // 18))
+    margin = max(3, image.shape[0] // 80)
+    left, top, right, bottom = draw.textbbox((2 * margin, 2 * margin), text, font=font)
+    draw.rectangle((left - margin, top - margin, right + margin, bottom + margin), fill=(0, 0, 0, 150))
+    draw.text((2 * margin, 2 * margin), text, font=font, fill=(255, 255, 255, 255))
+    return np.asarray(picture)
+
+
+def contact_sheet(images: list[np.ndarray], columns: int = 6, gap: int = 4) -> np.ndarray:
+    """Equal-sized frames `(h, w, 3)` side by side, `columns` a row, on white, in reading order."""
+    h, w, _ = images[0].shape
+    columns = min(columns, len(images))
+    rows = -(-len(images) // columns)
+    sheet = np.full((rows * (h + gap) - gap, columns * (w + gap) - gap, 3), 255, np.uint8)
+    for k, image in enumerate(images):
+        r, c = divmod(k, columns)
+        sheet[r * (h + gap) : r * (h + gap) + h, c * (w + gap) : c * (w + gap) + w] = image
+    return sheet
 
 
 def _use_egl_without_display() -> None:
