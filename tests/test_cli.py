@@ -294,6 +294,15 @@ def test_execute_writes_its_report_beside_the_plan_one_file_per_loop(easy_file, 
     assert json.loads((tmp_path / "execution-open.json").read_text())["trials"] == 3  # both kept
     named = run("execute", str(tmp_path / "plan.json"), "--trials", "1", "--out", str(tmp_path / "mine.json"))
     assert named.returncode == 0 and json.loads((tmp_path / "mine.json").read_text())["trials"] == 1
+    # Open loop, when no trial reaches the goal (seed 3 here), the closed loop is suggested; else not.
+    rates = []
+    for seed in ("3", "1"):
+        far = run(
+            "execute", str(tmp_path / "plan.json"), "--perturb", "pose=0.05,com=0.05", "--trials", "2", "--seed", seed
+        )
+        rates.append(json.loads((tmp_path / "execution-open.json").read_text())["success_rate"])
+        assert ("try --closed-loop" in far.stdout) == (rates[-1] == 0.0)
+    assert rates[0] == 0.0 < rates[1]
     for bad in ("friction=-0.1", "mass=5", "pose=0.5", "com=x"):
         refused = run("execute", str(tmp_path / "plan.json"), "--perturb", bad)
         assert refused.returncode == 2

@@ -116,9 +116,10 @@ SHORT_FLAGS = {
 """Flags `plan` has had from the start, each a short form of one problem setting."""
 
 
-def plan(command: PlanCommand, args: list[str]) -> int:
-    """Run `pushplan plan` as parsed from `args`."""
-    _, tables = PlanCommand.defaults(args)
+def plan(args: list[str]) -> int:
+    """`pushplan plan ARGS`: the flags read with the problem file's values (if any) as their defaults, then planning."""
+    defaults, tables = PlanCommand.defaults(args)
+    command = tyro.cli(PlanCommand, args=args, prog="pushplan plan", default=defaults, registry=REGISTRY)
     prob = _validated(command.problem_of(tables), _typed_flags(args), command.problem)
     if command.workers < 0:
         raise PushplanError(f"--workers must be 0 (all cores) or more, got {command.workers}")
@@ -703,7 +704,7 @@ COMMANDS: dict[str, Callable[..., int]] = {
     "bench": bench,
     "plots": plots,
 }
-"""Every command: a function whose parameters tyro makes into flags (`plan`'s are `PlanCommand`'s fields)."""
+"""Every command: a function whose parameters tyro makes into flags; `plan` reads its own (`PlanCommand`)."""
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -716,12 +717,9 @@ def main(argv: list[str] | None = None) -> int:
                 overview = {k: (PlanCommand if k == "plan" else f) for k, f in COMMANDS.items()}
                 tyro.extras.subcommand_cli_from_dict(overview, args=args, prog="pushplan", registry=REGISTRY)
                 return 2
-            prog = f"pushplan {name}"
             if name == "plan":
-                defaults, _ = PlanCommand.defaults(rest)
-                command = tyro.cli(PlanCommand, args=rest, prog=prog, default=defaults, registry=REGISTRY)
-                return plan(command, rest)
-            return int(tyro.cli(COMMANDS[name], args=rest, prog=prog, registry=REGISTRY))
+                return plan(rest)
+            return int(tyro.cli(COMMANDS[name], args=rest, prog=f"pushplan {name}", registry=REGISTRY))
     except PushplanError as err:
         print(f"pushplan: error: {err}", file=sys.stderr)
         return 2
