@@ -16,6 +16,7 @@ from pushplan.arm.ik import LINE_TOLERANCE, ArmIK
 from pushplan.arm.motion import ApproachPlanner
 from pushplan.arm.pushes import drive
 from pushplan.errors import PushplanError
+from pushplan.problem import dict_digest
 from pushplan.pushes import execute
 from pushplan.scene.robots import (
     KATANA_L0,
@@ -186,6 +187,7 @@ def _drop_joints(data):
 
 def _make_it_a_finger_plan(data):
     data["problem"]["scene"]["robot"] = "finger"
+    data["problem_digest"] = dict_digest(data["problem"])  # past the digest: the joints are checked too
 
 
 def _speed_up_the_approach(data):
