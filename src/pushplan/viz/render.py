@@ -10,6 +10,7 @@ in the environment of the whole process.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import os
 import sys
 from collections.abc import Callable
@@ -262,16 +263,24 @@ def render_plan(
 
 def caption(image: np.ndarray, text: str) -> np.ndarray:
     """`image` `(h, w, 3)` with `text` written in its top left corner, white on a dark box."""
-    from PIL import Image, ImageDraw, ImageFont
+    from PIL import Image, ImageDraw
 
     picture = Image.fromarray(image)
     draw = ImageDraw.Draw(picture, "RGBA")
-    font = ImageFont.load_default(size=max(10, image.shape[0] // 18))
+    font = _font(max(10, image.shape[0] // 18))
     margin = max(3, image.shape[0] // 80)
     left, top, right, bottom = draw.textbbox((2 * margin, 2 * margin), text, font=font)
     draw.rectangle((left - margin, top - margin, right + margin, bottom + margin), fill=(0, 0, 0, 150))
     draw.text((2 * margin, 2 * margin), text, font=font, fill=(255, 255, 255, 255))
     return np.asarray(picture)
+
+
+@functools.cache
+def _font(size: int):
+    """PIL's own font (no font file to find) at `size` pixels, loaded once."""
+    from PIL import ImageFont
+
+    return ImageFont.load_default(size=size)
 
 
 def contact_sheet(images: list[np.ndarray], columns: int = 6, gap: int = 4) -> np.ndarray:
