@@ -130,13 +130,22 @@ def test_a_replay_that_disagrees_exits_1(easy_file, tmp_path):
 
 
 def test_shipped_problem_files_load():
-    from pushplan import Problem, SceneConfig
-    from pushplan.problem import shipped_problems
+    from pushplan import Problem, SceneConfig, World
+    from pushplan.problem import parse_placement, shipped_problems
 
     assert Problem.load("default") == Problem()  # the file lists the default problem
     assert Problem().start.face == "a" and Problem().goal.face == "b"  # the paper's flip
     box = Problem(scene=SceneConfig(object="box")).validated()
     assert box.start.face is None and box.goal.face is None  # the box's first stable face, both
+    assert World(box.scene).resting_face(World(box.scene).placement_pose(box.goal)) == "-z"
+    # A placement typed without a face: the polyflap on a, the cylinder standing on its bottom.
+    for kind, face in (("polyflap", "a"), ("cylinder", "bottom")):
+        scene = SceneConfig(object=kind)
+        given = Problem(
+            scene=scene, start=parse_placement("0,-0.1,0", "start"), goal=parse_placement("0,0.1,30", "goal")
+        )
+        world = World(given.validated().scene)
+        assert [world.resting_face(world.placement_pose(p)) for p in (given.start, given.goal)] == [face, face]
     for name in shipped_problems():
         Problem.load(name).validated()
 
