@@ -59,7 +59,14 @@ def orange(img):
 
 
 def test_render_plan_writes_key_frames_and_video(easy_plan, tmp_path):
-    written = render_plan(easy_plan, video=tmp_path / "plan.mp4", frames=tmp_path / "frames", width=W, height=H, fps=10)
+    ticks = []
+    written = render_plan(
+        easy_plan, video=tmp_path / "plan.mp4", frames=tmp_path / "frames", width=W, height=H, fps=10,
+        progress=lambda done, total, push: ticks.append((done, total, push)),
+    )  # fmt: skip
+    # Progress is told every control period, up to all of them, with the push it is in.
+    periods = sum(p.periods for p in easy_plan.pushes)
+    assert len(ticks) == periods and ticks[-1] == (periods, periods, len(easy_plan.pushes))
     import imageio.v3 as iio
 
     pngs = sorted((tmp_path / "frames").glob("*_*.png"))
@@ -79,7 +86,6 @@ def test_render_plan_writes_key_frames_and_video(easy_plan, tmp_path):
         video = [frame for frame in reader]
     assert video[0].shape == (H, W, 3)
     # Real time at 10 frames a second: at least one frame per control period of every push.
-    periods = sum(p.periods for p in easy_plan.pushes)
     assert len(video) >= periods * easy_plan.problem.planner.dt * 10
     assert not list(tmp_path.glob(".*tmp*"))
 
