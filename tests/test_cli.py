@@ -1,6 +1,7 @@
 """The command line as a user meets it: exit codes, one-line errors, files written or not."""
 
 import json
+import os
 import re
 import subprocess
 import sys
@@ -371,3 +372,15 @@ def assert_one_line_error(result):
     assert "Traceback" not in result.stderr
     lines = [line for line in result.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and lines[0].startswith("pushplan: error: "), result.stderr
+
+
+
+def test_help_into_a_reader_that_has_gone_prints_no_traceback():
+    read_end, write_end = os.pipe()
+    os.close(read_end)  # as `| head -1` does once it has its line: every write now fails
+    proc = subprocess.run(
+        [sys.executable, "-m", "pushplan.cli", "plan", "--help"], stdout=write_end, stderr=subprocess.PIPE, text=True
+    )
+    os.close(write_end)
+    assert proc.returncode == 141
+    assert "Traceback" not in proc.stderr and "BrokenPipeError" not in proc.stderr

@@ -11,6 +11,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import json
+import os
 import sys
 import typing
 from collections.abc import Callable, Iterable, Iterator
@@ -726,6 +727,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("pushplan: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `pushplan plan --help | head`: the reader has gone, nothing is lost
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error at exit
+        return 141
 
 
 if __name__ == "__main__":
