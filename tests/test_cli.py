@@ -374,7 +374,6 @@ def assert_one_line_error(result):
     assert len(lines) == 1 and lines[0].startswith("pushplan: error: "), result.stderr
 
 
-
 def test_help_into_a_reader_that_has_gone_prints_no_traceback():
     read_end, write_end = os.pipe()
     os.close(read_end)  # as `| head -1` does once it has its line: every write now fails
