@@ -130,7 +130,10 @@ class PlanPage:
         self.all_pushes = server.scene.add_line_segments("/pushes/all", lines, (110, 110, 110), thickness=0.002)
 
         with server.gui.add_folder("timeline"):
-            self.slider = server.gui.add_slider("push", min=1, max=max(self.n, 2), step=1, initial_value=1)
+            # A slider needs two ends: a plan of one push gets one that stays put.
+            self.slider = server.gui.add_slider(
+                "push", min=1, max=max(self.n, 2), step=1, initial_value=1, disabled=self.n < 2
+            )
             self.after_box = server.gui.add_checkbox("after the push", False)
             self.steps = server.gui.add_button_group("step", ("first", "prev", "next", "last"))
             self.play_button = server.gui.add_button("play", icon=viser.Icon.PLAYER_PLAY)
