@@ -4,6 +4,7 @@ import pytest
 from pushplan import Placement, Push, PushplanError, SceneConfig
 from pushplan import pushes as push_ops
 from pushplan.execution import ExecutionConfig, execute_plan
+from pushplan.live import observed_in
 from pushplan.perturbation import Perturbation, real_world
 
 
@@ -35,11 +36,11 @@ def test_the_rest_of_a_plan_still_reaches_the_goal_from_its_start_but_not_from_f
     model, world = World(problem.scene), World(problem.scene)
     world.place_at_rest(problem.start, problem.planner.settle_time)
     befores = befores_of(easy_plan.start_pose, easy_plan.pushes)
-    assert still_reaches(model, world, easy_plan.pushes, befores, easy_plan.goal_pose, problem.planner)
+    assert still_reaches(model, observed_in(world), easy_plan.pushes, befores, easy_plan.goal_pose, problem.planner)
     far = world.object_pose()
     far[0] += 0.10  # 10 cm to the side of where the plan starts: the pushes follow it, and end 10 cm off
     world.settle_at(far, problem.planner.settle_time)
-    assert not still_reaches(model, world, easy_plan.pushes, befores, easy_plan.goal_pose, problem.planner)
+    assert not still_reaches(model, observed_in(world), easy_plan.pushes, befores, easy_plan.goal_pose, problem.planner)
 
 
 def test_lower_friction_moves_the_tipping_height_up():
@@ -149,7 +150,7 @@ def test_a_repair_brings_the_object_back_near_the_prediction_it_missed(easy_plan
 
     tolerance = ExecutionConfig()
     assert not near(world.object_pose(), missed.pose, tolerance)
-    fix = repair(model, world, missed, cfg, np.random.default_rng(0), tolerance)
+    fix = repair(model, observed_in(world), missed, cfg, np.random.default_rng(0), tolerance)
     assert 1 <= len(fix) <= cfg.max_pushes_per_edge
     assert near(fix[-1].pose, missed.pose, tolerance)
     for planned in fix:  # on a world like the model the repair does what it predicts (to the settling's mm)

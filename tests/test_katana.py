@@ -16,6 +16,7 @@ from pushplan.arm.ik import LINE_TOLERANCE, ArmIK
 from pushplan.arm.motion import ApproachPlanner
 from pushplan.arm.pushes import drive
 from pushplan.errors import PushplanError
+from pushplan.live import observed_in
 from pushplan.problem import dict_digest
 from pushplan.pushes import execute
 from pushplan.scene.robots import (
@@ -260,7 +261,7 @@ def test_a_katana_repair_pushes_the_object_back_with_joint_trajectories(katana_p
     off[0] -= 0.02  # 2 cm short of the prediction, towards the arm's base
 
     world.settle_at(off, cfg.settle_time)
-    fix = repair(model, world, missed, cfg, np.random.default_rng(0), ExecutionConfig())
+    fix = repair(model, observed_in(world), missed, cfg, np.random.default_rng(0), ExecutionConfig())
     assert fix and all(planned.push.joints is not None for planned in fix)
     for planned in fix:
         run_planned(world, planned.push, planned.periods, cfg.dt, cfg.settle_time)

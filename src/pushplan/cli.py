@@ -466,8 +466,11 @@ def execute(
         Path | None,
         tyro.conf.arg(help_behavior_hint="(default: execution-open.json or execution-closed.json beside the plan)"),
     ] = None,
+    robot_address: Annotated[str | None, tyro.conf.arg(metavar="HOST:PORT")] = None,
+    robot_timeout: float = ExecutionConfig.robot_timeout,
+    record: Path | None = None,
 ) -> int:
-    """Execute a plan on perturbed "real" worlds and report how often it still reaches the goal.
+    """Execute a plan on perturbed "real" worlds, or through a robot, and report how often it reaches the goal.
 
     Exit 0 when every trial reached the goal, 1 otherwise.
 
@@ -481,8 +484,12 @@ def execute(
         replan_time: Budget of one replanning [s].
         workers: Workers simulating candidate pushes when replanning; 0: all cores.
         out: The report (JSON) to write.
+        robot_address: Execute through the robot that serves the protocol there (`pushplan robot-sim`, or
+            yours; README "A real table"): one connection per trial, instead of simulated worlds.
+        robot_timeout: The most the robot may take to answer, beyond a push's own duration [s].
+        record: Write every push as a JSON line: pose before, push as performed, pose after, times.
     """
-    from pushplan.execution import execute_plan
+    from pushplan.execution import execute_plan, execute_remote
     from pushplan.perturbation import Perturbation
 
     loaded = Plan.load(plan)
@@ -493,13 +500,41 @@ def execute(
         raise PushplanError(f"--seed must be a non-negative integer, got {seed}")
     if not (replan_time > 0 and replan_time < 1e6):
         raise PushplanError(f"--replan-time must be a positive number of seconds, got {replan_time}")
-    cfg = ExecutionConfig(trials, seed, closed_loop, replan_time=replan_time, workers=workers or default_workers())
+    if not (robot_timeout > 0 and robot_timeout < 1e6):
+        raise PushplanError(f"--robot-timeout must be a positive number of seconds, got {robot_timeout}")
+    if robot_address is not None and perturb:
+        raise PushplanError("--perturb is for simulated worlds, not a robot at --robot-address (robot-sim --perturb)")
+    cfg = ExecutionConfig(
+        trials,
+        seed,
+        closed_loop,
+        replan_time=replan_time,
+        workers=workers or default_workers(),
+        robot_timeout=robot_timeout,
+    )
     loop = "closed" if closed_loop else "open"
     target = out if out is not None else plan.parent / f"execution-{loop}.json"
     _writable(target.parent)
-    with console.status(f"executing on {trials} perturbed worlds ..."):
-        report = execute_plan(loaded, perturbation, cfg)
+    if record is not None:
+        _writable(record.parent)
+    with contextlib.ExitStack() as stack:
+        rows = stack.enter_context(record.open("w", encoding="utf-8")) if record is not None else None
+
+        def write(row: dict) -> None:
+            if rows is not None:
+                rows.write(json.dumps(row) + "\n")
+                rows.flush()
+
+        if robot_address is None:
+            with console.status(f"executing on {trials} perturbed worlds ..."):
+                report = execute_plan(loaded, perturbation, cfg, record=write)
+        else:
+            with console.status(f"executing through the robot at {robot_address} ..."):
+                report = execute_remote(loaded, robot_address, cfg, record=write)
     write_json_atomic(target, report)
+    for trial in report["per_trial"]:
+        if trial["stopped"] is not None:
+            print(f"trial {trial['trial']} stopped after {trial['pushes_executed']} pushes: {trial['stopped']}")
     t, r = report["translation_error_m"], report["rotation_error_deg"]
     line = (
         f"{loop} loop: {report['success_rate']:.0%} of {trials} reached the goal; "
@@ -515,6 +550,61 @@ def execute(
     if not closed_loop and report["success_rate"] == 0.0:
         print("no trial reached the goal open loop: try --closed-loop, which observes the object and corrects")
     return 0 if report["success_rate"] == 1.0 else 1
+
+
+def robot_sim(
+    plan: Annotated[Path, tyro.conf.Positional],
+    port: int = 8765,
+    host: str = "127.0.0.1",
+    perturb: Annotated[str, tyro.conf.arg(metavar="friction=F,mass=M,com=C,pose=P")] = "",
+    seed: int = ExecutionConfig.seed,
+    connections: int = 0,
+) -> int:
+    """Be a "real table" for `execute --robot-address`: serve the robot protocol over a perturbed MuJoCo world.
+
+    Each connection is a fresh world, drawn as `execute` draws trial T's (T: the
+    client's hello, `execute`'s trial), with the same --perturb and --seed.
+
+    Args:
+        plan: A plan.json (its problem: the scene and the start), or a problem file (.toml).
+        port: The TCP port to listen on (0: any free one; the line printed says which).
+        host: The address to listen on.
+        perturb: Ranges, as `execute --perturb`.
+        seed: Seed of the perturbations, as `execute --seed`.
+        connections: Serve this many connections, then stop; 0: until interrupted.
+    """
+    from pushplan.live import SimulatedRobot
+    from pushplan.perturbation import Perturbation, drawn_world
+    from pushplan.protocol import serve
+
+    problem = Problem.load(plan) if plan.suffix == ".toml" else Plan.load(plan).problem
+    perturbation = Perturbation.parse(perturb)
+    if not (isinstance(seed, int) and seed >= 0):
+        raise PushplanError(f"--seed must be a non-negative integer, got {seed}")
+    if not 0 <= port < 65536 or connections < 0:
+        raise PushplanError(f"--port must be from 0 to 65535 and --connections 0 or more, got {port} and {connections}")
+    served = iter(range(1 << 62))
+
+    def session(hello: dict) -> tuple[SimulatedRobot, dict]:
+        trial = hello.get("trial", next(served))
+        if not (isinstance(trial, int) and trial >= 0):
+            raise PushplanError(f"a hello's trial must be a non-negative integer, got {trial!r}")
+        world, factors = drawn_world(problem, perturbation, seed, trial)
+        print(f"robot-sim: trial {trial}", flush=True)
+        return SimulatedRobot(world, problem.planner.settle_time), {
+            "robot": problem.scene.robot,
+            "trial": trial,
+            "factors": factors,
+        }
+
+    def ready(bound: int) -> None:
+        print(f"robot-sim: serving on {host}:{bound}", flush=True)
+
+    try:
+        serve(session, host=host, port=port, connections=connections or None, ready=ready)
+    except OSError as err:
+        raise PushplanError(f"cannot serve on {host}:{port}: {err.strerror or err}") from None
+    return 0
 
 
 def _counting(label: str, work: Callable[[Callable[[int, int], None]], T]) -> T:
@@ -735,6 +825,7 @@ COMMANDS: dict[str, Callable[..., int]] = {
     "view": view,
     "simulate": simulate,
     "execute": execute,
+    "robot-sim": robot_sim,
     "experiment": experiment,
     "bench": bench,
     "plots": plots,

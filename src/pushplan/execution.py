@@ -27,11 +27,13 @@ import numpy as np
 
 from pushplan import pushes as push_ops
 from pushplan.errors import PushplanError
+from pushplan.live import Guarded, Observation, Record, RobotFailure, RobotIO, SimulatedRobot
 from pushplan.local_planner import LocalPushPlanner
-from pushplan.perturbation import Perturbation, displaced, real_world
+from pushplan.perturbation import Perturbation, drawn_world
 from pushplan.plan import Plan, PlannedPush
 from pushplan.poses import Pose, rotation_error_deg, translation_error
 from pushplan.problem import PlannerConfig
+from pushplan.protocol import RemoteRobot
 from pushplan.rrt import TwoLevelRRT, within_tolerance
 from pushplan.world import World
 
@@ -61,19 +63,71 @@ class ExecutionConfig:
     """Most repairs (a few pushes back to a missed prediction, before any replanning) in one execution."""
     workers: int = 1
     """Workers simulating candidate pushes when replanning (`LocalPushPlanner`)."""
+    robot_timeout: float = 10.0
+    """The most a robot's side may take to observe, or to be back from a push beyond the push's duration [s]."""
+    max_jump: float = 0.3
+    """The most the object may move in one push; a pose observed further is a tracking error [m]."""
 
 
-def execute_plan(plan: Plan, perturbation: Perturbation, cfg: ExecutionConfig) -> dict[str, Any]:
-    """Execute `plan` on `cfg.trials` perturbed worlds; the report (as written to execution.json)."""
+def execute_plan(
+    plan: Plan, perturbation: Perturbation, cfg: ExecutionConfig, *, record: Record | None = None
+) -> dict[str, Any]:
+    """Execute `plan` on `cfg.trials` perturbed worlds; the report (as written to execution.json).
+
+    `record`: where each execution's rows go (`Guarded`).
+    """
     perturbation = perturbation.validated()
     if cfg.trials < 1:
         raise PushplanError(f"--trials must be a positive integer, got {cfg.trials}")
-    results = [_execute_once(plan, perturbation, cfg, trial) for trial in range(cfg.trials)]
+    results = []
+    for trial in range(cfg.trials):
+        world, factors = drawn_world(plan.problem, perturbation, cfg.seed, trial)
+        robot = SimulatedRobot(world, plan.problem.planner.settle_time)
+        results.append({**execute_live(plan, robot, cfg, trial=trial, record=record), "factors": factors})
+    return report(plan, cfg, results, dataclasses.asdict(perturbation))
+
+
+def execute_remote(plan: Plan, address: str, cfg: ExecutionConfig, *, record: Record | None = None) -> dict[str, Any]:
+    """Execute `plan` `cfg.trials` times through the robot serving the protocol at `address`, a connection a trial."""
+    if cfg.trials < 1:
+        raise PushplanError(f"--trials must be a positive integer, got {cfg.trials}")
+    results = []
+    for trial in range(cfg.trials):
+        try:
+            robot = RemoteRobot(address, timeout=cfg.robot_timeout, trial=trial)
+        except RobotFailure as failure:
+            if trial == 0:
+                raise
+            results.append(execute_live(plan, _Unreachable(failure), cfg, trial=trial, record=record))
+            continue
+        try:
+            result = execute_live(plan, robot, cfg, trial=trial, record=record)
+        finally:
+            robot.close()
+        results.append({**result, "factors": robot.hello.get("factors")})
+    return report(plan, cfg, results, None)
+
+
+class _Unreachable:
+    """A robot that could not be reached: every call fails with why (the execution stops at once, recorded)."""
+
+    def __init__(self, failure: RobotFailure) -> None:
+        self.failure = failure
+
+    def observe(self) -> Observation:
+        raise self.failure
+
+    def perform(self, push: push_ops.Push, *, periods: int, dt: float) -> None:
+        raise self.failure
+
+
+def report(plan: Plan, cfg: ExecutionConfig, results: list[dict[str, Any]], perturbation: Any) -> dict[str, Any]:
+    """The report of executions `results` (`execute_live`'s) of `plan`, on worlds perturbed within `perturbation`."""
     errors_m = [r["translation_error_m"] for r in results]
     errors_deg = [r["rotation_error_deg"] for r in results]
     return {
         "plan_success": plan.success,
-        "perturbation": dataclasses.asdict(perturbation),
+        "perturbation": perturbation,
         "closed_loop": cfg.closed_loop,
         "seed": cfg.seed,
         "trials": cfg.trials,
@@ -82,6 +136,7 @@ def execute_plan(plan: Plan, perturbation: Perturbation, cfg: ExecutionConfig) -
         "replan_time_s": sum(r["replan_time_s"] for r in results),
         "repairs": sum(r["repairs"] for r in results),
         "repair_time_s": sum(r["repair_time_s"] for r in results),
+        "stopped": sum(r["stopped"] is not None for r in results),
         "translation_error_m": _summary(errors_m),
         "rotation_error_deg": _summary(errors_deg),
         "per_trial": results,
@@ -97,22 +152,22 @@ def _summary(values: list[float]) -> dict[str, float]:
     }
 
 
-def observe_on(model: World, world: World) -> None:
-    """Put the object on `model` where `world` has it (at rest), the arm where its servos hold it."""
-    model.place_object(world.object_pose())
-    if world.robot == "katana":
-        model.set_arm(world.arm_setpoint())
+def observe_on(model: World, seen: Observation) -> None:
+    """Put the object on `model` where it was `seen` (at rest), the arm where its servos hold it."""
+    model.place_object(seen.pose)
+    if seen.joints is not None:
+        model.set_arm(seen.joints)
 
 
 def still_reaches(
-    model: World, world: World, pushes: list[PlannedPush], befores: list[Pose], goal: Pose, cfg: PlannerConfig
+    model: World, seen: Observation, pushes: list[PlannedPush], befores: list[Pose], goal: Pose, cfg: PlannerConfig
 ) -> bool:
-    """Whether `pushes`, run on the nominal `model` from where `world` has the object, end at `goal` (its tolerance).
+    """Whether `pushes`, run on the nominal `model` from where the object was `seen`, end at `goal` (its tolerance).
 
     Each push is `anchored` as the closed loop would run it: from its planned start pose
     in `befores` to where the model has the object then.
     """
-    observe_on(model, world)
+    observe_on(model, seen)
     for planned, before in zip(pushes, befores, strict=True):
         push_ops.run_planned(
             model, closed_push(model, planned, before, cfg.dt), planned.periods, cfg.dt, cfg.settle_time
@@ -142,20 +197,20 @@ def near(pose: Pose, predicted: Pose, cfg: ExecutionConfig) -> bool:
 
 def repair(
     model: World,
-    world: World,
+    seen: Observation,
     missed: PlannedPush,
     cfg: PlannerConfig,
     rng: np.random.Generator,
     tolerance: ExecutionConfig,
 ) -> list[PlannedPush]:
-    """Pushes planned on the nominal `model`, from where the object is in `world`, back to the `missed` prediction.
+    """Pushes planned on the nominal `model`, from where the object was `seen`, back to the `missed` prediction.
 
     One edge of the local push planner (scoring on the model alone) towards the missed
     pose, stopping once it is `near` it by `tolerance` (not at the planner's epsilon,
     which is coarser), with REPAIR_WIDTH times the pushes per iteration and the failures
     allowed; [] if it does not get there.
     """
-    observe_on(model, world)
+    observe_on(model, seen)
     wide = dataclasses.replace(
         cfg, robust=0, epsilon=0.0, pushes=REPAIR_WIDTH * cfg.pushes, max_failures=REPAIR_WIDTH * cfg.max_failures
     )
@@ -171,84 +226,107 @@ def repair(
     return [PlannedPush(o.push, o.periods, o.pose, model.resting_face(o.pose), missed.node) for o in chain]
 
 
-def _execute_once(plan: Plan, perturbation: Perturbation, cfg: ExecutionConfig, trial: int) -> dict[str, Any]:
+def execute_live(
+    plan: Plan,
+    robot: RobotIO,
+    cfg: ExecutionConfig = ExecutionConfig(closed_loop=True),
+    *,
+    trial: int = 0,
+    record: Record | None = None,
+) -> dict[str, Any]:
+    """Execute `plan` through `robot` (a `RobotIO`: the user's robot and camera, or a simulated one); its result.
+
+    Open loop, the pushes run as planned; closed loop (`cfg.closed_loop`), as the module
+    says. Every push is realised on the nominal model where the object was observed (the
+    finger backed off along its line if it would start inside). A failure of the robot's
+    side (`RobotFailure`: see `Guarded`) stops execution where it is, its reason in the
+    result's `stopped` and in the record's last row. `trial` seeds repairs and replans.
+    """
     problem = plan.problem
     pcfg = problem.planner
-    rng = np.random.default_rng([cfg.seed, trial])
-    factors = perturbation.draw(rng)
-    world = real_world(problem.scene, factors)
-    world.settle_at(displaced(world.placement_pose(problem.start), factors), pcfg.settle_time)
+    guard = Guarded(robot, timeout=cfg.robot_timeout, max_jump=cfg.max_jump, record=record, trial=trial)
 
     def reached(pose: Pose) -> bool:
         return within_tolerance(pose, plan.goal_pose, pcfg)
 
     model = World(problem.scene)
     repair_rng = np.random.default_rng([cfg.seed, trial, 1])
-    pushes, i, replans, replan_time, executed, skipped = list(plan.pushes), 0, 0, 0.0, 0, 0
+    pushes, i, replans, replan_time, skipped = list(plan.pushes), 0, 0, 0.0, 0
     befores = befores_of(plan.start_pose, pushes)
-    repairs, repair_time = 0, 0.0
-    while True:
-        if i < len(pushes):
-            push = closed_push(world, pushes[i], befores[i], pcfg.dt) if cfg.closed_loop else pushes[i].push
-            if push_ops.run_planned(world, push, pushes[i].periods, pcfg.dt, pcfg.settle_time):
-                executed += 1
-            else:
-                skipped += 1
-            i += 1
-            if not cfg.closed_loop:
-                continue
-            observed = world.object_pose()
-            if reached(observed):
-                break
-            if near(observed, pushes[i - 1].pose, cfg):
-                continue
-            # Reuse the plan where it still fits: a later node the object has landed near,
-            later = [j for j in range(i, len(pushes)) if near(observed, pushes[j].pose, cfg)]
-            if later:
-                i = later[-1] + 1
-                continue
-            # ... or the rest of it still reaches the goal from here, on the model,
-            if still_reaches(model, world, pushes[i:], befores[i:], plan.goal_pose, pcfg):
-                continue
-            # ... or a few pushes bring the object back to where the plan expected it.
-            if repairs < cfg.max_repairs:
-                clock = time.perf_counter()
-                fix = repair(model, world, pushes[i - 1], pcfg, repair_rng, cfg)
-                repair_time += time.perf_counter() - clock
-                repairs += 1
-                if fix:
-                    pushes[i:i], befores[i:i] = fix, befores_of(observed, fix)
+    repairs, repair_time, stopped = 0, 0.0, None
+    seen = None
+    try:
+        seen = guard.observe()
+        while True:
+            if i < len(pushes):
+                observe_on(model, seen)
+                push = closed_push(model, pushes[i], befores[i], pcfg.dt) if cfg.closed_loop else pushes[i].push
+                started = push_ops.start_displaced(model, push, pushes[i].periods, pcfg.dt)
+                if started is None:
+                    skipped += 1
+                else:
+                    seen = guard.perform(started[0], periods=started[1], dt=pcfg.dt)
+                i += 1
+                if not cfg.closed_loop:
                     continue
-        elif not cfg.closed_loop or reached(world.object_pose()):
-            break
-        if replans >= cfg.max_replans:
-            if i >= len(pushes):
+                observed = seen.pose
+                if reached(observed):
+                    break
+                if near(observed, pushes[i - 1].pose, cfg):
+                    continue
+                # Reuse the plan where it still fits: a later node the object has landed near,
+                later = [j for j in range(i, len(pushes)) if near(observed, pushes[j].pose, cfg)]
+                if later:
+                    i = later[-1] + 1
+                    continue
+                # ... or the rest of it still reaches the goal from here, on the model,
+                if still_reaches(model, seen, pushes[i:], befores[i:], plan.goal_pose, pcfg):
+                    continue
+                # ... or a few pushes bring the object back to where the plan expected it.
+                if repairs < cfg.max_repairs:
+                    clock = time.perf_counter()
+                    fix = repair(model, seen, pushes[i - 1], pcfg, repair_rng, cfg)
+                    repair_time += time.perf_counter() - clock
+                    repairs += 1
+                    if fix:
+                        pushes[i:i], befores[i:i] = fix, befores_of(observed, fix)
+                        continue
+            elif not cfg.closed_loop or reached(seen.pose):
                 break
-            continue
-        clock = time.perf_counter()
-        # A replan's budget is short, and robust scoring would search (K + 1)x less in it:
-        # replans score on the model alone (on the pilot: 93% instead of 80% success).
-        budget = dataclasses.replace(pcfg, time_limit=cfg.replan_time, robust=0)
-        replan_problem = dataclasses.replace(problem, planner=budget, seed=problem.seed + 7919 * (trial + 1) + replans)
-        arm = world.arm_setpoint() if world.robot == "katana" else None
-        fresh = TwoLevelRRT(replan_problem, workers=cfg.workers, start_pose=world.object_pose(), start_arm=arm).plan()
-        if fresh.stats["stop_reason"] == "interrupted":
-            raise KeyboardInterrupt
-        replan_time += time.perf_counter() - clock
-        replans += 1
-        pushes, befores, i = list(fresh.pushes), befores_of(fresh.start_pose, fresh.pushes), 0
-    final = world.object_pose()
-    return {
+            if replans >= cfg.max_replans:
+                if i >= len(pushes):
+                    break
+                continue
+            clock = time.perf_counter()
+            # A replan's budget is short, and robust scoring would search (K + 1)x less in it:
+            # replans score on the model alone (on the pilot: 93% instead of 80% success).
+            budget = dataclasses.replace(pcfg, time_limit=cfg.replan_time, robust=0)
+            replan_problem = dataclasses.replace(
+                problem, planner=budget, seed=problem.seed + 7919 * (trial + 1) + replans
+            )
+            fresh = TwoLevelRRT(replan_problem, workers=cfg.workers, start_pose=seen.pose, start_arm=seen.joints).plan()
+            if fresh.stats["stop_reason"] == "interrupted":
+                raise KeyboardInterrupt
+            replan_time += time.perf_counter() - clock
+            replans += 1
+            pushes, befores, i = list(fresh.pushes), befores_of(fresh.start_pose, fresh.pushes), 0
+    except RobotFailure as failure:
+        stopped = str(failure)
+    last = guard.last if guard.last is not None else seen
+    final = last.pose if last is not None else np.full(7, np.nan)
+    result = {
         "trial": trial,
-        "success": reached(final),
+        "success": stopped is None and reached(final),
+        "stopped": stopped,
         "translation_error_m": float(translation_error(final, plan.goal_pose)),
         "rotation_error_deg": float(rotation_error_deg(final, plan.goal_pose)),
         "final_pose": final.tolist(),
-        "pushes_executed": executed,
+        "pushes_executed": guard.performed,
         "pushes_skipped": skipped,
         "replans": replans,
         "replan_time_s": replan_time,
         "repairs": repairs,
         "repair_time_s": repair_time,
-        "factors": factors,
     }
+    (record or (lambda row: None))({"kind": "end", **{k: v for k, v in result.items() if not k.endswith("time_s")}})
+    return result

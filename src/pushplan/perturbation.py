@@ -11,7 +11,7 @@ import numpy as np
 
 from pushplan.errors import PushplanError
 from pushplan.poses import Pose, quat_mul, yaw_quat
-from pushplan.problem import SceneConfig
+from pushplan.problem import Problem, SceneConfig
 from pushplan.world import World
 
 
@@ -90,3 +90,15 @@ def displaced(pose: Pose, factors: dict[str, Any]) -> Pose:
     out[:2] += factors["start_shift"]
     out[3:] = quat_mul(yaw_quat(factors["start_yaw"]), out[3:])
     return out
+
+
+def drawn_world(problem: Problem, perturbation: Perturbation, seed: int, trial: int) -> tuple[World, dict[str, Any]]:
+    """Trial `trial`'s "real" world for `problem` (seed `seed`): perturbed, the object settled at its displaced start.
+
+    The draw is made from `numpy.random.default_rng([seed, trial])`: `execute` and
+    `robot-sim` with the same seed make the same worlds.
+    """
+    factors = perturbation.draw(np.random.default_rng([seed, trial]))
+    world = real_world(problem.scene, factors)
+    world.settle_at(displaced(world.placement_pose(problem.start), factors), problem.planner.settle_time)
+    return world, factors

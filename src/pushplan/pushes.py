@@ -215,28 +215,36 @@ BACK_OFF_STEP = 0.005
 def run_planned(world: World, push: Push, periods: int, dt: float, settle_time: float) -> bool:
     """Execute a planned push (`periods` control periods) on a world where the object may not be where the plan expects.
 
+    Started as `start_displaced` says; False if it finds no start (the push is skipped).
+    """
+    started = start_displaced(world, push, periods, dt)
+    if started is None:
+        world.park_finger()
+        return False
+    execute(world, *started, dt, settle_time)
+    return True
+
+
+def start_displaced(world: World, push: Push, periods: int, dt: float) -> tuple[Push, int] | None:
+    """How to run a planned push of `periods` control periods of `dt` [s] on the object where `world` has it.
+
     If the finger would start inside the object, it starts further back along the same
-    line instead, and runs longer by as much, to the same end point. False if even
-    that finds no start outside the object (the push is skipped).
+    line instead, and runs longer by as much, to the same end point; None if even that
+    finds no start outside the object. An arm runs its joint trajectories as planned
+    (its approach joins them from wherever it is). Moves the finger about (checks only).
     """
     if push.joints is not None:
-        # The arm runs its joint trajectories as planned (its approach joins them from wherever it is).
-        execute(world, push, periods, dt, settle_time)
-        return True
+        return push, periods
     u = (push.end - push.start) / push.length
     back = 0.0
     while True:
-        start = push.start - back * u
-        trial = Push(start, push.end, push.speed)
+        trial = Push(push.start - back * u, push.end, push.speed)
         if begin(world, trial):
             break
         if back > 0.2:
-            world.park_finger()
-            return False
+            return None
         back += BACK_OFF_STEP
-    extra = math.ceil(back / (push.speed * dt)) if back > 0 else 0
-    execute(world, trial, periods + extra, dt, settle_time)
-    return True
+    return trial, periods + (math.ceil(back / (push.speed * dt)) if back > 0 else 0)
 
 
 def anchored(world: World, push: Push, planned: Pose, observed: Pose, dt: float) -> Push:

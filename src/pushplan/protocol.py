@@ -1,0 +1,162 @@
+"""The robot's side in another program: JSON lines over a local TCP socket.
+
+pushplan is the client (`RemoteRobot`, a `RobotIO`); the robot's side (a ROS node, a
+motion-capture bridge, `pushplan robot-sim`) is the server (`serve`). Each request is
+one JSON object on one line, answered by one line: `{"ok": true, ...}`, or
+`{"ok": false, "error": "..."}`. One connection is one execution:
+
+    -> {"op": "hello", "version": 1, "trial": 0}
+    <- {"ok": true, "version": 1, ...}            (robot-sim adds "robot", "trial", "factors")
+    -> {"op": "observe"}
+    <- {"ok": true, "pose": [x, y, z, qw, qx, qy, qz], "time": t, "joints": [...]}   (joints: an arm's)
+    -> {"op": "perform", "push": {"start": [3], "end": [3], "speed": v, "joints": {...}},
+        "periods": n, "dt": dt, "duration_s": n * dt}
+    <- {"ok": true}                               (once the robot is back and the object at rest)
+    -> {"op": "bye"}
+    <- {"ok": true}
+
+Why a TCP socket rather than stdin/stdout: the robot's side is a long-running program
+of its own, started apart from pushplan and often on the robot's computer; a socket
+lets either start first, keeps the robot's log output out of the messages, and shows
+a silent robot (a timeout) and a dead one (end of stream) as what they are.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import socket
+from collections.abc import Callable
+from typing import Any
+
+from pushplan.errors import PushplanError
+from pushplan.live import Observation, RobotFailure, RobotIO, observation_dict, observation_of
+from pushplan.pushes import Push
+
+VERSION = 1
+"""The protocol's version; a hello of another version is refused."""
+
+
+def parse_address(address: str) -> tuple[str, int]:
+    """`HOST:PORT` as (host, port); PushplanError naming it if it is not one."""
+    host, sep, port = address.rpartition(":")
+    if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise PushplanError(f"--robot-address must be HOST:PORT with a port from 1 to 65535, got {address!r}")
+    return host, int(port)
+
+
+class RemoteRobot:
+    """A `RobotIO` whose robot is a server speaking the protocol at `address` (`HOST:PORT`).
+
+    `timeout` [s]: the most it waits for an answer (to a push: beyond the push's duration).
+    Every failure of the link (none, a timeout, a closed connection, an error answered)
+    is a `RobotFailure` saying which.
+    """
+
+    def __init__(self, address: str, *, timeout: float, trial: int = 0) -> None:
+        self.address = address
+        self.timeout = timeout
+        try:
+            self.sock = socket.create_connection(parse_address(address), timeout=timeout)
+        except OSError as err:
+            raise RobotFailure(f"cannot reach the robot at {address}: {err.strerror or err}") from None
+        self.sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        self.reader = self.sock.makefile("r", encoding="utf-8")
+        self.hello = self.request({"op": "hello", "version": VERSION, "trial": trial}, timeout)
+
+    def request(self, message: dict[str, Any], wait: float) -> dict[str, Any]:
+        """Send `message`, wait up to `wait` [s] for its answer; the answer, if ok."""
+        op = message["op"]
+        self.sock.settimeout(wait)
+        try:
+            self.sock.sendall((json.dumps(message) + "\n").encode())
+            line = self.reader.readline()
+        except TimeoutError:
+            raise RobotFailure(f"no answer from the robot to {op!r} within {wait:g} s") from None
+        except OSError as err:
+            raise RobotFailure(f"the link to the robot broke during {op!r}: {err.strerror or err}") from None
+        if not line:
+            raise RobotFailure(f"the robot closed the connection during {op!r}")
+        try:
+            answer = json.loads(line)
+        except ValueError:
+            raise RobotFailure(f"the robot's answer to {op!r} is not JSON: {line[:80]!r}") from None
+        if not isinstance(answer, dict) or answer.get("ok") is not True:
+            error = answer.get("error", answer) if isinstance(answer, dict) else answer
+            raise RobotFailure(f"the robot failed {op!r}: {error}")
+        return answer
+
+    def observe(self) -> Observation:
+        return observation_of(self.request({"op": "observe"}, self.timeout))
+
+    def perform(self, push: Push, *, periods: int, dt: float) -> None:
+        message = {"op": "perform", "push": push.to_dict(periods), "periods": periods, "dt": dt}
+        self.request({**message, "duration_s": periods * dt}, self.timeout + periods * dt)
+
+    def close(self) -> None:
+        """Say bye (if the robot still listens) and close the connection."""
+        try:
+            self.request({"op": "bye"}, self.timeout)
+        except RobotFailure:
+            pass
+        finally:
+            self.reader.close()
+            self.sock.close()
+
+
+Session = Callable[[dict[str, Any]], tuple[RobotIO, dict[str, Any]]]
+"""What a server makes of a hello: the robot for this connection, and what to add to the answer."""
+
+
+def serve(
+    session: Session,
+    *,
+    host: str = "127.0.0.1",
+    port: int = 0,
+    connections: int | None = None,
+    ready: Callable[[int], None] = lambda port: None,
+) -> None:
+    """Serve the protocol on `host`:`port` (0: any free one), a connection at a time, `connections` (None: no end).
+
+    `ready` hears the port once it listens. A robot that raises answers `ok: false`
+    with its message; the connection stays open.
+    """
+    with socket.create_server((host, port)) as server:
+        ready(server.getsockname()[1])
+        served = 0
+        while connections is None or served < connections:
+            conn, _ = server.accept()
+            with conn, conn.makefile("r", encoding="utf-8") as reader:
+                conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+                with contextlib.suppress(OSError):  # the client has gone (it stopped, or timed out): serve the next
+                    _converse(conn, reader, session)
+            served += 1
+
+
+def _converse(conn: socket.socket, reader: Any, session: Session) -> None:
+    robot: RobotIO | None = None
+    for line in reader:
+        answer: dict[str, Any] = {"ok": True}
+        try:
+            message = json.loads(line)
+            op = message.get("op") if isinstance(message, dict) else None
+            if op == "hello":
+                if message.get("version") != VERSION:
+                    raise PushplanError(f"this robot speaks version {VERSION}, not {message.get('version')!r}")
+                robot, info = session(message)
+                answer.update(version=VERSION, **info)
+            elif op not in ("observe", "perform", "bye"):
+                raise PushplanError(f"unknown op {op!r} (hello, observe, perform, bye)")
+            elif op == "bye":
+                conn.sendall(b'{"ok": true}\n')
+                return
+            elif robot is None:
+                raise PushplanError("say hello first")
+            elif op == "observe":
+                answer.update(observation_dict(observation_of(robot.observe())))
+            else:
+                push = Push.from_dict(message["push"])
+                robot.perform(push, periods=int(message["periods"]), dt=float(message["dt"]))
+        except Exception as err:  # the robot's own failure, told to the client: the server goes on
+            answer = {"ok": False, "error": str(err) or type(err).__name__}
+        conn.sendall((json.dumps(answer) + "\n").encode())
