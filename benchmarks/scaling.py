@@ -39,7 +39,7 @@ def main(
                 cfg = dataclasses.replace(PlannerConfig(), pushes=n, time_limit=time_limit)
                 result = plan(Problem(planner=cfg, seed=seed), workers=w)
                 rows.append(result)
-                plans.setdefault(seed, []).append([p.to_dict(cfg.dt) for p in result.pushes])
+                plans.setdefault(seed, []).append(result.to_dict()["pushes"])
             medians[n, w] = statistics.median(r.stats["wall_time_s"] for r in rows)
             print(
                 f"{n:>3} {w:>7} {sum(r.success for r in rows):>4}/{seeds:<2} {medians[n, w]:>9.1f} "

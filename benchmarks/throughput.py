@@ -48,10 +48,10 @@ def raw_step_rate(result: Plan) -> float:
         mujoco.mj_getState(world.model, world.data, state, spec)
         world.restore(before)  # execute() begins the push again (the arm's approach included)
         per_period = world.steps_for(cfg.dt)
-        if planned.push.joints is None:
+        if planned.push.motion is None:
             control = np.tile(planned.push.velocity, (planned.periods * per_period, 1))
         else:
-            line = planned.push.joints.line
+            line = planned.push.motion.line
             velocities = np.diff(line[: planned.periods + 1, 1:], axis=0) / np.diff(
                 line[: planned.periods + 1, :1], axis=0
             )

@@ -97,7 +97,7 @@ def test_robust_planning_is_deterministic_and_replays_on_the_model():
     problem = easy_problem(robust=3, robust_mode="worst")
     one, two = plan(problem, workers=1), plan(problem, workers=2)
     assert one.success
-    assert [p.to_dict(0.05) for p in one.pushes] == [p.to_dict(0.05) for p in two.pushes]
+    assert one.to_dict()["pushes"] == two.to_dict()["pushes"]
     assert replay(one).agrees
     nominal = plan(dataclasses.replace(problem, planner=dataclasses.replace(problem.planner, robust=0)), workers=1)
     # Scoring on copies costs simulation: more steps per push tried.

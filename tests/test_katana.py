@@ -12,12 +12,10 @@ import pytest
 
 from conftest import easy_problem, without_timings
 from pushplan import Placement, Plan, SceneConfig, plan, replay
-from pushplan.arm.ik import LINE_TOLERANCE, ArmIK
-from pushplan.arm.motion import ApproachPlanner
-from pushplan.arm.pushes import drive
 from pushplan.errors import PushplanError
 from pushplan.pushes import execute
-from pushplan.scene.robots import (
+from pushplan.robots.ik import LINE_TOLERANCE, ArmIK
+from pushplan.robots.katana import (
     KATANA_L0,
     KATANA_L1,
     KATANA_L2,
@@ -25,9 +23,12 @@ from pushplan.scene.robots import (
     KATANA_REACH,
     katana_base,
 )
+from pushplan.robots.motion import ApproachPlanner
+from pushplan.robots.registry import robot_for
 from pushplan.world import World
 
 KATANA = SceneConfig(robot="katana")
+ARM = robot_for(KATANA)
 
 
 def katana_problem(seed: int = 6, **planner: object):
@@ -54,7 +55,7 @@ def test_forward_kinematics_match_the_closed_form(world):
     base = katana_base(KATANA)
     for _ in range(50):
         q = rng.uniform(KATANA_LIMITS[:, 0], KATANA_LIMITS[:, 1])
-        world.data.qpos[world.arm_qpos] = q
+        world.data.qpos[[world.model.joint(j).qposadr[0] for j in ARM.joints]] = q
         mujoco.mj_kinematics(world.model, world.data)
         wx, wy, wz = world.data.body("katana_link4").xpos - base
         q1, q2, q3 = q[0], q[1] - np.pi / 2, q[2]
@@ -62,11 +63,11 @@ def test_forward_kinematics_match_the_closed_form(world):
         expected = [-np.sin(q1) * r, np.cos(q1) * r, KATANA_L0 - np.sin(q2) * KATANA_L1 - np.sin(q2 + q3) * KATANA_L2]
         # The base frame's +y is the world's +x (the arm faces the workspace), its +x the world's -y.
         np.testing.assert_allclose([-wy, wx, wz], expected, atol=1e-12)
-    world.park_robot()
+    world.driver.park()
 
 
 def test_ik_reaches_points_in_reach_to_a_millimetre_within_the_joint_limits():
-    ik = ArmIK(KATANA)
+    ik = ArmIK(ARM)
     rng = np.random.default_rng(3)
     base = katana_base(KATANA)
     points = 0
@@ -82,34 +83,34 @@ def test_ik_reaches_points_in_reach_to_a_millimetre_within_the_joint_limits():
 
 
 def test_ik_refuses_a_point_beyond_the_arm():
-    assert ArmIK(KATANA).solve(katana_base(KATANA) + np.array([0.7, 0.0, 0.05])) is None
+    assert ArmIK(ARM).solve(katana_base(KATANA) + np.array([0.7, 0.0, 0.05])) is None
 
 
 def test_the_servos_keep_the_tip_on_a_tracked_line(world):
     """Differential IK at the control rate, executed through the position servos: the tip stays on its line."""
-    ik = ArmIK(KATANA)
+    ik = ArmIK(ARM)
     start, end = np.array([-0.2, 0.2, 0.04]), np.array([0.0, 0.2, 0.04])  # clear of the object at the origin
     path = ik.track_line(ik.solve(start), start, end, 0.1, 0.05)
     assert path is not None and len(path) == 41
     world.place_object(world.placement_pose(Placement(0.0, -0.15, 0.0, "a")))
     trajectory = np.column_stack([np.arange(len(path)) * 0.05, path])
-    world.set_arm(path[0])
+    world.driver.hold(path[0])
     worst = 0.0
     for k in range(len(path) - 1):
-        drive(world, trajectory[k : k + 2])
+        world.driver.drive(trajectory[k : k + 2])
         tip = world.data.site("fingertip").xpos
         along = np.clip((tip - start) @ (end - start) / np.sum((end - start) ** 2), 0.0, 1.0)
         worst = max(worst, float(np.linalg.norm(tip - (start + along * (end - start)))))
     assert worst <= LINE_TOLERANCE + 1e-3
     assert np.linalg.norm(world.data.site("fingertip").xpos - end) < 0.005
-    world.park_robot()
+    world.driver.park()
 
 
 def test_an_approach_around_the_object_is_collision_free_at_every_checked_state(world):
     world.place_object(world.placement_pose(Placement(-0.05, 0.0, 0.0, "b")))
-    planner = ApproachPlanner(world.model)
-    planner.set_object(world.data.qpos)
-    ik = ArmIK(KATANA)
+    planner = ApproachPlanner(world.model, ARM)
+    planner.set_scene(world.data.qpos)
+    ik = ArmIK(ARM)
     # From one side of the object to the other, low down: the straight joint motion goes through it.
     q_from, q_to = ik.solve(np.array([-0.05, -0.14, 0.03])), ik.solve(np.array([-0.05, 0.14, 0.03]))
     n = 60
@@ -122,16 +123,16 @@ def test_an_approach_around_the_object_is_collision_free_at_every_checked_state(
         for s in np.linspace(0.0, 1.0, n):
             assert planner.valid(a + (b - a) * s)
     np.testing.assert_array_equal(planner.plan(q_from, q_to, seed=1), path)  # repeatable
-    world.park_robot()
+    world.driver.park()
 
 
 def test_a_push_the_arm_cannot_realise_never_reaches_the_simulator(world):
     world.place_object(world.placement_pose(Placement(0.0, 0.0, 0.0, "a")))
     steps = world.sim_steps
     far = katana_base(KATANA) + np.array([0.8, 0.0, 0.05])
-    assert world.arm.realise(far, far + np.array([0.1, 0.0, 0.0]), 0.1, 0.05, seed=0) is None
+    assert world.driver.motion(far, far + np.array([0.1, 0.0, 0.0]), 0.1, 0.05, seed=0) is None
     inside = np.array([0.0, 0.0, 0.004])  # the tip would start inside the object's lower flange
-    assert world.arm.realise(inside, inside + np.array([0.1, 0.0, 0.0]), 0.1, 0.05, seed=0) is None
+    assert world.driver.motion(inside, inside + np.array([0.1, 0.0, 0.0]), 0.1, 0.05, seed=0) is None
     assert world.sim_steps == steps
 
 
@@ -159,7 +160,7 @@ def test_a_katana_plan_reaches_the_goal_and_replays_exactly_from_its_file(katana
         execute(world, planned.push, planned.periods, loaded.problem.planner.dt, loaded.problem.planner.settle_time)
         assert np.all(world.data.ctrl == 0.0)
         np.testing.assert_allclose(
-            world.arm_setpoint(), planned.push.joints.retreat(planned.periods)[-1, 1:], atol=1e-9
+            world.driver.configuration(), planned.push.motion.retreat(planned.periods)[-1, 1:], atol=1e-9
         )
 
 
@@ -259,7 +260,7 @@ def test_a_katana_repair_pushes_the_object_back_with_joint_trajectories(katana_p
 
     world.settle_at(off, cfg.settle_time)
     fix = repair(model, world, missed, cfg, np.random.default_rng(0), ExecutionConfig())
-    assert fix and all(planned.push.joints is not None for planned in fix)
+    assert fix and all(planned.push.motion is not None for planned in fix)
     for planned in fix:
         run_planned(world, planned.push, planned.periods, cfg.dt, cfg.settle_time)
     assert near(world.object_pose(), missed.pose, ExecutionConfig())
@@ -275,7 +276,7 @@ def test_a_katana_push_anchored_to_a_moved_object_is_realised_along_the_moved_li
     moved[1] += 0.01  # 1 cm to the side of where the plan expects the object
     observed = world.settle_at(moved, cfg.settle_time)
     push = anchored(world, first.push, planned, observed, cfg.dt)
-    assert push.joints is not None and not np.array_equal(push.joints.line, first.push.joints.line)
+    assert push.motion is not None and not np.array_equal(push.motion.line, first.push.motion.line)
     np.testing.assert_allclose(push.start[:2] - first.push.start[:2], observed[:2] - planned[:2], atol=2e-3)
     assert run_planned(world, push, first.periods, cfg.dt, cfg.settle_time)
     assert np.linalg.norm(world.object_pose()[:2] - observed[:2]) > 0.01  # the moved line still reaches the object

@@ -27,8 +27,7 @@ def test_sampled_pushes_start_outside_the_object_and_stay_above_the_table():
     for push in pushes:
         assert min(push.start[2], push.end[2]) >= TABLE_CLEARANCE - 1e-12
         world.restore(state)
-        world.set_finger(push.start, push.velocity)
-        assert not world.finger_overlaps_object()
+        assert world.driver.begin(push)  # the finger, put at the start, is not inside the object
         # The line passes through the object: it comes within the object's reach of its centre.
         u = (push.end - push.start) / push.length
         closest = push.start + np.clip((pose[:3] - push.start) @ u, 0, push.length) * u

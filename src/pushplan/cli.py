@@ -23,6 +23,7 @@ from pushplan.experiments import Executor, ExperimentConfig, failed
 from pushplan.plan import Plan, replay, write_json_atomic
 from pushplan.poses import rotation_error_deg, translation_error
 from pushplan.problem import Placement, PlannerConfig, Problem, SceneConfig, parse_placement
+from pushplan.robots.registry import RobotName
 from pushplan.rrt import Progress, TwoLevelRRT, default_workers
 from pushplan.viz.render import CameraConfig
 from pushplan.world import World
@@ -34,7 +35,7 @@ DEFAULT_CAMERA = CameraConfig()
 
 def plan(
     problem: Path | None = None,
-    robot: Literal["finger", "katana"] | None = None,
+    robot: RobotName | None = None,
     pushes: int | None = None,
     seed: int | None = None,
     time_limit: float | None = None,
@@ -54,7 +55,8 @@ def plan(
 
     Args:
         problem: TOML problem file (see examples/); options below override it.
-        robot: The pusher: the Katana arm (the default without a problem file), or the free-flying finger.
+        robot: The pusher: the Katana arm (the default without a problem file), the Franka Panda arm, the
+            free-flying finger, or the problem file's MJCF arm.
         pushes: N, random pushes tried per local-planner iteration.
         seed: Seed of every random draw.
         time_limit: Wall-clock budget [s].
@@ -226,7 +228,7 @@ def experiment(
     time_limit: float = ExperimentConfig.time_limit,
     workers: int = 0,
     preset: Literal["paper", "random"] = ExperimentConfig.preset,
-    robot: Literal["finger", "katana"] = ExperimentConfig.robot,
+    robot: RobotName = ExperimentConfig.robot,
     seed: int = ExperimentConfig.seed,
     max_iterations: int | None = None,
     executor: Literal["local", "ray"] = "local",

@@ -98,10 +98,9 @@ def _summary(values: list[float]) -> dict[str, float]:
 
 
 def observe_on(model: World, world: World) -> None:
-    """Put the object on `model` where `world` has it (at rest), the arm where its servos hold it."""
+    """Put the object on `model` where `world` has it (at rest), the robot where its servos hold it."""
     model.place_object(world.object_pose())
-    if world.robot == "katana":
-        model.set_arm(world.arm_setpoint())
+    model.driver.hold(world.driver.configuration())
 
 
 def still_reaches(
@@ -230,8 +229,12 @@ def _execute_once(plan: Plan, perturbation: Perturbation, cfg: ExecutionConfig, 
         # replans score on the model alone (on the pilot: 93% instead of 80% success).
         budget = dataclasses.replace(pcfg, time_limit=cfg.replan_time, robust=0)
         replan_problem = dataclasses.replace(problem, planner=budget, seed=problem.seed + 7919 * (trial + 1) + replans)
-        arm = world.arm_setpoint() if world.robot == "katana" else None
-        fresh = TwoLevelRRT(replan_problem, workers=cfg.workers, start_pose=world.object_pose(), start_arm=arm).plan()
+        fresh = TwoLevelRRT(
+            replan_problem,
+            workers=cfg.workers,
+            start_pose=world.object_pose(),
+            start_configuration=world.driver.configuration(),
+        ).plan()
         if fresh.stats["stop_reason"] == "interrupted":
             raise KeyboardInterrupt
         replan_time += time.perf_counter() - clock

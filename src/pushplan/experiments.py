@@ -24,8 +24,8 @@ from pushplan.errors import PushplanError
 from pushplan.plan import write_json_atomic
 from pushplan.poses import rotation_distance
 from pushplan.problem import Placement, PlannerConfig, Problem, SceneConfig
+from pushplan.robots.registry import RobotName, robot_for
 from pushplan.rrt import default_workers, plan
-from pushplan.scene.robots import katana_reaches
 from pushplan.world import rest_configurations
 
 RESULTS = "results.jsonl"
@@ -47,7 +47,7 @@ class ExperimentConfig:
     """Planning budget per trial [s]."""
     preset: Literal["paper", "random"] = "paper"
     """`paper`: the 28 cm + 90 degree flip for every trial; `random`: start and goal drawn per trial."""
-    robot: Literal["finger", "katana"] = "finger"
+    robot: RobotName = "finger"
     """The pusher."""
     seed: int = 0
     """Seed of the whole experiment; each trial's seed derives from it."""
@@ -92,6 +92,7 @@ def trial_problem(cfg: ExperimentConfig, n: int, trial: int) -> Problem:
 def random_placements(scene: SceneConfig, rng: np.random.Generator) -> tuple[Placement, Placement]:
     """A random start and goal at rest on the table, within the robot's reach, at least MIN_SEPARATION apart."""
     faces = list(rest_configurations(scene))
+    robot = robot_for(scene)
     x0, x1, y0, y1 = scene.workspace
     low, high = np.array([x0, y0]) + EDGE_MARGIN, np.array([x1, y1]) - EDGE_MARGIN
 
@@ -99,7 +100,7 @@ def random_placements(scene: SceneConfig, rng: np.random.Generator) -> tuple[Pla
         while True:  # where the robot reaches (the finger: anywhere, at the first draw)
             x, y = rng.uniform(low, high)
             place = Placement(float(x), float(y), float(rng.uniform(-180.0, 180.0)), faces[rng.integers(len(faces))])
-            if scene.robot != "katana" or katana_reaches(scene, place.x, place.y):
+            if robot.reaches(place.x, place.y):
                 return place
 
     start = draw()

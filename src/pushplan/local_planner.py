@@ -160,13 +160,13 @@ class Bench:
     def totals(self) -> dict[str, float]:
         """Steps, settle caps hit, and seconds in physics, IK and OMPL, summed over the Worlds so far."""
         worlds = [self.world] + [w for w, _ in self.copies]
-        arms = [w.arm for w in worlds if "arm" in vars(w)]  # made on first use: the copies never plan
+        robots = [w.driver.times() for w in worlds]
         return {
             "steps": sum(w.sim_steps for w in worlds),
             "caps": sum(w.settle_cap_hits for w in worlds),
             "physics": sum(w.physics_s for w in worlds),
-            "ik": sum(a.ik_s for a in arms),
-            "ompl": sum(a.ompl_s for a in arms),
+            "ik": sum(r["ik"] for r in robots),
+            "ompl": sum(r["ompl"] for r in robots),
         }
 
 
@@ -359,7 +359,7 @@ def simulate_action(world: World, cfg: PlannerConfig, state: np.ndarray, push: P
     for period in range(push.periods(cfg.dt)):
         push_ops.advance(world, push, period, cfg.dt)
         # Until the finger reaches the object, rho only drifts: keep approaching.
-        touched = touched or world.finger_touches_object()
+        touched = touched or world.tip_touches_object()
         now = world.object_pose().tolist()  # plain floats: the cheapest form for one rho
         zeta = distance(now)
         if not world.on_table(now):

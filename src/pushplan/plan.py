@@ -14,6 +14,8 @@ from pushplan.errors import PushplanError
 from pushplan.poses import Pose, as_pose, rho, rotation_error_deg, translation_error
 from pushplan.problem import Problem
 from pushplan.pushes import Push
+from pushplan.robots.base import Robot
+from pushplan.robots.registry import robot_for
 from pushplan.world import World
 
 SCHEMA = "pushplan.plan/1"
@@ -33,9 +35,10 @@ class PlannedPush:
     node: int
     """The tree node this push's edge leads to."""
 
-    def to_dict(self, dt: float) -> dict[str, Any]:
+    def to_dict(self, dt: float, robot: Robot) -> dict[str, Any]:
         return {
-            **self.push.to_dict(self.periods),
+            **self.push.to_dict(),
+            **robot.write_motion(self.push.motion, self.periods),
             "periods": self.periods,
             "duration_s": self.periods * dt,
             "pose": self.pose.tolist(),
@@ -44,13 +47,12 @@ class PlannedPush:
         }
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> PlannedPush:
+    def from_dict(cls, data: dict[str, Any], robot: Robot) -> PlannedPush:
+        """Read and check one push; `robot` reads and checks its motion (an arm's joint trajectories)."""
         periods = int(data["periods"])
         if periods < 1:
             raise ValueError(f"a push runs at least one control period, got {periods}")
-        push = Push.from_dict(data)
-        if push.joints is not None and len(push.joints.line) != periods + 1:
-            raise ValueError(f"an arm push of {periods} periods needs {periods + 1} rows in its push trajectory")
+        push = Push.from_dict(data, robot.read_motion(data, periods))
         return cls(push, periods, as_pose(data["pose"]), data["resting_face"], int(data["node"]))
 
 
@@ -87,6 +89,7 @@ class Plan:
 
     def to_dict(self) -> dict[str, Any]:
         dt = self.problem.planner.dt
+        robot = robot_for(self.problem.scene)
         return {
             "schema": SCHEMA,
             "success": self.success,
@@ -96,9 +99,10 @@ class Plan:
             "final_pose": self.final_pose.tolist(),
             "start_pose": self.start_pose.tolist(),
             "goal_pose": self.goal_pose.tolist(),
-            "pushes": [p.to_dict(dt) for p in self.pushes],
+            "pushes": [p.to_dict(dt, robot) for p in self.pushes],
             "seed": self.problem.seed,
             "problem": self.problem.to_dict(),
+            "robot": robot.describe(),
             "path": self.path,
             "tree": self.tree,
             "stats": self.stats,
@@ -112,11 +116,10 @@ class Plan:
                     f"{source} is not a pushplan plan (schema {data.get('schema')!r}, expected {SCHEMA!r})"
                 )
             problem = Problem.from_dict(data["problem"], f"{source}: problem").validated()
-            pushes = [PlannedPush.from_dict(p) for p in data["pushes"]]
-            arm = problem.scene.robot == "katana"
-            if any((p.push.joints is not None) != arm for p in pushes):
-                which = "every push needs its joint trajectories" if arm else "no push may carry arm joints"
-                raise ValueError(f"the robot is {problem.scene.robot}, so {which}")
+            robot = robot_for(problem.scene)
+            pushes = [PlannedPush.from_dict(p, robot) for p in data["pushes"]]
+            if data.get("robot", robot.describe()) != robot.describe():
+                raise ValueError(f"its robot {data['robot']} is not its problem's, {robot.describe()}")
             return cls(
                 problem=problem,
                 start_pose=as_pose(data["start_pose"], "start_pose"),

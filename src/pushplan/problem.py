@@ -16,8 +16,8 @@ from typing import Any, Literal
 import tomli_w
 
 from pushplan.errors import PushplanError
+from pushplan.robots.registry import ROBOTS, RobotName, robot_for
 from pushplan.scene.objects import ObjectKind, make_object
-from pushplan.scene.robots import KATANA_MIN_REACH, KATANA_REACH, katana_base, katana_reaches
 
 
 @dataclass(frozen=True)
@@ -35,13 +35,28 @@ class SceneConfig:
     """Sliding friction coefficient between object and table."""
     finger_friction: float = 0.3
     """Sliding friction coefficient between finger and object."""
-    robot: Literal["finger", "katana"] = "finger"
+    robot: RobotName = "finger"
     """`finger`: a free-flying sphere of radius 0.015 m; `katana`: a 5-axis Katana arm with that sphere
-    on a rigid finger, standing at the table edge (it reaches only part of the workspace)."""
+    on a rigid finger, standing at the table edge (it reaches only part of the workspace); `panda`: a
+    7-joint Franka Panda with the same finger, standing there too; `mjcf`: an arm from `robot_file`."""
     workspace: tuple[float, float, float, float] = (-0.25, 0.25, -0.30, 0.30)
     """Where the object may be: x_min, x_max, y_min, y_max [m] on the table top (z = 0)."""
     timestep: float = 0.002
     """Physics time step [s]."""
+    robot_file: str | None = None
+    """`mjcf`: the arm's MJCF file (in a problem file: relative to it)."""
+    tip_site: str | None = None
+    """`mjcf`: the site in it at the centre of the finger's tip sphere."""
+    tip_radius: float | None = None
+    """`mjcf`: the radius of the tip sphere added at that site [m]; None: 0.015."""
+    base: tuple[float, float, float] | None = None
+    """`mjcf`: where the arm stands on the table top, x [m], y [m], yaw_deg (0: facing +x)."""
+    joints: tuple[str, ...] | None = None
+    """`mjcf`: the joints the planner moves, base to tip; None: every hinge joint from the base to the tip site."""
+    home: tuple[float, ...] | None = None
+    """`mjcf`: where the arm waits [rad], one angle per joint; None: the file's keyframe `home`, else zeros."""
+    joint_speeds: tuple[float, ...] | None = None
+    """`mjcf`: the joints' speed limits [rad/s]; None: 2.0 each."""
 
     @property
     def diameter(self) -> float:
@@ -169,7 +184,13 @@ class Problem:
             raise PushplanError(f"cannot read problem file {path}: {err}") from None
         except tomllib.TOMLDecodeError as err:
             raise PushplanError(f"{path} is not valid TOML: {err}") from None
-        return cls.from_dict(data, str(path)).validated()
+        problem = cls.from_dict(data, str(path))
+        robot_file = problem.scene.robot_file
+        if isinstance(robot_file, str) and not Path(robot_file).is_absolute():
+            # A robot file is named relative to the problem file: where it is, whatever the working folder.
+            scene = dataclasses.replace(problem.scene, robot_file=str((path.parent / robot_file).resolve()))
+            problem = dataclasses.replace(problem, scene=scene)
+        return problem.validated()
 
 
 def parse_placement(text: str, name: str) -> Placement:
@@ -189,8 +210,8 @@ def validate_scene(scene: SceneConfig) -> None:
     _positive("scene.friction", scene.friction, upper=5.0, allow_zero=True)
     _positive("scene.finger_friction", scene.finger_friction, upper=5.0, allow_zero=True)
     _positive("scene.timestep", scene.timestep, upper=0.01)
-    if scene.robot not in ("finger", "katana"):
-        raise PushplanError(f"unknown robot {scene.robot!r}; choose finger or katana")
+    if scene.robot not in ROBOTS:
+        raise PushplanError(f"unknown robot {scene.robot!r}; choose {', '.join(ROBOTS)}")
     ws = scene.workspace
     if (
         not isinstance(ws, (tuple, list))
@@ -200,6 +221,13 @@ def validate_scene(scene: SceneConfig) -> None:
         raise PushplanError(f"scene.workspace must be 4 finite numbers x_min, x_max, y_min, y_max, got {ws}")
     if not (ws[0] < ws[1] and ws[2] < ws[3]) or max(abs(v) for v in ws) > 2.0:
         raise PushplanError(f"scene.workspace must have x_min < x_max and y_min < y_max within 2 m, got {list(ws)}")
+    given = [f for f in MJCF_FIELDS if getattr(scene, f) is not None]
+    if given and scene.robot != "mjcf":
+        raise PushplanError(f'scene.{given[0]} is a setting of robot = "mjcf", not of {scene.robot}')
+    robot_for(scene)  # a robot that cannot be made says why
+
+
+MJCF_FIELDS = ("robot_file", "tip_site", "tip_radius", "base", "joints", "home", "joint_speeds")
 
 
 def validate_planner(cfg: PlannerConfig) -> None:
@@ -244,11 +272,11 @@ def _check_placement(name: str, place: Placement, scene: SceneConfig, faces: lis
         raise PushplanError(
             f"{name} position ({place.x}, {place.y}) is off the workspace x [{x0}, {x1}], y [{y0}, {y1}] on the table"
         )
-    if scene.robot == "katana" and not katana_reaches(scene, place.x, place.y):
-        bx, by, _ = katana_base(scene)
+    robot = robot_for(scene)
+    if not robot.reaches(place.x, place.y):
         raise PushplanError(
-            f"{name} position ({place.x}, {place.y}) is out of the katana arm's reach: it must be {KATANA_MIN_REACH} "
-            f"to {KATANA_REACH} m from its base at ({bx:.2f}, {by:.2f})"
+            f"{name} position ({place.x}, {place.y}) is out of the {robot.name} arm's reach: "
+            f"it must be {robot.reach_text()}"
         )
     if place.face is not None and place.face not in faces:
         raise PushplanError(f"unknown {name} face {place.face!r} for a {scene.object}; faces: {', '.join(faces)}")

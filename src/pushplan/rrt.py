@@ -44,13 +44,14 @@ class TwoLevelRRT:
         progress: Callable[[Progress], None] | None = None,
         workers: int | None = None,
         start_pose: Pose | None = None,
-        start_arm: np.ndarray | None = None,
+        start_configuration: np.ndarray | None = None,
     ) -> None:
         """`start_pose` `(7,)`, if given, replaces the problem's start placement (replanning from an observed
-        pose); `start_arm` `(5,)` [rad], if given, is where the arm is at the start instead of KATANA_HOME."""
+        pose); `start_configuration` `(n,)` [rad], if given, is where the robot is at the start instead of
+        where it waits."""
         self.problem = problem.validated()
         self.start_pose = None if start_pose is None else as_pose(start_pose, "start_pose")
-        self.start_arm = None if start_arm is None else np.asarray(start_arm, dtype=float)
+        self.start_configuration = None if start_configuration is None else np.asarray(start_configuration, float)
         self.progress = progress
         self.workers = default_workers() if workers is None else workers
         if not isinstance(self.workers, int) or self.workers < 1:
@@ -90,8 +91,8 @@ class TwoLevelRRT:
         clock = time.perf_counter()
         rng = np.random.default_rng(problem.seed)
         world.place_object(world.placement_pose(problem.start) if self.start_pose is None else self.start_pose)
-        if self.start_arm is not None:
-            world.set_arm(self.start_arm)
+        if self.start_configuration is not None:
+            world.driver.hold(self.start_configuration)
         world.settle(cfg.settle_time)
         start = world.object_pose()
         local = LocalPushPlanner(world, cfg, rng, self.workers)

@@ -12,7 +12,6 @@ import functools
 import math
 import time
 from collections.abc import Callable
-from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
@@ -20,12 +19,10 @@ import numpy as np
 from pushplan.errors import PushplanError
 from pushplan.poses import Pose, quat_between, quat_mul, rotate, transform_points, yaw_quat
 from pushplan.problem import Placement, SceneConfig
+from pushplan.robots.base import TIP_GEOM, Driver, Robot
+from pushplan.robots.registry import robot_for
 from pushplan.scene.build import build_model
 from pushplan.scene.objects import ObjectShape, make_object
-from pushplan.scene.robots import FINGER_PARK, KATANA_HOME, KATANA_JOINTS, katana_reaches
-
-if TYPE_CHECKING:
-    from pushplan.arm.pushes import Arm
 
 STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 REST_SPEED = 2e-3
@@ -37,15 +34,19 @@ FACE_TOLERANCE_DEG = 15.0
 
 
 class World:
-    """A MuJoCo scene of table, object and robot (finger or arm), with exact save and restore."""
+    """A MuJoCo scene of table, object and robot, with exact save and restore.
+
+    `robot` is the scene's robot (`pushplan.robots`), `driver` that robot in this World:
+    the World steps the simulation, the driver moves the robot.
+    """
 
     def __init__(self, scene: SceneConfig) -> None:
         self.scene = scene
         self.shape: ObjectShape = make_object(scene.object, scene.size, scene.mass)
-        self.model = build_model(scene, self.shape)
+        self.robot: Robot = robot_for(scene)
+        self.model = build_model(scene, self.shape, self.robot)
         self.data = mujoco.MjData(self.model)
         self.diameter = scene.diameter
-        self.robot = scene.robot
         self.sim_steps = 0
         """Physics steps taken so far."""
         self.physics_s = 0.0
@@ -58,22 +59,19 @@ class World:
         self._object_geoms = np.array(
             [mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, g.name) for g in self.shape.geoms]
         )
-        self._finger_geom = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, "finger_tip")
+        self._tip_geom = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, TIP_GEOM)
         self._table_geom = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, "table")
         self._object_body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "object")
+        joint = self.model.joint("object")
+        self._pose = slice(int(joint.qposadr[0]), int(joint.qposadr[0]) + 7)
+        """The object's free joint in qpos [x y z qw qx qy qz] ..."""
+        self._twist = slice(int(joint.dofadr[0]), int(joint.dofadr[0]) + 6)
+        """... and in qvel."""
+        self._touch = int(self.model.sensor("finger_touch").adr[0])
         self._state_size = mujoco.mj_stateSize(self.model, STATE)
-        if self.robot == "katana":
-            self.arm_qpos = np.array([self.model.joint(j).qposadr[0] for j in KATANA_JOINTS])
-            self.arm_dof = np.array([self.model.joint(j).dofadr[0] for j in KATANA_JOINTS])
-        self.park_robot()
+        self.driver: Driver = self.robot.attach(self)
+        self.driver.park()
         mujoco.mj_forward(self.model, self.data)
-
-    @functools.cached_property
-    def arm(self) -> Arm:
-        """The arm's IK and approach planner (katana only), made on first use."""
-        from pushplan.arm.pushes import Arm
-
-        return Arm(self)
 
     @functools.cached_property
     def rest(self) -> dict[str, tuple[float, np.ndarray]]:
@@ -93,14 +91,14 @@ class World:
 
     def object_pose(self) -> Pose:
         """The object's pose, `(7,)` [x y z qw qx qy qz]."""
-        return self.data.qpos[:7].copy()
+        return self.data.qpos[self._pose].copy()
 
     def place_object(self, pose: Pose) -> None:
         """Teleport the object to `pose` at rest, with the robot parked."""
         pose = np.asarray(pose, dtype=float)
-        self.data.qpos[:7] = pose
-        self.data.qvel[:6] = 0.0
-        self.park_robot()
+        self.data.qpos[self._pose] = pose
+        self.data.qvel[self._twist] = 0.0
+        self.driver.park()
         mujoco.mj_forward(self.model, self.data)
 
     def settle_at(self, pose: Pose, settle_time: float) -> Pose:
@@ -124,7 +122,7 @@ class World:
         """
         model = self.model
         model.geom_friction[self._table_geom, 0] *= friction
-        model.geom_friction[self._finger_geom, 0] *= finger_friction
+        model.geom_friction[self._tip_geom, 0] *= finger_friction
         model.body_mass[self._object_body] *= mass
         model.body_inertia[self._object_body] *= mass
         if com_shift is not None:
@@ -153,7 +151,7 @@ class World:
 
     def at_rest(self) -> bool:
         """Is the object slower than REST_SPEED and REST_SPIN?"""
-        vx, vy, vz, wx, wy, wz = self.data.qvel[:6].tolist()
+        vx, vy, vz, wx, wy, wz = self.data.qvel[self._twist].tolist()
         return vx * vx + vy * vy + vz * vz < REST_SPEED**2 and wx * wx + wy * wy + wz * wz < REST_SPIN**2
 
     def settle(self, max_time: float, check_every: float = 0.05) -> bool:
@@ -166,75 +164,31 @@ class World:
         self.settle_cap_hits += 1
         return False
 
-    # --- robot -----------------------------------------------------------------------------
-    def park_robot(self) -> None:
-        """Put the robot, still, where it waits: the finger above the table, the arm raised (KATANA_HOME)."""
-        if self.robot == "katana":
-            self.set_arm(KATANA_HOME)
-        else:
-            self.set_finger(FINGER_PARK, np.zeros(3))
-
-    def set_arm(self, q: np.ndarray) -> None:
-        """Teleport the arm to joint angles `q` `(5,)` [rad], still, its servos holding them."""
-        self.data.qpos[self.arm_qpos] = q
-        self.data.qvel[self.arm_dof] = 0.0
-        self.data.act[:5] = q
-        self.hold_arm()
-
-    def arm_setpoint(self) -> np.ndarray:
-        """The joint angles the arm's servos hold now, `(5,)` [rad]."""
-        return self.data.act[:5].copy()
-
-    def drive_arm(self, velocity: np.ndarray, duration: float) -> None:
-        """Move the arm's set-points at constant joint `velocity` `(5,)` [rad/s] for `duration` [s].
-
-        The velocity stays commanded afterwards, until the next call or `hold_arm`.
-        """
-        self.data.ctrl[:5] = velocity
-        self.step(self.steps_for(duration))
-
-    def hold_arm(self) -> None:
-        """Stop moving the arm's set-points: its servos hold where they are."""
-        self.data.ctrl[:5] = 0.0
-
+    # --- the robot's tip --------------------------------------------------------------------
     def in_reach(self, x: float, y: float) -> bool:
         """Can the robot reach round an object centred at (`x`, `y`) [m]? (The finger always can.)"""
-        return self.robot != "katana" or katana_reaches(self.scene, x, y)
+        return self.robot.reaches(x, y)
 
-    # --- finger ----------------------------------------------------------------------------
-    def park_finger(self) -> None:
-        """Lift the finger instantly to its parking place above the table, still."""
-        self.set_finger(FINGER_PARK, np.zeros(3))
-
-    def set_finger(self, position: np.ndarray, velocity: np.ndarray) -> None:
-        """Teleport the finger to `position` [m], commanded to move at `velocity` [m/s]."""
-        self.data.qpos[7:10] = position
-        self.data.qvel[6:9] = 0.0
-        self.data.act[:3] = position
-        self.data.ctrl[:3] = velocity
-
-    def finger_overlaps_object(self) -> bool:
-        """Does the finger, where it is now, penetrate the object?"""
+    def tip_overlaps_object(self) -> bool:
+        """Does the robot's tip, where it is now, penetrate the object?"""
         mujoco.mj_forward(self.model, self.data)
         ncon = self.data.ncon
-        finger = np.any(self.data.contact.geom[:ncon] == self._finger_geom, axis=1)
-        return bool(np.any(finger & (self.data.contact.dist[:ncon] < 0.0)))
+        tip = np.any(self.data.contact.geom[:ncon] == self._tip_geom, axis=1)
+        return bool(np.any(tip & (self.data.contact.dist[:ncon] < 0.0)))
 
-    def finger_clearance(self, position: np.ndarray) -> float:
-        """Signed distance [m] from the finger, moved to `position`, to the object (negative: inside)."""
-        self.data.qpos[7:10] = position
+    def tip_clearance(self) -> float:
+        """Signed distance [m] from the robot's tip, where qpos puts it, to the object (negative: inside)."""
         # Distances need only the geoms' placement: mj_kinematics is the least that updates it.
         mujoco.mj_kinematics(self.model, self.data)
         return min(
-            mujoco.mj_geomDistance(self.model, self.data, self._finger_geom, int(g), 1.0, None)
-            for g in self._object_geoms
+            mujoco.mj_geomDistance(self.model, self.data, self._tip_geom, int(g), 1.0, None) for g in self._object_geoms
         )
 
-    def finger_touches_object(self) -> bool:
-        """Does the finger press on the object (its touch sensor, as of the last step)?"""
+    def tip_touches_object(self) -> bool:
+        """Does the tip press on the object (its touch sensor, as of the last step)?"""
         # The free finger collides with nothing but the object, so any touch is the object's;
-        # the arm's tip could touch the table too, but push lines keep it 1 mm above.
-        return bool(self.data.sensordata[0] > 0.0)
+        # an arm's tip could touch the table too, but push lines keep it 1 mm above.
+        return bool(self.data.sensordata[self._touch] > 0.0)
 
     # --- geometry --------------------------------------------------------------------------
     def lowest_point(self, pose: Pose) -> float:

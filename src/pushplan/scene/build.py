@@ -6,19 +6,12 @@ import mujoco
 import numpy as np
 
 from pushplan.problem import SceneConfig
+from pushplan.robots.base import OBJECT_AFFINITY, OBJECT_BITS, TABLE_AFFINITY, TABLE_BITS, Robot
 from pushplan.scene.objects import ObjectShape
-from pushplan.scene.robots import (
-    OBJECT_AFFINITY,
-    OBJECT_BITS,
-    TABLE_AFFINITY,
-    TABLE_BITS,
-    add_finger,
-    add_katana,
-)
 
 
-def build_model(scene: SceneConfig, shape: ObjectShape) -> mujoco.MjModel:
-    """Compile the scene: a table top at z = 0, the free object (first: its pose is qpos[:7]), and the robot."""
+def build_model(scene: SceneConfig, shape: ObjectShape, robot: Robot) -> mujoco.MjModel:
+    """Compile the scene: a table top at z = 0, the free object (joint `object`), and the robot."""
     spec = mujoco.MjSpec()
     spec.modelname = f"pushplan_{shape.kind}"
     spec.compiler.degree = False  # joint ranges in radians
@@ -41,7 +34,7 @@ def build_model(scene: SceneConfig, shape: ObjectShape) -> mujoco.MjModel:
     )
 
     x0, x1, y0, y1 = scene.workspace
-    margin = 0.25 if scene.robot == "katana" else 0.15  # the arm stands on the table too
+    margin = robot.table_margin  # an arm stands on the table too
     world = spec.worldbody
     world.add_light(name="sun", pos=[0.0, 0.0, 1.5], dir=[0.0, 0.0, -1.0], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
     # MuJoCo combines the friction of two geoms by taking the larger, so the object's own
@@ -74,10 +67,7 @@ def build_model(scene: SceneConfig, shape: ObjectShape) -> mujoco.MjModel:
             conaffinity=OBJECT_AFFINITY,
         )
 
-    if scene.robot == "katana":
-        add_katana(spec, scene)
-    else:
-        add_finger(spec, scene)
+    robot.add_to(spec)
     return spec.compile()
 
 

@@ -1,25 +1,23 @@
-"""Inverse kinematics of the Katana's fingertip with mink: reach a point, follow a straight line.
+"""Inverse kinematics of an arm's fingertip with mink: reach a point, follow a straight line.
 
 Solved on a kinematic model of the arm alone (the same bodies and joints as the scene's,
 no table, no object, no actuators), so that IK never touches the simulator's state.
 Only the tip's position is a task: the finger is a sphere, so its orientation does not
-matter to a push; a light posture task settles the arm's one redundant degree of
-freedom (and the wrist roll) towards a comfortable, finger-down configuration: READY
-turned to face the point when reaching, the line's first configuration when following one.
+matter to a push; a light posture task settles the arm's redundant degrees of
+freedom (the Katana's one and its wrist roll, the Panda's four) towards a comfortable,
+finger-down configuration: the arm's `ready` turned (its pan joint) to face the point
+when reaching, the line's first configuration when following one.
 """
 
 from __future__ import annotations
 
+import math
+
 import mink
-import mujoco
 import numpy as np
 
-from pushplan.problem import SceneConfig
-from pushplan.scene.robots import KATANA_LIMITS, KATANA_SPEEDS, add_katana, katana_base
+from pushplan.robots.base import ArmLike
 
-READY = np.array([0.0, 0.6, 1.7, 0.2, 0.0])
-"""Where IK starts from, and what the posture task leans towards: the tip 6 cm above the table at the
-workspace centre line, the finger 54 degrees below the horizontal [rad]."""
 REACH_TOLERANCE = 1e-3
 """The tip must get this close to a point to reach it [m] ..."""
 LINE_TOLERANCE = 2e-3
@@ -27,44 +25,43 @@ LINE_TOLERANCE = 2e-3
 POSTURE_COST = 1e-2
 """Weight of the posture task against the tip's position (in metres)."""
 SOLVE_ITERATIONS = 40
-"""Most Gauss-Newton steps to reach a point from READY ..."""
+"""Most Gauss-Newton steps to reach a point from the ready posture ..."""
 TRACK_ITERATIONS = 3
 """... and from one waypoint of a line to the next."""
 SOLVER = "daqp"
 
 
 class ArmIK:
-    """Fingertip IK for the arm of `scene` (its base stands where the scene puts it)."""
+    """Fingertip IK for `arm`, on a kinematic model of it alone (standing where the scene puts it)."""
 
-    def __init__(self, scene: SceneConfig) -> None:
-        spec = mujoco.MjSpec()
-        spec.compiler.degree = False
-        add_katana(spec, scene, collide=False)
-        self.model = spec.compile()
-        self.configuration = mink.Configuration(self.model, READY.copy())
-        self.tip_task = mink.FrameTask("fingertip", "site", position_cost=1.0, orientation_cost=0.0)
+    def __init__(self, arm: ArmLike) -> None:
+        self.arm = arm
+        self.model = arm.kinematic_model()
+        self.configuration = mink.Configuration(self.model, arm.ready.copy())
+        self.tip_task = mink.FrameTask(arm.tip_site, "site", position_cost=1.0, orientation_cost=0.0)
         self.posture = mink.PostureTask(self.model, cost=POSTURE_COST)
-        self.posture.set_target(READY)
-        # World x-y to the arm's base frame (its +y faces the world's +x).
-        self._base = katana_base(scene)
-        self._base_frame = np.array([[0.0, -1.0], [1.0, 0.0]])
+        self.posture.set_target(arm.ready)
         self.tasks = [self.tip_task, self.posture]
         self.limits = [mink.ConfigurationLimit(self.model)]
 
     def tip(self, q: np.ndarray) -> np.ndarray:
-        """Forward kinematics: the centre of the finger's tip sphere at joint angles `q` `(5,)`, `(3,)` [m]."""
+        """Forward kinematics: the centre of the finger's tip sphere at joint angles `q` `(n,)`, `(3,)` [m]."""
         self.configuration.update(np.asarray(q, dtype=float))
-        return self.configuration.data.site("fingertip").xpos.copy()
+        return self.configuration.data.site(self.arm.tip_site).xpos.copy()
 
     def solve(self, point: np.ndarray) -> np.ndarray | None:
-        """Joint angles `(5,)` within the limits that put the tip within REACH_TOLERANCE of `point`, or None.
+        """Joint angles `(n,)` within the limits that put the tip within REACH_TOLERANCE of `point`, or None.
 
-        Starts from READY turned (J1) to face the point, and leans towards that posture.
+        Starts from `ready` turned (the pan joint) to face the point, and leans towards that posture.
         """
         point = np.asarray(point, dtype=float)
-        seed = READY.copy()
-        bx, by = self._base_frame @ (point[:2] - self._base[:2])
-        seed[0] = np.clip(np.arctan2(-bx, by), *KATANA_LIMITS[0])  # FACTS: x = -s1 r, y = c1 r
+        arm = self.arm
+        seed = arm.ready.copy()
+        if arm.pan is not None:
+            dx, dy = point[:2] - arm.base[:2]
+            turn = np.arctan2(dy, dx) - arm.yaw
+            turn = (turn + math.pi) % (2 * math.pi) - math.pi if arm.yaw else turn
+            seed[arm.pan] = np.clip(arm.ready[arm.pan] + arm.pan_sign * turn, *arm.limits[arm.pan])
         self.posture.set_target(seed)
         self.configuration.update(seed.copy())
         return self._converge(point, SOLVE_ITERATIONS, REACH_TOLERANCE)
@@ -72,7 +69,7 @@ class ArmIK:
     def track_line(
         self, q0: np.ndarray, start: np.ndarray, end: np.ndarray, speed: float, dt: float
     ) -> np.ndarray | None:
-        """Differential IK along a straight tip line: the joint angles at every control period, `(periods + 1, 5)`.
+        """Differential IK along a straight tip line: the joint angles at every control period, `(periods + 1, n)`.
 
         The tip starts at `start` (`q0` puts it there) and moves towards `end` at `speed`
         [m/s], one waypoint every `dt` [s], the last one at `end`. None if at some waypoint
@@ -82,11 +79,11 @@ class ArmIK:
         start, end = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
         length = float(np.linalg.norm(end - start))
         periods = max(1, int(np.ceil(length / (speed * dt))))
-        path = np.empty((periods + 1, 5))
+        path = np.empty((periods + 1, len(self.arm.joints)))
         path[0] = q0
         self.posture.set_target(np.asarray(q0, dtype=float))
         self.configuration.update(np.asarray(q0, dtype=float).copy())
-        step_limit = KATANA_SPEEDS * dt
+        step_limit = self.arm.speeds * dt
         for k in range(1, periods + 1):
             target = start + (end - start) * min(1.0, k * speed * dt / length)
             q = self._converge(target, TRACK_ITERATIONS, LINE_TOLERANCE)
@@ -98,7 +95,7 @@ class ArmIK:
     def _converge(self, target: np.ndarray, iterations: int, tolerance: float) -> np.ndarray | None:
         """Gauss-Newton steps from the configuration's current angles towards `target`; the angles, or None."""
         self.tip_task.set_target(mink.SE3.from_translation(target))
-        site = self.configuration.data.site("fingertip")
+        site = self.configuration.data.site(self.arm.tip_site)
         for _ in range(iterations):
             if np.linalg.norm(site.xpos - target) <= tolerance * 0.5:
                 break
@@ -106,5 +103,6 @@ class ArmIK:
             velocity = mink.solve_ik(self.configuration, self.tasks, 1.0, SOLVER, damping=1e-4, limits=self.limits)
             self.configuration.integrate_inplace(velocity, 1.0)
         q = self.configuration.q.copy()
-        inside = np.all(q >= KATANA_LIMITS[:, 0] - 1e-9) and np.all(q <= KATANA_LIMITS[:, 1] + 1e-9)
+        limits = self.arm.limits
+        inside = np.all(q >= limits[:, 0] - 1e-9) and np.all(q <= limits[:, 1] + 1e-9)
         return q if inside and np.linalg.norm(site.xpos - target) <= tolerance else None

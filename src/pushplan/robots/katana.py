@@ -1,4 +1,4 @@
-"""The pushers, added to a `mujoco.MjSpec`: the free-flying finger and the Katana-like arm.
+"""Robot `katana`: a 5-axis arm modelled after the Neuronics Katana 300, with one rigid finger.
 
 The arm follows the published numbers of a 5-axis Neuronics Katana 300 (its manual and a
 public URDF): a pan joint, three pitch joints in the vertical plane the pan picks, and a
@@ -16,37 +16,22 @@ zero is upright.
 
 from __future__ import annotations
 
-import math
-from typing import TYPE_CHECKING
-
 import mujoco
 import numpy as np
 
-if TYPE_CHECKING:
-    from pushplan.problem import SceneConfig
-
-# Collision bits. The table touches the object and the arm; the finger tips touch the
-# object (the arm's tip the table too); the arm's links touch the table and the object;
-# the forearm, wrist, rod and tip also touch the base and its pan column (SELF_BITS), but
-# no two moving links touch each other (neighbours overlap at their joints).
-TABLE_BITS, TABLE_AFFINITY = 1, 1 | 4
-OBJECT_BITS, OBJECT_AFFINITY = 1 | 2, 1 | 2 | 4
-FINGER_BITS = 2
-ARM_BITS = 4
-SELF_BITS = 8
-
-FINGER_RADIUS = 0.015
-"""Radius of the spherical finger tip [m] (the paper's set-up)."""
-FINGER_MASS = 0.05
-"""[kg]; gravity-compensated, so only its inertia matters."""
-FINGER_KP = 2000.0
-"""Servo stiffness of the finger's integrated-velocity actuators [N/m]."""
-FINGER_FORCE = 30.0
-"""Largest force the finger applies along each axis [N]."""
-FINGER_PARK = np.array([0.0, 0.0, 0.8])
-"""Where the finger waits between pushes, well above anything on the table [m]."""
-FINGER_ROD = 0.10
-"""Length of the finger's rod, from the tool flange to the centre of its tip sphere [m]."""
+from pushplan.robots.arm import Arm
+from pushplan.robots.base import (
+    ARM_BITS,
+    FINGER_BITS,
+    FINGER_ROD,
+    SELF_BITS,
+    TIP_RADIUS,
+    SceneLike,
+    add_servo,
+    add_tip,
+    add_touch_sensor,
+    yaw_quat,
+)
 
 # The Katana (shared/FACTS.md).
 KATANA_L0 = 0.2015
@@ -70,6 +55,9 @@ KATANA_MASSES = (1.405, 0.748, 0.802, 0.792, 0.691, 0.256)
 """Base, then the link each joint moves [kg]."""
 KATANA_HOME = np.array([0.0, 0.0, 0.8, 1.0, 0.0])
 """Where the arm waits at the start: raised, the finger 0.43 m above the table [rad]."""
+KATANA_READY = np.array([0.0, 0.6, 1.7, 0.2, 0.0])
+"""Where IK starts from, and what the posture task leans towards: the tip 6 cm above the table at the
+workspace centre line, the finger 54 degrees below the horizontal [rad]."""
 KATANA_BASE_OFFSET = 0.10
 """The arm stands on the table this far outside the workspace's x_min edge, at its middle in y [m]."""
 KATANA_REACH = 0.45
@@ -92,64 +80,47 @@ KATANA_LINK_RADIUS = (0.045, 0.035, 0.03, 0.028)
 """Collision capsules of the pan column, upper arm, forearm and wrist [m]."""
 
 
-def katana_base(scene: SceneConfig) -> np.ndarray:
+def katana(scene: SceneLike) -> Arm:
+    """The Katana standing at `katana_base(scene)`, facing +x."""
+    base = katana_base(scene)
+    return Arm(
+        name="katana",
+        joints=KATANA_JOINTS,
+        limits=KATANA_LIMITS,
+        speeds=KATANA_SPEEDS,
+        home=KATANA_HOME,
+        ready=KATANA_READY,
+        pan=0,
+        base=base,
+        yaw=0.0,
+        tip_site="fingertip",
+        tip_radius=TIP_RADIUS,
+        shoulder=base + np.array([0.0, 0.0, KATANA_L0]),
+        length=KATANA_L1 + KATANA_L2 + KATANA_TIP,
+        min_reach=KATANA_MIN_REACH,
+        max_reach=KATANA_REACH,
+        build=lambda spec, collide: add_katana(spec, scene, collide),
+        base_body="katana_base",
+    )
+
+
+def katana_base(scene: SceneLike) -> np.ndarray:
     """Where the arm's base stands on the table, `(3,)` [m]."""
     x0, _, y0, y1 = scene.workspace
     return np.array([x0 - KATANA_BASE_OFFSET, (y0 + y1) / 2, 0.0])
 
 
-def katana_shoulder(scene: SceneConfig) -> np.ndarray:
-    """J2's axis point above the base, `(3,)` [m]: the centre of the arm's reach."""
-    return katana_base(scene) + np.array([0.0, 0.0, KATANA_L0])
-
-
-def katana_reaches(scene: SceneConfig, x: float, y: float) -> bool:
-    """Is an object centred at (`x`, `y`) [m] within the arm's reach (KATANA_MIN_REACH to KATANA_REACH)?"""
-    base = katana_base(scene)
-    return KATANA_MIN_REACH <= math.hypot(x - base[0], y - base[1]) <= KATANA_REACH
-
-
-def add_finger(spec: mujoco.MjSpec, scene: SceneConfig) -> None:
-    """The free-flying finger: a sphere on three servoed slide joints, with a touch sensor."""
-    finger = spec.worldbody.add_body(name="finger", pos=[0.0, 0.0, 0.0], gravcomp=1.0)
-    for axis, label in zip(np.eye(3), "xyz", strict=True):
-        # Critical damping of the servo: 2 sqrt(kp m).
-        finger.add_joint(
-            name=f"finger_{label}",
-            type=mujoco.mjtJoint.mjJNT_SLIDE,
-            axis=axis,
-            damping=2.0 * np.sqrt(FINGER_KP * FINGER_MASS),
-        )
-    _add_tip(finger, scene, FINGER_BITS, [0.0, 0.0, 0.0], FINGER_MASS)
-    # The rod of the finger (0.10 m, 0.005 m across), for the eye only.
-    finger.add_geom(
-        name="finger_rod",
-        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-        size=[0.0025, 0.05, 0.0],
-        pos=[0.0, 0.0, FINGER_RADIUS + 0.05],
-        mass=1e-4,
-        rgba=[0.3, 0.3, 0.3, 1.0],
-        contype=0,
-        conaffinity=0,
-    )
-    _add_touch_sensor(spec)
-    for label in "xyz":
-        # The set-point integrates the commanded velocity: a constant control moves the
-        # finger along a straight line at constant speed, with position feedback.
-        _add_servo(spec, f"finger_{label}", FINGER_KP, FINGER_FORCE, (-2.0, 2.0), 2.0)
-
-
-def add_katana(spec: mujoco.MjSpec, scene: SceneConfig, collide: bool = True) -> None:
+def add_katana(spec: mujoco.MjSpec, scene: SceneLike, collide: bool = True) -> None:
     """The Katana-like arm with its finger, standing at `katana_base(scene)`.
 
     Every link has collision capsules (unless `collide` is False: the kinematic model of
-    `pushplan.arm.ik`); each joint is driven by a position servo whose set-point
+    `pushplan.robots.ik`); each joint is driven by a position servo whose set-point
     integrates the commanded joint velocity, so a constant control for a control period
     moves the joint linearly from one trajectory waypoint to the next.
     """
     link_bits = ARM_BITS if collide else 0
     grey, dark = [0.62, 0.64, 0.68, 1.0], [0.25, 0.26, 0.3, 1.0]
-    base = spec.worldbody.add_body(name="katana_base", pos=katana_base(scene).tolist(), quat=_yaw_quat(-math.pi / 2))
+    base = spec.worldbody.add_body(name="katana_base", pos=katana_base(scene).tolist(), quat=yaw_quat(-np.pi / 2))
     base.add_geom(
         name="katana_base",
         type=mujoco.mjtGeom.mjGEOM_CYLINDER,
@@ -197,22 +168,23 @@ def add_katana(spec: mujoco.MjSpec, scene: SceneConfig, collide: bool = True) ->
     flange.add_geom(
         name="katana_rod",
         type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-        fromto=[0.0, 0.0, 0.0, 0.0, 0.0, FINGER_ROD - FINGER_RADIUS],
+        fromto=[0.0, 0.0, 0.0, 0.0, 0.0, FINGER_ROD - TIP_RADIUS],
         size=[0.0025, 0.0, 0.0],
         mass=KATANA_MASSES[5],
         rgba=[0.3, 0.3, 0.3, 1.0],
         contype=link_bits | (SELF_BITS if collide else 0),
         conaffinity=0,
     )
-    _add_tip(flange, scene, (FINGER_BITS | ARM_BITS | SELF_BITS) if collide else 0, [0.0, 0.0, FINGER_ROD], 1e-3)
+    bits = (FINGER_BITS | ARM_BITS | SELF_BITS) if collide else 0
+    add_tip(flange, scene.finger_friction, bits, [0.0, 0.0, FINGER_ROD], 1e-3, TIP_RADIUS)
     flange.add_site(name="fingertip", pos=[0.0, 0.0, FINGER_ROD], size=[0.005, 0.0, 0.0], group=4)
     if not collide:
         return
-    _add_touch_sensor(spec)
+    add_touch_sensor(spec)
     for joint, kp, torque, (lo, hi), speed in zip(
         KATANA_JOINTS, KATANA_KP, KATANA_TORQUE, KATANA_LIMITS, KATANA_SPEEDS, strict=True
     ):
-        _add_servo(spec, joint, float(kp), float(torque), (float(lo), float(hi)), float(speed))
+        add_servo(spec, joint, float(kp), float(torque), (float(lo), float(hi)), float(speed))
 
 
 def _add_joint(body: mujoco.MjsBody, i: int, axis: list[float]) -> None:
@@ -225,48 +197,3 @@ def _add_joint(body: mujoco.MjsBody, i: int, axis: list[float]) -> None:
         damping=float(KATANA_DAMPING[i]),
         armature=0.01,
     )
-
-
-def _add_tip(body: mujoco.MjsBody, scene: SceneConfig, bits: int, pos: list[float], mass: float) -> None:
-    body.add_geom(
-        name="finger_tip",
-        type=mujoco.mjtGeom.mjGEOM_SPHERE,
-        size=[FINGER_RADIUS, 0.0, 0.0],
-        pos=pos,
-        mass=mass,
-        friction=[scene.finger_friction, 0.0, 0.0],
-        rgba=[0.25, 0.35, 0.85, 1.0],
-        contype=bits,
-        conaffinity=FINGER_BITS if bits == FINGER_BITS else 0,
-    )
-    # A touch sensor around the tip: cheaper to read each control period than the contact list.
-    body.add_site(
-        name="finger_touch", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[FINGER_RADIUS * 1.1, 0, 0], pos=pos, group=4
-    )
-
-
-def _add_touch_sensor(spec: mujoco.MjSpec) -> None:
-    spec.add_sensor(
-        name="finger_touch",
-        type=mujoco.mjtSensor.mjSENS_TOUCH,
-        objtype=mujoco.mjtObj.mjOBJ_SITE,
-        objname="finger_touch",
-    )
-
-
-def _add_servo(
-    spec: mujoco.MjSpec, joint: str, kp: float, force: float, setpoints: tuple[float, float], speed: float
-) -> None:
-    act = spec.add_actuator(name=joint, target=joint)
-    act.trntype = mujoco.mjtTrn.mjTRN_JOINT
-    act.set_to_intvelocity(kp=kp)
-    act.actlimited = True
-    act.actrange = list(setpoints)
-    act.ctrllimited = True
-    act.ctrlrange = [-speed, speed]
-    act.forcelimited = True
-    act.forcerange = [-force, force]
-
-
-def _yaw_quat(yaw: float) -> list[float]:
-    return [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]

@@ -1,0 +1,284 @@
+"""Every arm behind the Robot interface: the Panda's kinematics against its DH table, IK, approach paths,
+the tip on its line, plans that replay, the MJCF round trip, and bad MJCF input refused."""
+
+import dataclasses
+import itertools
+import json
+import subprocess
+import sys
+
+import mujoco
+import numpy as np
+import pytest
+import tomli_w
+
+from conftest import easy_problem, without_timings
+from pushplan import Placement, Plan, Problem, SceneConfig, plan, replay
+from pushplan.errors import PushplanError
+from pushplan.robots.base import TIP_RADIUS
+from pushplan.robots.ik import LINE_TOLERANCE, REACH_TOLERANCE, ArmIK
+from pushplan.robots.motion import ApproachPlanner
+from pushplan.robots.panda import PANDA_HOME, PANDA_LIMITS, PANDA_SPEEDS, dh_frames, panda_spec
+from pushplan.robots.registry import robot_for
+from pushplan.world import World
+
+ARMS = ("katana", "panda")
+PANDA = SceneConfig(robot="panda")
+
+
+def slide(scene: SceneConfig, seed: int = 2):
+    """A 6 cm slide of the polyflap away from the arm's base, in reach of every arm."""
+    problem = easy_problem(seed)
+    return dataclasses.replace(
+        problem, scene=scene, start=Placement(-0.10, -0.05, 0.0, "a"), goal=Placement(-0.04, -0.05, 0.0, "a")
+    )
+
+
+@pytest.fixture(scope="module")
+def panda_plan():
+    return plan(slide(PANDA), workers=1)
+
+
+@pytest.fixture(scope="module")
+def panda_file(tmp_path_factory):
+    """The built-in Panda written out as an MJCF file, as a user would give one."""
+    path = tmp_path_factory.mktemp("arm") / "panda.xml"
+    path.write_text(panda_spec().to_xml())
+    return path
+
+
+def mjcf_scene(path, **changes) -> SceneConfig:
+    arm = robot_for(PANDA)
+    settings = {
+        "robot": "mjcf",
+        "robot_file": str(path),
+        "tip_site": "fingertip",
+        "base": (float(arm.base[0]), float(arm.base[1]), 0.0),
+        "home": tuple(float(q) for q in PANDA_HOME),
+        "joint_speeds": tuple(float(s) for s in PANDA_SPEEDS),
+    }
+    return SceneConfig(**{**settings, **changes})
+
+
+def test_panda_forward_kinematics_match_its_dh_table():
+    """The tip site against Franka's modified DH parameters: the flange plus the 0.10 m rod along joint 7's axis."""
+    world = World(PANDA)
+    arm = world.robot
+    rng = np.random.default_rng(0)
+    qpos = [world.model.joint(j).qposadr[0] for j in arm.joints]
+    for _ in range(50):
+        q = rng.uniform(PANDA_LIMITS[:, 0], PANDA_LIMITS[:, 1])
+        world.data.qpos[qpos] = q
+        mujoco.mj_kinematics(world.model, world.data)
+        flange = dh_frames(q)[-1]
+        expected = arm.base + flange[:3, 3] + 0.10 * flange[:3, 2]
+        np.testing.assert_allclose(world.data.site(arm.tip_site).xpos, expected, atol=1e-9)
+
+
+@pytest.mark.parametrize("name", ARMS)
+def test_ik_reaches_sampled_points_to_a_millimetre_within_the_joint_limits(name):
+    arm = robot_for(SceneConfig(robot=name))
+    ik = ArmIK(arm)
+    rng = np.random.default_rng(3)
+    points = 0
+    while points < 30:
+        p = np.array([rng.uniform(-0.25, 0.25), rng.uniform(-0.3, 0.3), rng.uniform(0.016, 0.15)])
+        if not arm.reaches(p[0], p[1]):
+            continue
+        points += 1
+        q = ik.solve(p)
+        assert q is not None, f"no IK solution for {p}"
+        assert np.all(q >= arm.limits[:, 0]) and np.all(q <= arm.limits[:, 1])
+        assert np.linalg.norm(ik.tip(q) - p) <= REACH_TOLERANCE
+
+
+def test_the_panda_keeps_its_elbow_up_and_its_finger_down():
+    """The posture task on the redundant joints: the elbow up, in the vertical plane of the arm, the finger down."""
+    world = World(PANDA)
+    arm = world.robot
+    ik = ArmIK(arm)
+    for point in ([-0.1, -0.2, 0.03], [0.1, 0.15, 0.03], [0.2, 0.0, 0.05], [-0.1, 0.0, 0.02]):
+        q = ik.solve(np.array(point))
+        assert q is not None
+        world.driver.hold(q)
+        mujoco.mj_kinematics(world.model, world.data)
+        elbow, wrist = world.data.body("arm/panda_link4").xpos, world.data.body("arm/panda_link6").xpos
+        assert elbow[2] > wrist[2] + 0.2 and wrist[2] > point[2] + 0.15
+        assert abs(q[2]) < 0.05 and abs(q[4]) < 0.05  # no roll of the upper arm or forearm: elbow in the plane
+        rod = world.data.site(arm.tip_site).xpos - world.data.body("arm/panda_link7").xpos
+        assert rod[2] / np.linalg.norm(rod) < -0.6  # at least 37 degrees below the horizontal
+
+
+@pytest.mark.parametrize("name", ARMS)
+def test_an_approach_around_the_object_is_collision_free_at_every_checked_state(name):
+    world = World(SceneConfig(robot=name))
+    arm = world.robot
+    world.place_object(world.placement_pose(Placement(-0.05, 0.0, 0.0, "b")))
+    planner = ApproachPlanner(world.model, arm)
+    planner.set_scene(world.data.qpos)
+    ik = ArmIK(arm)
+    # From one side of the object to the other, low down: the straight joint motion goes through it.
+    q_from, q_to = ik.solve(np.array([-0.05, -0.14, 0.03])), ik.solve(np.array([-0.05, 0.14, 0.03]))
+    n = 60
+    assert not all(planner.valid(q_from + (q_to - q_from) * s) for s in np.linspace(0, 1, n))
+    path = planner.plan(q_from, q_to, seed=1)
+    assert path is not None and len(path) > 2
+    np.testing.assert_array_equal(path[0], q_from)
+    np.testing.assert_array_equal(path[-1], q_to)
+    for a, b in itertools.pairwise(path):
+        for s in np.linspace(0.0, 1.0, n):
+            assert planner.valid(a + (b - a) * s)
+
+
+def test_the_approach_checker_sees_every_body_that_is_not_the_arm():
+    """A body in the scene with collision bits of its own (an obstacle) is still in the arm's way."""
+    arm = robot_for(PANDA)
+    q = ArmIK(arm).solve(np.array([0.0, 0.2, 0.05]))
+
+    def checker(obstacle: bool) -> ApproachPlanner:
+        spec = mujoco.MjSpec()
+        spec.compiler.degree = False
+        spec.worldbody.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[1.0, 1.0, 0.01])
+        box = spec.worldbody.add_body(name="object", pos=[0.5, 0.5, 0.5])
+        box.add_freejoint(name="object")
+        box.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.01, 0.01, 0.01])
+        if obstacle:  # a post the tip's link passes through, with bits no arm geom collides with
+            spec.worldbody.add_geom(
+                type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                size=[0.03, 0.2, 0],
+                pos=[0.0, 0.2, 0.2],
+                contype=64,
+                conaffinity=64,
+            )
+        arm.add_to(spec)
+        planner = ApproachPlanner(spec.compile(), arm)
+        planner.set_scene(planner.data.qpos.copy())
+        return planner
+
+    assert checker(obstacle=False).valid(q)
+    assert not checker(obstacle=True).valid(q)
+
+
+@pytest.mark.parametrize("name", ARMS)
+def test_the_servos_keep_the_tip_on_a_tracked_line(name):
+    """Differential IK at the control rate, executed through the position servos: the tip stays on its line."""
+    world = World(SceneConfig(robot=name))
+    ik = ArmIK(world.robot)
+    start, end = np.array([-0.2, 0.2, 0.04]), np.array([0.0, 0.2, 0.04])  # clear of the object
+    path = ik.track_line(ik.solve(start), start, end, 0.1, 0.05)
+    assert path is not None and len(path) == 41
+    world.place_object(world.placement_pose(Placement(0.0, -0.15, 0.0, "a")))
+    trajectory = np.column_stack([np.arange(len(path)) * 0.05, path])
+    world.driver.hold(path[0])
+    tip, worst = world.data.site(world.robot.tip_site), 0.0
+    for k in range(len(path) - 1):
+        world.driver.drive(trajectory[k : k + 2])
+        along = np.clip((tip.xpos - start) @ (end - start) / np.sum((end - start) ** 2), 0.0, 1.0)
+        worst = max(worst, float(np.linalg.norm(tip.xpos - (start + along * (end - start)))))
+    assert worst <= LINE_TOLERANCE
+    assert np.linalg.norm(tip.xpos - end) < 0.005
+
+
+def test_a_panda_plan_names_its_robot_and_replays_exactly_from_its_file(panda_plan, tmp_path):
+    assert panda_plan.success
+    panda_plan.save(tmp_path / "plan.json")
+    data = json.loads((tmp_path / "plan.json").read_text())
+    assert data["robot"] == {"name": "panda", "joints": [f"arm/panda_j{i}" for i in range(1, 8)]}
+    for push in data["pushes"]:
+        for part in ("approach", "push", "retreat"):
+            rows = np.array(push["joints"][part])
+            assert rows.shape[1] == 8 and np.all(np.diff(rows[:, 0]) > 0)
+            assert np.all(rows[:, 1:] >= PANDA_LIMITS[:, 0]) and np.all(rows[:, 1:] <= PANDA_LIMITS[:, 1])
+    result = replay(Plan.load(tmp_path / "plan.json"))
+    assert result.agrees and result.translation_diff_m == 0.0
+
+
+def test_the_panda_written_as_mjcf_and_loaded_back_plans_the_same(panda_plan, panda_file, tmp_path):
+    """The MJCF round trip: `robot = "mjcf"` on the built-in Panda's file gives the same plan, timings aside."""
+    problem = slide(mjcf_scene(panda_file))
+    (tmp_path / "arm").mkdir()
+    (tmp_path / "arm" / "panda.xml").write_text(panda_file.read_text())
+    data = problem.to_dict()
+    data["scene"]["robot_file"] = "arm/panda.xml"  # relative to the problem file
+    (tmp_path / "problem.toml").write_text(tomli_w.dumps(data))
+    loaded = Problem.load(tmp_path / "problem.toml")
+    assert loaded.scene.robot_file == str((tmp_path / "arm" / "panda.xml").resolve())
+    result = plan(loaded, workers=1)
+    ours, theirs = without_timings(result.to_dict()), without_timings(panda_plan.to_dict())
+    for d in (ours, theirs):
+        d.pop("problem"), d.pop("robot")
+    assert ours == theirs
+    assert result.to_dict()["robot"]["joints"] == panda_plan.to_dict()["robot"]["joints"]
+    assert replay(result).agrees
+
+
+def _no_site(path):
+    return {"tip_site": "nowhere"}
+
+
+def _missing_file(path):
+    return {"robot_file": str(path.parent / "missing.xml")}
+
+
+def _no_hinges(path):
+    """An arm of one slide joint: nothing the planner can turn."""
+    xml = path.parent / "slider.xml"
+    xml.write_text(
+        '<mujoco><worldbody><body name="b"><joint name="s" type="slide" axis="1 0 0"/>'
+        '<geom size="0.02"/><site name="fingertip" pos="0 0 0.1"/></body></worldbody></mujoco>'
+    )
+    return {"robot_file": str(xml), "home": None, "joint_speeds": None}
+
+
+def _too_high(path):
+    return {"base": (-0.35, 0.0, 0.0), "robot_file": str(_raised(path))}
+
+
+def _raised(path):
+    """The Panda on a 1.5 m column: its tip no longer gets down to the table."""
+    spec = mujoco.MjSpec.from_file(str(path))
+    spec.body("panda_link0").pos = [0.0, 0.0, 1.5]
+    out = path.parent / "raised.xml"
+    out.write_text(spec.to_xml())
+    return out
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (_missing_file, "robot_file not found"),
+        (_no_site, "no such site"),
+        (_no_hinges, "no hinge joints"),
+        (_too_high, "cannot reach the table"),
+    ],
+)
+def test_bad_mjcf_input_is_refused_with_one_line_and_exit_2(panda_file, tmp_path, change, message):
+    scene = mjcf_scene(panda_file, **change(panda_file))
+    with pytest.raises(PushplanError, match=message):
+        robot_for(scene)
+    problem = slide(scene).to_dict()
+    (tmp_path / "problem.toml").write_text(tomli_w.dumps(problem))
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pushplan.cli",
+            "plan",
+            "--problem",
+            str(tmp_path / "problem.toml"),
+            "--out",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("pushplan: error:") and message in lines[0]
+    assert not (tmp_path / "plan.json").exists()
+
+
+def test_a_tip_radius_other_than_the_fingers_keeps_pushes_above_the_table(panda_file):
+    world = World(mjcf_scene(panda_file, tip_radius=0.01))
+    assert world.robot.tip_radius == 0.01 != TIP_RADIUS
+    assert world.model.geom("finger_tip").size[0] == 0.01
