@@ -282,3 +282,29 @@ def test_a_tip_radius_other_than_the_fingers_keeps_pushes_above_the_table(panda_
     world = World(mjcf_scene(panda_file, tip_radius=0.01))
     assert world.robot.tip_radius == 0.01 != TIP_RADIUS
     assert world.model.geom("finger_tip").size[0] == 0.01
+
+
+def test_a_panda_plan_executes_as_planned_open_and_closed_loop_and_renders(panda_plan, tmp_path):
+    from pushplan.execution import ExecutionConfig, execute_plan
+    from pushplan.perturbation import Perturbation
+    from pushplan.viz.render import render_plan
+
+    for closed_loop in (False, True):
+        report = execute_plan(panda_plan, Perturbation(), ExecutionConfig(trials=1, closed_loop=closed_loop))
+        assert report["per_trial"][0]["final_pose"] == panda_plan.final_pose.tolist()
+    written = render_plan(panda_plan, frames=tmp_path / "frames", width=160, height=120)
+    assert len(written) == len(panda_plan.pushes) + 2
+    import imageio.v3 as iio
+
+    assert np.any(iio.imread(written[0]) != iio.imread(written[-1]))
+
+
+def test_the_mjcf_example_is_the_built_in_panda_written_out():
+    from pathlib import Path
+
+    examples = Path(__file__).parents[1] / "examples"
+    assert (examples / "panda.xml").read_text().split("\n", 1)[1] == panda_spec().to_xml()
+    scene = Problem.load(examples / "mjcf_panda.toml").scene
+    ours, builtin = robot_for(scene), robot_for(PANDA)
+    assert ours.describe()["joints"] == builtin.describe()["joints"]
+    assert (ours.min_reach, ours.max_reach) == (builtin.min_reach, builtin.max_reach)
