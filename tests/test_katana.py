@@ -1,7 +1,6 @@
 """The Katana arm: its kinematics against the closed form, IK, approach paths, and plans it executes."""
 
 import dataclasses
-import itertools
 import json
 import subprocess
 import sys
@@ -14,16 +13,14 @@ from conftest import easy_problem, without_timings
 from pushplan import Placement, Plan, SceneConfig, plan, replay
 from pushplan.errors import PushplanError
 from pushplan.pushes import execute
-from pushplan.robots.ik import LINE_TOLERANCE, ArmIK
+from pushplan.robots.ik import ArmIK
 from pushplan.robots.katana import (
     KATANA_L0,
     KATANA_L1,
     KATANA_L2,
     KATANA_LIMITS,
-    KATANA_REACH,
     katana_base,
 )
-from pushplan.robots.motion import ApproachPlanner
 from pushplan.robots.registry import robot_for
 from pushplan.world import World
 
@@ -66,64 +63,8 @@ def test_forward_kinematics_match_the_closed_form(world):
     world.driver.park()
 
 
-def test_ik_reaches_points_in_reach_to_a_millimetre_within_the_joint_limits():
-    ik = ArmIK(ARM)
-    rng = np.random.default_rng(3)
-    base = katana_base(KATANA)
-    points = 0
-    while points < 60:
-        p = np.array([rng.uniform(-0.25, 0.25), rng.uniform(-0.3, 0.3), rng.uniform(0.016, 0.15)])
-        if np.hypot(*(p[:2] - base[:2])) > KATANA_REACH:
-            continue
-        points += 1
-        q = ik.solve(p)
-        assert q is not None, f"no IK solution for {p}"
-        assert np.all(q >= KATANA_LIMITS[:, 0]) and np.all(q <= KATANA_LIMITS[:, 1])
-        assert np.linalg.norm(ik.tip(q) - p) <= 1e-3
-
-
 def test_ik_refuses_a_point_beyond_the_arm():
     assert ArmIK(ARM).solve(katana_base(KATANA) + np.array([0.7, 0.0, 0.05])) is None
-
-
-def test_the_servos_keep_the_tip_on_a_tracked_line(world):
-    """Differential IK at the control rate, executed through the position servos: the tip stays on its line."""
-    ik = ArmIK(ARM)
-    start, end = np.array([-0.2, 0.2, 0.04]), np.array([0.0, 0.2, 0.04])  # clear of the object at the origin
-    path = ik.track_line(ik.solve(start), start, end, 0.1, 0.05)
-    assert path is not None and len(path) == 41
-    world.place_object(world.placement_pose(Placement(0.0, -0.15, 0.0, "a")))
-    trajectory = np.column_stack([np.arange(len(path)) * 0.05, path])
-    world.driver.hold(path[0])
-    worst = 0.0
-    for k in range(len(path) - 1):
-        world.driver.drive(trajectory[k : k + 2])
-        tip = world.data.site("fingertip").xpos
-        along = np.clip((tip - start) @ (end - start) / np.sum((end - start) ** 2), 0.0, 1.0)
-        worst = max(worst, float(np.linalg.norm(tip - (start + along * (end - start)))))
-    assert worst <= LINE_TOLERANCE + 1e-3
-    assert np.linalg.norm(world.data.site("fingertip").xpos - end) < 0.005
-    world.driver.park()
-
-
-def test_an_approach_around_the_object_is_collision_free_at_every_checked_state(world):
-    world.place_object(world.placement_pose(Placement(-0.05, 0.0, 0.0, "b")))
-    planner = ApproachPlanner(world.model, ARM)
-    planner.set_scene(world.data.qpos)
-    ik = ArmIK(ARM)
-    # From one side of the object to the other, low down: the straight joint motion goes through it.
-    q_from, q_to = ik.solve(np.array([-0.05, -0.14, 0.03])), ik.solve(np.array([-0.05, 0.14, 0.03]))
-    n = 60
-    assert not all(planner.valid(q_from + (q_to - q_from) * s) for s in np.linspace(0, 1, n))
-    path = planner.plan(q_from, q_to, seed=1)
-    assert path is not None and len(path) > 2
-    np.testing.assert_array_equal(path[0], q_from)
-    np.testing.assert_array_equal(path[-1], q_to)
-    for a, b in itertools.pairwise(path):
-        for s in np.linspace(0.0, 1.0, n):
-            assert planner.valid(a + (b - a) * s)
-    np.testing.assert_array_equal(planner.plan(q_from, q_to, seed=1), path)  # repeatable
-    world.driver.park()
 
 
 def test_a_push_the_arm_cannot_realise_never_reaches_the_simulator(world):

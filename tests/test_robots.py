@@ -81,7 +81,7 @@ def test_ik_reaches_sampled_points_to_a_millimetre_within_the_joint_limits(name)
     ik = ArmIK(arm)
     rng = np.random.default_rng(3)
     points = 0
-    while points < 30:
+    while points < 60:
         p = np.array([rng.uniform(-0.25, 0.25), rng.uniform(-0.3, 0.3), rng.uniform(0.016, 0.15)])
         if not arm.reaches(p[0], p[1]):
             continue
@@ -308,3 +308,10 @@ def test_the_mjcf_example_is_the_built_in_panda_written_out():
     ours, builtin = robot_for(scene), robot_for(PANDA)
     assert ours.describe()["joints"] == builtin.describe()["joints"]
     assert (ours.min_reach, ours.max_reach) == (builtin.min_reach, builtin.max_reach)
+
+
+def test_an_mjcf_setting_for_another_robot_is_refused():
+    with pytest.raises(PushplanError, match=r'scene\.robot_file is a setting of robot = "mjcf", not of katana'):
+        Problem(scene=SceneConfig(robot="katana", robot_file="arm.xml")).validated()
+    with pytest.raises(PushplanError, match=r"unknown robot 'ur5'; choose finger, katana, panda, mjcf"):
+        Problem(scene=SceneConfig(robot="ur5")).validated()

@@ -16,7 +16,7 @@ from typing import Any, Literal
 import tomli_w
 
 from pushplan.errors import PushplanError
-from pushplan.robots.registry import ROBOTS, RobotName, robot_for
+from pushplan.robots.registry import RobotName, robot_for
 from pushplan.scene.objects import ObjectKind, make_object
 
 
@@ -210,8 +210,6 @@ def validate_scene(scene: SceneConfig) -> None:
     _positive("scene.friction", scene.friction, upper=5.0, allow_zero=True)
     _positive("scene.finger_friction", scene.finger_friction, upper=5.0, allow_zero=True)
     _positive("scene.timestep", scene.timestep, upper=0.01)
-    if scene.robot not in ROBOTS:
-        raise PushplanError(f"unknown robot {scene.robot!r}; choose {', '.join(ROBOTS)}")
     ws = scene.workspace
     if (
         not isinstance(ws, (tuple, list))
@@ -221,13 +219,7 @@ def validate_scene(scene: SceneConfig) -> None:
         raise PushplanError(f"scene.workspace must be 4 finite numbers x_min, x_max, y_min, y_max, got {ws}")
     if not (ws[0] < ws[1] and ws[2] < ws[3]) or max(abs(v) for v in ws) > 2.0:
         raise PushplanError(f"scene.workspace must have x_min < x_max and y_min < y_max within 2 m, got {list(ws)}")
-    given = [f for f in MJCF_FIELDS if getattr(scene, f) is not None]
-    if given and scene.robot != "mjcf":
-        raise PushplanError(f'scene.{given[0]} is a setting of robot = "mjcf", not of {scene.robot}')
-    robot_for(scene)  # a robot that cannot be made says why
-
-
-MJCF_FIELDS = ("robot_file", "tip_site", "tip_radius", "base", "joints", "home", "joint_speeds")
+    robot_for(scene)  # an unknown robot, or one that cannot be made, says why
 
 
 def validate_planner(cfg: PlannerConfig) -> None:

@@ -10,10 +10,11 @@ import functools
 from collections.abc import Callable
 from typing import Literal
 
+from pushplan.errors import PushplanError
 from pushplan.robots.base import Robot, SceneLike
 from pushplan.robots.finger import Finger
 from pushplan.robots.katana import katana
-from pushplan.robots.mjcf import mjcf_arm
+from pushplan.robots.mjcf import MJCF_KEYS, mjcf_arm
 from pushplan.robots.panda import panda
 
 ROBOTS: dict[str, Callable[[SceneLike], Robot]] = {
@@ -23,9 +24,17 @@ ROBOTS: dict[str, Callable[[SceneLike], Robot]] = {
     "mjcf": mjcf_arm,
 }
 RobotName = Literal["finger", "katana", "panda", "mjcf"]
+KEYS: dict[str, tuple[str, ...]] = {"mjcf": MJCF_KEYS}
+"""The scene keys only some robot reads (the others leave them unset)."""
 
 
 @functools.lru_cache(maxsize=32)
 def robot_for(scene: SceneLike) -> Robot:
     """The scene's robot (made on first use; a `PushplanError` for a robot that cannot be made)."""
+    if scene.robot not in ROBOTS:
+        raise PushplanError(f"unknown robot {scene.robot!r}; choose {', '.join(ROBOTS)}")
+    for name, keys in KEYS.items():
+        given = [key for key in keys if getattr(scene, key, None) is not None]
+        if given and name != scene.robot:
+            raise PushplanError(f'scene.{given[0]} is a setting of robot = "{name}", not of {scene.robot}')
     return ROBOTS[scene.robot](scene)
