@@ -235,12 +235,15 @@ def _measured(arm: Arm, source: str) -> Arm:
     shoulder_joint = 1 if vertical and len(jids) > 1 else 0
     points = [*anchors[shoulder_joint:], tip]
     length = float(sum(np.linalg.norm(b - a) for a, b in itertools.pairwise(points)))
-    yaw = math.atan2(tip[1] - arm.base[1], tip[0] - arm.base[0])
+    facing = arm.yaw  # the base's yaw: where the arm faces, and where its reach is probed
+    offset = tip[:2] - arm.base[:2]
+    # The direction the tip points at home, which the pan joint's zero turns the arm to (the base's, if straight up).
+    yaw = math.atan2(offset[1], offset[0]) if np.linalg.norm(offset) > 0.01 else facing
     arm = dataclasses.replace(
         arm, pan=pan, pan_sign=sign, yaw=yaw, shoulder=anchors[shoulder_joint].copy(), length=length
     )
     ik = ArmIK(arm)
-    direction = np.array([math.cos(yaw), math.sin(yaw), 0.0])
+    direction = np.array([math.cos(facing), math.sin(facing), 0.0])
     radii = np.arange(REACH_STEP, REACH_MAX + 1e-9, REACH_STEP)
     height = np.array([0.0, 0.0, REACH_HEIGHT])
     reached = [float(r) for r in radii if ik.solve(arm.base + height + r * direction) is not None]
@@ -258,7 +261,7 @@ def _measured(arm: Arm, source: str) -> Arm:
 def _footprint(model: mujoco.MjModel, arm: Arm) -> float:
     """How far the arm's fixed parts (its base) reach out from where it stands, horizontally [m]."""
     first = min(model.jnt_bodyid[model.joint(j).id] for j in arm.joints)
-    fixed = [b for b in range(1, first)]  # the bodies above the first joint: the base, in the kinematic model
+    fixed = [b for b in range(1, model.nbody) if first not in _chain(model, b)]  # none of the joints moves them
     data = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data)
     reach = [
