@@ -13,7 +13,7 @@ import pytest
 import tomli_w
 
 from conftest import easy_problem, without_timings
-from pushplan import Placement, Plan, Problem, SceneConfig, plan, replay
+from pushplan import Placement, Plan, PlannerConfig, Problem, SceneConfig, plan, replay
 from pushplan.errors import PushplanError
 from pushplan.robots.base import TIP_RADIUS
 from pushplan.robots.ik import LINE_TOLERANCE, REACH_TOLERANCE, ArmIK
@@ -315,3 +315,18 @@ def test_an_mjcf_setting_for_another_robot_is_refused():
         Problem(scene=SceneConfig(robot="katana", robot_file="arm.xml")).validated()
     with pytest.raises(PushplanError, match=r"unknown robot 'ur5'; choose finger, katana, panda, mjcf"):
         Problem(scene=SceneConfig(robot="ur5")).validated()
+
+
+@pytest.mark.slow
+def test_the_mjcf_example_plans_the_default_flip_as_the_built_in_panda():
+    """The round trip on the default problem (about 2 minutes): examples/mjcf_panda.toml against robot = "panda"."""
+    from pathlib import Path
+
+    budget = PlannerConfig(max_iterations=400, time_limit=1e6)
+    builtin = plan(Problem(scene=PANDA, planner=budget, seed=0), workers=1)
+    loaded = Problem.load(Path(__file__).parents[1] / "examples" / "mjcf_panda.toml")
+    from_file = plan(dataclasses.replace(loaded, planner=budget), workers=1)
+    ours, theirs = without_timings(from_file.to_dict()), without_timings(builtin.to_dict())
+    for d in (ours, theirs):
+        d.pop("robot"), d["problem"].pop("scene")
+    assert builtin.success and ours == theirs
