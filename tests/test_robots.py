@@ -330,3 +330,57 @@ def test_the_mjcf_example_plans_the_default_flip_as_the_built_in_panda():
     for d in (ours, theirs):
         d.pop("robot"), d["problem"].pop("scene")
     assert builtin.success and ours == theirs
+
+
+SMALL_ARM = """<mujoco><compiler angle="radian"/><worldbody>
+  <geom name="floor" type="plane" size="1 1 0.1"/>
+  <body name="base">
+    <geom type="cylinder" size="0.05 0.02" pos="0 0 0.02"/>
+    <body name="shoulder" pos="0 0 0.1">
+      <joint name="pan" axis="0 0 1" range="-3 3"/>
+      <geom name="low" type="capsule" size="0.04 0.03" pos="0 0 -0.026"/>
+      <body name="upper" pos="0 0 0.1">
+        <joint name="lift" axis="0 1 0" range="-0.5 2.5"/>
+        <geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.03"/>
+        <body name="fore" pos="0.3 0 0">
+          <joint name="elbow" axis="0 1 0" range="-2.5 2.5"/>
+          <geom type="capsule" fromto="0 0 0 0.25 0 0" size="0.025"/>
+          <body name="hand" pos="0.25 0 0">
+            <joint name="wrist" axis="0 1 0" range="-2.5 2.5"/>
+            <geom type="capsule" fromto="0 0 0 0.1 0 0" size="0.005"/>
+            <site name="tip" pos="0.12 0 0"/>
+          </body>
+        </body>
+      </body>
+    </body>
+  </body>
+</worldbody>
+<actuator><position joint="pan" kp="100" forcerange="-40 40"/></actuator>
+</mujoco>"""
+
+
+def test_an_mjcf_arm_whose_shoulder_sits_low_on_its_base_plans_and_replays(tmp_path):
+    """A link only the pan joint turns keeps its height: its nearness to the table is no collision."""
+    (tmp_path / "arm.xml").write_text(SMALL_ARM)
+    scene = SceneConfig(
+        robot="mjcf",
+        robot_file=str(tmp_path / "arm.xml"),
+        tip_site="tip",
+        base=(-0.35, 0.0, 0.0),
+        home=(0.0, -0.5, 0.6, 1.2),
+    )
+    world = World(scene)
+    arm = world.robot
+    assert arm.joints == ("arm/pan", "arm/lift", "arm/elbow", "arm/wrist") and arm.pan == 0
+    assert world.model.actuator("arm/pan").forcerange[1] == 40.0  # the file's torque limit, on the planner's servo
+    assert world.model.nu == 4  # the file's one actuator replaced by four servos
+    checker = ApproachPlanner(world.model, arm)
+    world.place_object(world.placement_pose(Placement(0.1, 0.2, 0.0, "a")))
+    checker.set_scene(world.data.qpos)
+    assert checker.valid(arm.home)
+    assert world.data.geom("arm/low").xpos[2] - 0.07 < 0.005  # 4 mm above the table, inside the clearance
+    problem = slide(scene)
+    result = plan(
+        dataclasses.replace(problem, planner=dataclasses.replace(problem.planner, max_iterations=4)), workers=1
+    )
+    assert result.pushes and replay(result).agrees

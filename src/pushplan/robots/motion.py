@@ -3,7 +3,8 @@
 A configuration is valid when no moving link of the arm comes within LINK_CLEARANCE of
 anything in the scene that is not the arm (the table, the object, any other body the
 model has), nor of the arm's own base where its collision bits say so, and the
-finger's tip does not touch the object or go into the table, on a copy of the scene's
+finger's tip does not touch the object or go into the table (links that only a
+vertical pan joint turns keep their height, and are not checked against the table), on a copy of the scene's
 model with the object where it is now. When the straight joint-space motion is free
 (OMPL's motion validator says so) it is the path; otherwise a path is planned with
 RRTConnect and shortened with OMPL's path simplifier (vertex reduction, then rope
@@ -57,10 +58,15 @@ class ApproachPlanner:
         self._tip = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, TIP_GEOM)
         self._table = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, "table")
         self._arm = np.zeros(self.model.ngeom, dtype=bool)
+        # Links turned only by a vertical pan joint keep their height: their clearance to the table never changes,
+        # and is not checked (a shoulder that sits low on its base would otherwise rule out every configuration).
+        level = moving - _arm_bodies(self.model, arm, first=1)[1] if arm.pan == 0 and len(arm.joints) > 1 else set()
+        self._level = np.zeros(self.model.ngeom, dtype=bool)
         for g in range(self.model.ngeom):
             body = self.model.geom_bodyid[g]
             if body in moving and self.model.geom_contype[g]:
                 self._arm[g] = True
+                self._level[g] = body in level
                 # A margin makes MuJoCo report contacts this far out; `valid` sorts them by pair.
                 self.model.geom_margin[g] = LINK_CLEARANCE
                 self.model.geom_contype[g] |= CHECK_BIT
@@ -93,7 +99,8 @@ class ApproachPlanner:
         tip = (pairs == self._tip).any(axis=1)
         table = (pairs == self._table).any(axis=1)
         limit = np.where(tip, np.where(table, 0.0, TIP_CLEARANCE), LINK_CLEARANCE)
-        return not bool(np.any(arm & (dist < limit)))
+        checked = arm & ~(table & self._level[pairs].any(axis=1))
+        return not bool(np.any(checked & (dist < limit)))
 
     def plan(self, q_from: np.ndarray, q_to: np.ndarray, seed: int) -> np.ndarray | None:
         """A collision-free joint path `(k, n)` from `q_from` to `q_to`, simplified; None if none was found."""
@@ -150,12 +157,12 @@ def timed(path: np.ndarray, dt: float, speeds: np.ndarray) -> np.ndarray:
     return np.column_stack([times, path])
 
 
-def _arm_bodies(model: mujoco.MjModel, arm: ArmLike) -> tuple[set[int], set[int]]:
-    """The bodies of the arm (its base body's subtree) and those of them its joints move."""
+def _arm_bodies(model: mujoco.MjModel, arm: ArmLike, first: int = 0) -> tuple[set[int], set[int]]:
+    """The bodies of the arm (its base body's subtree) and those of them its joints from the `first` on move."""
     root = model.body(arm.base_body).id
     robot = {b for b in range(model.nbody) if _descends(model, b, root)}
-    first = min(model.jnt_bodyid[model.joint(j).id] for j in arm.joints)
-    moving = {b for b in robot if _descends(model, b, first)}
+    top = min(model.jnt_bodyid[model.joint(j).id] for j in arm.joints[first:])
+    moving = {b for b in robot if _descends(model, b, top)}
     return robot, moving
 
 
