@@ -12,6 +12,7 @@ import pytest
 from conftest import easy_problem, without_timings
 from pushplan import Placement, Plan, SceneConfig, plan, replay
 from pushplan.errors import PushplanError
+from pushplan.problem import dict_digest
 from pushplan.pushes import execute
 from pushplan.robots.ik import ArmIK
 from pushplan.robots.katana import (
@@ -128,6 +129,7 @@ def _drop_joints(data):
 
 def _make_it_a_finger_plan(data):
     data["problem"]["scene"]["robot"] = "finger"
+    data["problem_digest"] = dict_digest(data["problem"])  # past the digest: the joints are checked too
 
 
 def _speed_up_the_approach(data):

@@ -206,7 +206,7 @@ def test_the_panda_written_as_mjcf_and_loaded_back_plans_the_same(panda_plan, pa
     result = plan(loaded, workers=1)
     ours, theirs = without_timings(result.to_dict()), without_timings(panda_plan.to_dict())
     for d in (ours, theirs):
-        d.pop("problem"), d.pop("robot")
+        d.pop("problem"), d.pop("problem_digest"), d.pop("robot")
     assert ours == theirs
     assert result.to_dict()["robot"]["joints"] == panda_plan.to_dict()["robot"]["joints"]
     assert replay(result).agrees
@@ -296,15 +296,14 @@ def test_a_panda_plan_executes_as_planned_open_and_closed_loop_and_renders(panda
     assert len(written) == len(panda_plan.pushes) + 2
     import imageio.v3 as iio
 
-    assert np.any(iio.imread(written[0]) != iio.imread(written[-1]))
+    assert np.any(iio.imread(written[0]) != iio.imread(written[-2]))  # the start and after the last push
 
 
-def test_the_mjcf_example_is_the_built_in_panda_written_out():
-    from pathlib import Path
+def test_the_shipped_mjcf_problem_is_the_built_in_panda_written_out():
+    from pushplan.problem import SHIPPED
 
-    examples = Path(__file__).parents[1] / "examples"
-    assert (examples / "panda.xml").read_text().split("\n", 1)[1] == panda_spec().to_xml()
-    scene = Problem.load(examples / "mjcf_panda.toml").scene
+    assert (SHIPPED / "panda.xml").read_text().split("\n", 1)[1] == panda_spec().to_xml()
+    scene = Problem.load("mjcf_panda").scene
     ours, builtin = robot_for(scene), robot_for(PANDA)
     assert ours.describe()["joints"] == builtin.describe()["joints"]
     assert (ours.min_reach, ours.max_reach) == (builtin.min_reach, builtin.max_reach)
@@ -318,17 +317,15 @@ def test_an_mjcf_setting_for_another_robot_is_refused():
 
 
 @pytest.mark.slow
-def test_the_mjcf_example_plans_the_default_flip_as_the_built_in_panda():
-    """The round trip on the default problem (about 2 minutes): examples/mjcf_panda.toml against robot = "panda"."""
-    from pathlib import Path
-
+def test_the_shipped_mjcf_problem_plans_the_default_flip_as_the_built_in_panda():
+    """The round trip on the default problem (about 2 minutes): problems/mjcf_panda.toml against robot = "panda"."""
     budget = PlannerConfig(max_iterations=400, time_limit=1e6)
     builtin = plan(Problem(scene=PANDA, planner=budget, seed=0), workers=1)
-    loaded = Problem.load(Path(__file__).parents[1] / "examples" / "mjcf_panda.toml")
+    loaded = Problem.load("mjcf_panda")
     from_file = plan(dataclasses.replace(loaded, planner=budget), workers=1)
     ours, theirs = without_timings(from_file.to_dict()), without_timings(builtin.to_dict())
     for d in (ours, theirs):
-        d.pop("robot"), d["problem"].pop("scene")
+        d.pop("robot"), d.pop("problem_digest"), d["problem"].pop("scene")
     assert builtin.success and ours == theirs
 
 
