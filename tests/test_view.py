@@ -16,7 +16,7 @@ from pushplan import replay
 from pushplan.cli import main
 from pushplan.plan import Plan
 from pushplan.poses import rotation_error_deg, translation_error
-from pushplan.scene.robots import FINGER_RADIUS
+from pushplan.robots.base import TIP_RADIUS as FINGER_RADIUS
 
 viser = pytest.importorskip("viser", reason="the viewer's optional extra: pip install 'pushplan[view]'")
 
