@@ -112,13 +112,13 @@ def test_a_failing_robot_stops_execution_with_its_reason_and_a_complete_record(e
         listening = threading.Event()
         server = threading.Thread(
             target=serve,
-            args=(lambda hello: (robot, {}),),
+            args=(lambda hello: (robot, world.robot, {}),),
             kwargs={"connections": 1, "ready": lambda port: (ports.append(port), listening.set())},
             daemon=True,
         )
         server.start()
         assert listening.wait(10)
-        remote = RemoteRobot(f"127.0.0.1:{ports[0]}", timeout=0.3)
+        remote = RemoteRobot(f"127.0.0.1:{ports[0]}", world.robot, timeout=0.3)
         result = execute_live(easy_plan, remote, cfg, record=rows.append)
         remote.close()
     reason = REASONS[fault][link == "socket"]

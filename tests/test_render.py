@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from pushplan import World
+from pushplan.pushes import Push
 from pushplan.viz.render import CameraConfig, PushMark, Renderer, render_plan
 
 W, H = 320, 240
@@ -112,9 +113,10 @@ def test_the_parked_finger_leaves_no_trace_in_the_picture(easy_plan):
     renderer = Renderer(world, None, W, H, CameraConfig())
     world.place_object(easy_plan.start_pose)
     parked = renderer.render()
-    world.set_finger(np.array([5.0, 5.0, 0.8]), np.zeros(3))
+    away = Push(np.array([5.0, 5.0, 0.8]), np.array([5.1, 5.0, 0.8]), 0.1)
+    world.driver.begin(away)  # the finger put far off the table
     world.place_object(easy_plan.start_pose)  # parks it again
-    world.set_finger(np.array([5.0, 5.0, 0.8]), np.zeros(3))
+    world.driver.begin(away)
     import mujoco
 
     mujoco.mj_forward(world.model, world.data)

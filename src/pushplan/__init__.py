@@ -10,6 +10,8 @@ The two-level RRT of Zito et al. (IROS 2012) on MuJoCo. Build a `Problem`, `plan
 """
 
 from pushplan.errors import PushplanError
+from pushplan.execution import ExecutionConfig, execute_live
+from pushplan.live import Observation, RobotFailure, RobotIO, SimulatedRobot
 from pushplan.local_planner import LocalPushPlanner, Outcome
 from pushplan.plan import Plan, PlannedPush, Replay, replay
 from pushplan.poses import Pose, rho
@@ -21,7 +23,9 @@ from pushplan.world import World
 __version__ = "0.1.0"
 
 __all__ = [
+    "ExecutionConfig",
     "LocalPushPlanner",
+    "Observation",
     "Outcome",
     "Placement",
     "Plan",
@@ -32,9 +36,13 @@ __all__ = [
     "Push",
     "PushplanError",
     "Replay",
+    "RobotFailure",
+    "RobotIO",
     "SceneConfig",
+    "SimulatedRobot",
     "TwoLevelRRT",
     "World",
+    "execute_live",
     "plan",
     "replay",
     "rho",

@@ -34,6 +34,7 @@ from pushplan.plan import Plan, PlannedPush
 from pushplan.poses import Pose, rotation_error_deg, translation_error
 from pushplan.problem import PlannerConfig
 from pushplan.protocol import RemoteRobot
+from pushplan.robots.registry import robot_for
 from pushplan.rrt import TwoLevelRRT, within_tolerance
 from pushplan.world import World
 
@@ -94,7 +95,7 @@ def execute_remote(plan: Plan, address: str, cfg: ExecutionConfig, *, record: Re
     results = []
     for trial in range(cfg.trials):
         try:
-            robot = RemoteRobot(address, timeout=cfg.robot_timeout, trial=trial)
+            robot = RemoteRobot(address, robot_for(plan.problem.scene), timeout=cfg.robot_timeout, trial=trial)
         except RobotFailure as failure:
             if trial == 0:
                 raise
@@ -153,10 +154,10 @@ def _summary(values: list[float]) -> dict[str, float]:
 
 
 def observe_on(model: World, seen: Observation) -> None:
-    """Put the object on `model` where it was `seen` (at rest), the arm where its servos hold it."""
+    """Put the object on `model` where it was `seen` (at rest), the robot where its servos hold it (if seen)."""
     model.place_object(seen.pose)
-    if seen.joints is not None:
-        model.set_arm(seen.joints)
+    if seen.configuration is not None:
+        model.driver.hold(seen.configuration)
 
 
 def still_reaches(
@@ -244,12 +245,14 @@ def execute_live(
     """
     problem = plan.problem
     pcfg = problem.planner
-    guard = Guarded(robot, timeout=cfg.robot_timeout, max_jump=cfg.max_jump, record=record, trial=trial)
+    model = World(problem.scene)
+    guard = Guarded(
+        robot, kind=model.robot, timeout=cfg.robot_timeout, max_jump=cfg.max_jump, record=record, trial=trial
+    )
 
     def reached(pose: Pose) -> bool:
         return within_tolerance(pose, plan.goal_pose, pcfg)
 
-    model = World(problem.scene)
     repair_rng = np.random.default_rng([cfg.seed, trial, 1])
     pushes, i, replans, replan_time, skipped = list(plan.pushes), 0, 0, 0.0, 0
     befores = befores_of(plan.start_pose, pushes)
@@ -261,11 +264,11 @@ def execute_live(
             if i < len(pushes):
                 observe_on(model, seen)
                 push = closed_push(model, pushes[i], befores[i], pcfg.dt) if cfg.closed_loop else pushes[i].push
-                started = push_ops.start_displaced(model, push, pushes[i].periods, pcfg.dt)
+                started = model.driver.start_displaced(push, pcfg.dt)
                 if started is None:
                     skipped += 1
                 else:
-                    seen = guard.perform(started[0], periods=started[1], dt=pcfg.dt)
+                    seen = guard.perform(started[0], periods=pushes[i].periods + started[1], dt=pcfg.dt)
                 i += 1
                 if not cfg.closed_loop:
                     continue
@@ -304,7 +307,9 @@ def execute_live(
             replan_problem = dataclasses.replace(
                 problem, planner=budget, seed=problem.seed + 7919 * (trial + 1) + replans
             )
-            fresh = TwoLevelRRT(replan_problem, workers=cfg.workers, start_pose=seen.pose, start_arm=seen.joints).plan()
+            fresh = TwoLevelRRT(
+                replan_problem, workers=cfg.workers, start_pose=seen.pose, start_configuration=seen.configuration
+            ).plan()
             if fresh.stats["stop_reason"] == "interrupted":
                 raise KeyboardInterrupt
             replan_time += time.perf_counter() - clock

@@ -24,15 +24,16 @@ from pushplan import pushes as push_ops
 from pushplan.errors import PushplanError
 from pushplan.poses import Pose
 from pushplan.pushes import Push
+from pushplan.robots.base import Robot
 from pushplan.world import World
 
 
 class Observation(NamedTuple):
-    """What the camera (and the arm's encoders) saw: `pose` `(7,)` [m], `time` [s], `joints` `(5,)` [rad] or None."""
+    """What the camera saw, `pose` `(7,)` [m] at `time` [s]; and the robot's `configuration` `(n,)` [rad], if told."""
 
     pose: Pose
     time: float
-    joints: np.ndarray | None = None
+    configuration: np.ndarray | None = None
 
 
 class RobotIO(Protocol):
@@ -66,9 +67,21 @@ class SimulatedRobot:
 
 
 def observed_in(world: World) -> Observation:
-    """What a perfect camera sees in `world`: the object's pose at the simulation's time, the arm's set-points."""
-    joints = world.arm_setpoint() if world.robot == "katana" else None
-    return Observation(world.object_pose(), float(world.data.time), joints)
+    """What a perfect camera sees in `world`: the object's pose at the simulation's time, the robot's set-points."""
+    return Observation(world.object_pose(), float(world.data.time), world.driver.configuration())
+
+
+def push_dict(robot: Robot, push: Push, periods: int, dt: float) -> dict[str, Any]:
+    """A push as performed, as a message and a record row have it: its line, `robot`'s motion, periods, dt [s]."""
+    return {**push.to_dict(), **robot.write_motion(push.motion, periods), "periods": periods, "dt": dt}
+
+
+def push_of(robot: Robot, data: dict[str, Any]) -> tuple[Push, int, float]:
+    """(push, periods, dt) from `push_dict`'s form; ValueError naming what is wrong."""
+    periods, dt = int(data["periods"]), float(data["dt"])
+    if periods < 1 or not (dt > 0 and math.isfinite(dt)):
+        raise ValueError(f"a push runs at least one control period of a positive dt, got {periods} of {dt}")
+    return Push.from_dict(data, robot.read_motion(data, periods)), periods, dt
 
 
 Record = Callable[[dict[str, Any]], None]
@@ -78,8 +91,8 @@ Record = Callable[[dict[str, Any]], None]
 def observation_dict(seen: Observation) -> dict[str, Any]:
     """An observation as a record row or a message has it."""
     data: dict[str, Any] = {"pose": [float(v) for v in seen.pose], "time": seen.time}
-    if seen.joints is not None:
-        data["joints"] = [float(v) for v in seen.joints]
+    if seen.configuration is not None:
+        data["configuration"] = [float(v) for v in seen.configuration]
     return data
 
 
@@ -89,14 +102,14 @@ def observation_of(data: Any) -> Observation:
     Raises RobotFailure naming what is wrong: not 7 finite numbers, not a unit quaternion, no finite time.
     """
     if isinstance(data, dict):
-        data = (data.get("pose"), data.get("time"), data.get("joints"))
+        data = (data.get("pose"), data.get("time"), data.get("configuration"))
     if not isinstance(data, tuple) or len(data) not in (2, 3):
-        raise RobotFailure(f"an observation is (pose, time[, joints]), got {data!r}")
+        raise RobotFailure(f"an observation is (pose, time[, configuration]), got {data!r}")
     pose_in, stamp, joints = (*data, None)[:3]
     try:
         pose = np.array(pose_in, dtype=float)
         stamp = float(stamp)
-        joints = None if joints is None else np.array(joints, dtype=float)
+        joints = None if joints is None else np.array(joints, dtype=float).reshape(-1)
     except (TypeError, ValueError):
         raise RobotFailure(f"an observation needs numbers, got pose {pose_in!r} at time {stamp!r}") from None
     if pose.shape != (7,) or not np.all(np.isfinite(pose)):
@@ -107,7 +120,7 @@ def observation_of(data: Any) -> Observation:
     if not math.isfinite(stamp):
         raise RobotFailure(f"an observation's time must be a finite number, got {stamp}")
     if joints is not None and not np.all(np.isfinite(joints)):
-        raise RobotFailure(f"observed joint angles must be finite, got {joints.tolist()}")
+        raise RobotFailure(f"an observed configuration must be finite joint angles, got {joints.tolist()}")
     return Observation(pose, stamp, joints)
 
 
@@ -115,14 +128,23 @@ class Guarded:
     """A `RobotIO` checked and recorded: what the closed loop talks to.
 
     `timeout` [s]: the most an observation may take (a remote robot's link also bounds a push by it);
-    `max_jump` [m]: the most the object may move in one push (further is a tracking error).
+    `max_jump` [m]: the most the object may move in one push (further is a tracking error);
+    `kind`: the scene's robot, which writes a push's motion into the record.
     Every push becomes a record row: pose before, push as performed, pose after, times.
     """
 
     def __init__(
-        self, robot: RobotIO, *, timeout: float, max_jump: float, record: Record | None = None, trial: int = 0
+        self,
+        robot: RobotIO,
+        *,
+        kind: Robot,
+        timeout: float,
+        max_jump: float,
+        record: Record | None = None,
+        trial: int = 0,
     ) -> None:
         self.robot = robot
+        self.kind = kind
         self.timeout = timeout
         self.max_jump = max_jump
         self.record = record or (lambda row: None)
@@ -158,7 +180,7 @@ class Guarded:
             "trial": self.trial,
             "push": self.performed + 1,
             "before": observation_dict(before),
-            "performed": {**push.to_dict(periods), "periods": periods, "dt": dt},
+            "performed": push_dict(self.kind, push, periods, dt),
         }
         clock = time.monotonic()
         try:

@@ -8,9 +8,9 @@ one JSON object on one line, answered by one line: `{"ok": true, ...}`, or
     -> {"op": "hello", "version": 1, "trial": 0}
     <- {"ok": true, "version": 1, ...}            (robot-sim adds "robot", "trial", "factors")
     -> {"op": "observe"}
-    <- {"ok": true, "pose": [x, y, z, qw, qx, qy, qz], "time": t, "joints": [...]}   (joints: an arm's)
-    -> {"op": "perform", "push": {"start": [3], "end": [3], "speed": v, "joints": {...}},
-        "periods": n, "dt": dt, "duration_s": n * dt}
+    <- {"ok": true, "pose": [x, y, z, qw, qx, qy, qz], "time": t, "configuration": [...]}   (an arm's joints)
+    -> {"op": "perform", "push": {"start": [3], "end": [3], "speed": v, "periods": n, "dt": dt,
+        "joints": {...}}, "duration_s": n * dt}                  (joints: an arm's trajectories, as plan.json has them)
     <- {"ok": true}                               (once the robot is back and the object at rest)
     -> {"op": "bye"}
     <- {"ok": true}
@@ -30,8 +30,9 @@ from collections.abc import Callable
 from typing import Any
 
 from pushplan.errors import PushplanError
-from pushplan.live import Observation, RobotFailure, RobotIO, observation_dict, observation_of
+from pushplan.live import Observation, RobotFailure, RobotIO, observation_dict, observation_of, push_dict, push_of
 from pushplan.pushes import Push
+from pushplan.robots.base import Robot
 
 VERSION = 1
 """The protocol's version; a hello of another version is refused."""
@@ -46,15 +47,16 @@ def parse_address(address: str) -> tuple[str, int]:
 
 
 class RemoteRobot:
-    """A `RobotIO` whose robot is a server speaking the protocol at `address` (`HOST:PORT`).
+    """A `RobotIO` whose robot is a server speaking the protocol at `address` (`HOST:PORT`); `kind`: the scene's robot.
 
     `timeout` [s]: the most it waits for an answer (to a push: beyond the push's duration).
     Every failure of the link (none, a timeout, a closed connection, an error answered)
     is a `RobotFailure` saying which.
     """
 
-    def __init__(self, address: str, *, timeout: float, trial: int = 0) -> None:
+    def __init__(self, address: str, kind: Robot, *, timeout: float, trial: int = 0) -> None:
         self.address = address
+        self.kind = kind
         self.timeout = timeout
         try:
             self.sock = socket.create_connection(parse_address(address), timeout=timeout)
@@ -90,8 +92,8 @@ class RemoteRobot:
         return observation_of(self.request({"op": "observe"}, self.timeout))
 
     def perform(self, push: Push, *, periods: int, dt: float) -> None:
-        message = {"op": "perform", "push": push.to_dict(periods), "periods": periods, "dt": dt}
-        self.request({**message, "duration_s": periods * dt}, self.timeout + periods * dt)
+        message = {"op": "perform", "push": push_dict(self.kind, push, periods, dt), "duration_s": periods * dt}
+        self.request(message, self.timeout + periods * dt)
 
     def close(self) -> None:
         """Say bye (if the robot still listens) and close the connection."""
@@ -104,8 +106,9 @@ class RemoteRobot:
             self.sock.close()
 
 
-Session = Callable[[dict[str, Any]], tuple[RobotIO, dict[str, Any]]]
-"""What a server makes of a hello: the robot for this connection, and what to add to the answer."""
+Session = Callable[[dict[str, Any]], tuple[RobotIO, Robot, dict[str, Any]]]
+"""What a server makes of a hello: the robot for this connection, the scene's robot (it reads pushes' motions), and
+what to add to the answer."""
 
 
 def serve(
@@ -135,6 +138,7 @@ def serve(
 
 def _converse(conn: socket.socket, reader: Any, session: Session) -> None:
     robot: RobotIO | None = None
+    kind: Robot | None = None
     for line in reader:
         answer: dict[str, Any] = {"ok": True}
         try:
@@ -143,20 +147,20 @@ def _converse(conn: socket.socket, reader: Any, session: Session) -> None:
             if op == "hello":
                 if message.get("version") != VERSION:
                     raise PushplanError(f"this robot speaks version {VERSION}, not {message.get('version')!r}")
-                robot, info = session(message)
+                robot, kind, info = session(message)
                 answer.update(version=VERSION, **info)
             elif op not in ("observe", "perform", "bye"):
                 raise PushplanError(f"unknown op {op!r} (hello, observe, perform, bye)")
             elif op == "bye":
                 conn.sendall(b'{"ok": true}\n')
                 return
-            elif robot is None:
+            elif robot is None or kind is None:
                 raise PushplanError("say hello first")
             elif op == "observe":
                 answer.update(observation_dict(observation_of(robot.observe())))
             else:
-                push = Push.from_dict(message["push"])
-                robot.perform(push, periods=int(message["periods"]), dt=float(message["dt"]))
+                push, periods, dt = push_of(kind, message["push"])
+                robot.perform(push, periods=periods, dt=dt)
         except Exception as err:  # the robot's own failure, told to the client: the server goes on
             answer = {"ok": False, "error": str(err) or type(err).__name__}
         conn.sendall((json.dumps(answer) + "\n").encode())
