@@ -10,6 +10,7 @@ import sys
 import threading
 import time
 
+import numpy as np
 import pytest
 
 from pushplan.execution import ExecutionConfig, execute_live, execute_plan, execute_remote
@@ -171,3 +172,37 @@ def test_execute_records_every_push_and_refuses_a_robot_with_perturbations(easy_
     assert refused.returncode == 2 and refused.stderr.startswith("pushplan: error: --perturb is for simulated worlds")
     bad = subprocess.run([*run, "--robot-address", "nowhere"], capture_output=True, text=True)
     assert bad.returncode == 2 and "--robot-address must be HOST:PORT" in bad.stderr
+
+
+def test_calibration_on_records_of_the_model_itself_returns_the_nominal_parameters(easy_plan, tmp_path):
+    from pushplan.calibrate import calibrate, read_records
+
+    record = tmp_path / "pushes.jsonl"
+    with record.open("w") as rows:
+        execute_plan(
+            easy_plan, Perturbation(), ExecutionConfig(trials=2), record=lambda row: rows.write(json.dumps(row) + "\n")
+        )
+    pushes, untouched = read_records(record, easy_plan.problem)
+    assert len(pushes) == 2 * len(easy_plan.pushes) and untouched == []
+    fit = calibrate(easy_plan.problem, pushes, max_evaluations=40)
+    assert fit["before"]["median_cm"] < 0.05 and fit["before"]["median_deg"] < 0.5  # the model agrees with itself
+    for name, factor in fit["factors"].items():
+        assert factor == pytest.approx(1.0, abs=0.05), name
+    assert np.linalg.norm(fit["com_shift_m"]) < 0.003
+
+
+def test_calibrate_refuses_a_record_with_a_bad_row_and_names_it(easy_plan, tmp_path):
+    plan_file, record = tmp_path / "plan.json", tmp_path / "pushes.jsonl"
+    easy_plan.save(plan_file)
+    rows: list[dict] = []
+    execute_plan(easy_plan, Perturbation(), ExecutionConfig(trials=1), record=rows.append)
+    rows[1]["after"]["pose"][0] = float("nan")
+    record.write_text("".join(json.dumps(row) + "\n" for row in rows))
+    run = [sys.executable, "-m", "pushplan.cli", "calibrate", str(record), "--problem", str(plan_file)]
+    out = tmp_path / "calibrated.toml"
+    refused = subprocess.run([*run, "--out", str(out)], capture_output=True, text=True)
+    assert refused.returncode == 2 and not out.exists()
+    assert refused.stderr.startswith(f"pushplan: error: {record} row 2 is not a recorded push: an observed pose")
+    record.write_text("")
+    empty = subprocess.run([*run, "--out", str(out)], capture_output=True, text=True)
+    assert empty.returncode == 2 and "has no recorded push" in empty.stderr and not out.exists()

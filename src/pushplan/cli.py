@@ -612,6 +612,56 @@ def robot_sim(
     return 0
 
 
+def calibrate(
+    records: Annotated[Path, tyro.conf.Positional],
+    problem: Path,
+    out: Path,
+    max_evaluations: int = 300,
+) -> int:
+    """Fit the scene's friction, mass and centre of mass to recorded pushes; write the problem with the fitted values.
+
+    Args:
+        records: Pushes recorded by `execute --record` (JSON lines).
+        problem: The problem they were executed on: a plan.json, or a problem file (.toml).
+        out: The calibrated problem file (.toml) to write.
+        max_evaluations: Most simulations of the whole record the optimiser (Nelder-Mead) may run.
+    """
+    from pushplan.calibrate import calibrate as fit
+    from pushplan.calibrate import read_records
+
+    loaded = Problem.load(problem) if problem.suffix == ".toml" else Plan.load(problem).problem
+    if max_evaluations < 1:
+        raise PushplanError(f"--max-evaluations must be a positive integer, got {max_evaluations}")
+    if out.suffix != ".toml":
+        raise PushplanError(f"--out must be a .toml problem file, got {out}")
+    _writable(out.parent)
+    pushes, untouched = read_records(records, loaded)
+    if untouched:
+        print(f"not fitted: rows {', '.join(map(str, untouched))} of {records} never moved the object")
+    with console.status(f"fitting {len(pushes)} pushes ..."):
+        fitted = fit(loaded, pushes, max_evaluations=max_evaluations)
+    b, a = fitted["before"], fitted["after"]
+    print(
+        f"outcome error per push, median: {b['median_cm']:.2f} cm / {b['median_deg']:.2f} deg on the model, "
+        f"{a['median_cm']:.2f} cm / {a['median_deg']:.2f} deg calibrated ({fitted['evaluations']} simulations)"
+    )
+    f = fitted["factors"]
+    com = ", ".join(f"{v * 1000:+.1f}" for v in fitted["com_shift_m"])
+    print(
+        f"friction {fitted['friction']:.3f} (x{f['friction']:.3f}), finger friction {fitted['finger_friction']:.3f} "
+        f"(x{f['finger_friction']:.3f}), mass {fitted['mass_kg']:.4f} kg (x{f['mass']:.3f}), "
+        f"centre of mass shifted ({com}) mm (not a problem-file key: not written)"
+    )
+    scene = dataclasses.replace(
+        loaded.scene, friction=fitted["friction"], finger_friction=fitted["finger_friction"], mass=fitted["mass_kg"]
+    )
+    partial = out.with_name(out.name + ".part")
+    dataclasses.replace(loaded, scene=scene).save(partial)
+    partial.replace(out)
+    print(f"wrote {out}")
+    return 0
+
+
 def _counting(label: str, work: Callable[[Callable[[int, int], None]], T]) -> T:
     """`work(tick)` under a progress bar that `tick(done, total)` moves."""
     with rich_progress.Progress(console=console, transient=True) as bar:
@@ -831,6 +881,7 @@ COMMANDS: dict[str, Callable[..., int]] = {
     "simulate": simulate,
     "execute": execute,
     "robot-sim": robot_sim,
+    "calibrate": calibrate,
     "experiment": experiment,
     "bench": bench,
     "plots": plots,

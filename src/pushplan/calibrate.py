@@ -1,0 +1,165 @@
+"""Calibration: the scene's friction, mass and centre of mass fitted to recorded pushes.
+
+Each recorded push (`execute --record`: pose before, push as performed, pose after) is
+run on the model from its observed start; the fit moves the object-table and
+finger-object friction, the mass and the centre of mass until the simulated outcomes
+match the observed ones. The optimiser is scipy's Nelder-Mead: a simulated push's
+outcome is piecewise smooth in these parameters (contacts start and stop, the object
+sticks or slips), which makes finite-difference gradients (least_squares) unreliable;
+a derivative-free simplex over 6 numbers needs a few hundred simulations of the record,
+well within reach, and starting at the nominal model it stays there when the records
+agree with it.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+from scipy.optimize import minimize
+
+from pushplan import pushes as push_ops
+from pushplan.errors import PushplanError
+from pushplan.live import Observation, observation_of, push_of
+from pushplan.poses import rotation_error_deg, translation_error
+from pushplan.problem import Problem
+from pushplan.pushes import Push
+from pushplan.world import World
+
+PARAMETERS = ("friction", "finger_friction", "mass", "com_x", "com_y", "com_z")
+"""What is fitted: friction and mass as factors of the model's, the centre of mass's shift in the body frame [m]."""
+COM_UNIT = 0.01
+"""The optimiser moves the centre of mass in centimetres (so all six numbers are of order 1)."""
+TRANSLATION_UNIT = 0.01
+"""A push's outcome error counts 1 cm ..."""
+ROTATION_UNIT = 5.0
+"""... as much as 5 degrees (the closed loop's drift tolerance)."""
+UNTOUCHED_M, UNTOUCHED_DEG = 0.001, 0.5
+"""A recorded push that moved the object less than this [m] and [deg] never touched it: it says nothing of physics."""
+
+
+@dataclass(frozen=True)
+class RecordedPush:
+    """One recorded push: line `row` of its file."""
+
+    row: int
+    before: Observation
+    push: Push
+    periods: int
+    dt: float
+    after: Observation
+
+
+def read_records(path: Path, problem: Problem) -> tuple[list[RecordedPush], list[int]]:
+    """The pushes recorded in `path` (`execute --record`), and the rows of those that never touched the object.
+
+    PushplanError naming the row for a row that is not a recorded push (not JSON, keys
+    missing, a pose not 7 finite numbers ...), or when no push is recorded.
+    """
+    robot = World(problem.scene).robot
+    pushes, untouched = [], []
+    try:
+        lines = path.read_text(encoding="utf-8").splitlines()
+    except OSError as err:
+        raise PushplanError(f"cannot read {path}: {err.strerror}") from None
+    for number, line in enumerate(lines, start=1):
+        if not line.strip():
+            continue
+        try:
+            row = json.loads(line)
+            if row.get("kind") != "push":
+                continue  # `failed` (outcome unseen) and `end` rows carry no outcome to fit
+            before, after = observation_of(row["before"]), observation_of(row["after"])
+            push, periods, dt = push_of(robot, row["performed"])
+        except (ValueError, KeyError, TypeError, AttributeError, PushplanError) as err:
+            raise PushplanError(f"{path} row {number} is not a recorded push: {err}") from None
+        recorded = RecordedPush(number, before, push, periods, dt, after)
+        moved_m = translation_error(before.pose, after.pose)
+        if moved_m < UNTOUCHED_M and rotation_error_deg(before.pose, after.pose) < UNTOUCHED_DEG:
+            untouched.append(number)
+        else:
+            pushes.append(recorded)
+    if not pushes:
+        raise PushplanError(f"{path} has no recorded push that moved the object (rows {untouched or 'none'})")
+    return pushes, untouched
+
+
+class Fit:
+    """The model of `problem` with parameters `x` (as `PARAMETERS`, the CoM in COM_UNIT), run on recorded pushes."""
+
+    def __init__(self, problem: Problem, pushes: list[RecordedPush]) -> None:
+        self.problem = problem
+        self.pushes = pushes
+        self.world = World(problem.scene)
+        model = self.world.model
+        self.nominal = [model.geom_friction.copy(), model.body_mass.copy(), model.body_inertia.copy()]
+        self.nominal.append(model.body_ipos.copy())
+        self.evaluations = 0
+
+    def errors(self, x: np.ndarray) -> np.ndarray:
+        """`(n, 2)`: each push's outcome error on the model with parameters `x`, [m] and [deg]."""
+        world, model = self.world, self.world.model
+        model.geom_friction[:], model.body_mass[:], model.body_inertia[:], model.body_ipos[:] = self.nominal
+        world.perturb_inplace(x[0], x[1], x[2], np.asarray(x[3:6]) * COM_UNIT)
+        self.evaluations += 1
+        out = np.zeros((len(self.pushes), 2))
+        for k, rec in enumerate(self.pushes):
+            world.place_object(rec.before.pose)
+            if rec.before.configuration is not None:
+                world.driver.hold(rec.before.configuration)
+            push_ops.execute(world, rec.push, rec.periods, rec.dt, self.problem.planner.settle_time)
+            pose = world.object_pose()
+            out[k] = translation_error(pose, rec.after.pose), rotation_error_deg(pose, rec.after.pose)
+        return out
+
+    def cost(self, x: np.ndarray) -> float:
+        """Mean squared outcome error, 1 cm counted as 5 degrees."""
+        errors = self.errors(x)
+        return float(np.mean((errors[:, 0] / TRANSLATION_UNIT) ** 2 + (errors[:, 1] / ROTATION_UNIT) ** 2))
+
+
+def calibrate(problem: Problem, pushes: list[RecordedPush], *, max_evaluations: int = 300) -> dict[str, Any]:
+    """Fit `PARAMETERS` to `pushes`, from the nominal model; the fitted values and the residuals before and after."""
+    fit = Fit(problem, pushes)
+    x0 = np.array([1.0, 1.0, 1.0, 0.0, 0.0, 0.0])
+    before = fit.errors(x0)
+    simplex = np.vstack([x0, x0 + np.diag([0.15, 0.15, 0.1, 0.5, 0.5, 0.5])])
+    bounds = [(0.1, 3.0)] * 3 + [(-5.0, 5.0)] * 3
+    result = minimize(
+        fit.cost,
+        x0,
+        method="Nelder-Mead",
+        bounds=bounds,
+        options={"maxfev": max_evaluations, "initial_simplex": simplex, "xatol": 1e-3, "fatol": 1e-4},
+    )
+    x = result.x if result.fun < fit.cost(x0) else x0
+    after = fit.errors(x)
+    factors = dict(zip(PARAMETERS[:3], (float(v) for v in x[:3]), strict=True))
+    scene = problem.scene
+    body = mujoco.mj_name2id(fit.world.model, mujoco.mjtObj.mjOBJ_BODY, "object")
+    mass = fit.nominal[1][body]  # the model's mass, the object's default or the scene's
+    return {
+        "factors": factors,
+        "com_shift_m": [float(v) * COM_UNIT for v in x[3:]],
+        "friction": scene.friction * factors["friction"],
+        "finger_friction": scene.finger_friction * factors["finger_friction"],
+        "mass_kg": float(mass) * factors["mass"],
+        "pushes": len(pushes),
+        "evaluations": fit.evaluations,
+        "before": _residual(before),
+        "after": _residual(after),
+    }
+
+
+def _residual(errors: np.ndarray) -> dict[str, float]:
+    return {
+        "median_cm": float(np.median(errors[:, 0]) * 100),
+        "median_deg": float(np.median(errors[:, 1])),
+        "rms_cm": float(math.sqrt(np.mean(errors[:, 0] ** 2)) * 100),
+        "rms_deg": float(math.sqrt(np.mean(errors[:, 1] ** 2))),
+    }
