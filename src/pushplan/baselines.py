@@ -30,7 +30,7 @@ from pushplan import pushes as push_ops
 from pushplan._ompl import bounds, quiet
 from pushplan.errors import PushplanError
 from pushplan.local_planner import LocalPushPlanner, moved_pose
-from pushplan.plan import Plan, PlannedPush
+from pushplan.plan import Plan, PlannedPush, obstacle_prediction
 from pushplan.poses import Pose, rho_to
 from pushplan.problem import Problem
 from pushplan.pushes import PUSH_UNIFORMS, Push
@@ -101,7 +101,8 @@ def greedy(problem: Problem, workers: int = 1) -> Plan:
                 failures += 1
                 continue
             failures = 0
-            chain.append(Link(best.push, best.periods, best.pose, iterations, time.perf_counter() - clock))
+            obstacles = obstacle_prediction(world, best.state)
+            chain.append(Link(best.push, best.periods, best.pose, iterations, time.perf_counter() - clock, obstacles))
             state, pose, zeta = best.state, best.pose, best.rho
     except KeyboardInterrupt:
         stop_reason = "interrupted"
@@ -158,7 +159,8 @@ def ompl_control(problem: Problem, planner: str) -> Plan:
                 return
             push, periods, pose, settled = outcome
             _write(result, pose)
-            link = Link(push, periods, pose, counts["propagations"], time.perf_counter() - clock)
+            obstacles = obstacle_prediction(world, settled)
+            link = Link(push, periods, pose, counts["propagations"], time.perf_counter() - clock, obstacles)
             known[_key(_read(result))] = (settled, link)
 
         setup.setStatePropagator(propagate)
@@ -228,6 +230,8 @@ class Link:
     pose: Pose
     iteration: int
     time_s: float
+    obstacles: np.ndarray | None = None
+    """The movable obstacles' settled poses after the push, `(m, 7)`; None when there are none."""
 
 
 def chain_plan(
@@ -241,7 +245,10 @@ def chain_plan(
     stats: dict[str, Any],
 ) -> Plan:
     """The Plan of one chain of pushes from `start`; its tree is the chain (`stats["nodes"]`: what was grown)."""
-    planned = [PlannedPush(k.push, k.periods, k.pose, world.resting_face(k.pose), i + 1) for i, k in enumerate(chain)]
+    planned = [
+        PlannedPush(k.push, k.periods, k.pose, world.resting_face(k.pose), i + 1, k.obstacles)
+        for i, k in enumerate(chain)
+    ]
     success = within_tolerance(chain[-1].pose if chain else start, goal, problem.planner)
     tree = {
         "poses": [start.tolist()] + [k.pose.tolist() for k in chain],

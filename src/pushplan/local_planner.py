@@ -388,9 +388,13 @@ def simulate_action(world: World, cfg: PlannerConfig, state: np.ndarray, push: P
 
 
 def moved_pose(world: World, start: Pose) -> Pose | None:
-    """The object's pose after a push from `start`, or None if it left the table or was not moved."""
+    """The object's pose after a push from `start`, or None if it left the table or was not moved.
+
+    None too if the push took a movable obstacle off the table, out of the workspace or
+    further than its max_displacement: every node of a search keeps the obstacles in bounds.
+    """
     pose = world.object_pose()
-    if not world.on_table(pose):
+    if not world.on_table(pose) or not world.obstacles_in_bounds():
         return None
     if translation_error(pose, start) < MOVED_M and rotation_error_deg(pose, start) < MOVED_DEG:
         return None

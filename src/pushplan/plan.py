@@ -9,6 +9,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from pushplan import pushes as push_ops
 from pushplan.errors import PushplanError
 from pushplan.poses import Pose, as_pose, rho, rotation_error_deg, translation_error
@@ -32,9 +34,11 @@ class PlannedPush:
     """Face the object rests on after the push."""
     node: int
     """The tree node this push's edge leads to."""
+    obstacles: np.ndarray | None = None
+    """Predicted settled poses of the movable obstacles after the push, `(m, 7)`; None when there are none."""
 
     def to_dict(self, dt: float) -> dict[str, Any]:
-        return {
+        data = {
             **self.push.to_dict(self.periods),
             "periods": self.periods,
             "duration_s": self.periods * dt,
@@ -42,6 +46,9 @@ class PlannedPush:
             "resting_face": self.face,
             "node": self.node,
         }
+        if self.obstacles is not None:
+            data["obstacle_poses"] = self.obstacles.tolist()
+        return data
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> PlannedPush:
@@ -51,7 +58,10 @@ class PlannedPush:
         push = Push.from_dict(data)
         if push.joints is not None and len(push.joints.line) != periods + 1:
             raise ValueError(f"an arm push of {periods} periods needs {periods + 1} rows in its push trajectory")
-        return cls(push, periods, as_pose(data["pose"]), data["resting_face"], int(data["node"]))
+        obstacles = None
+        if "obstacle_poses" in data:
+            obstacles = np.array([as_pose(p, "obstacle pose") for p in data["obstacle_poses"]]).reshape(-1, 7)
+        return cls(push, periods, as_pose(data["pose"]), data["resting_face"], int(data["node"]), obstacles)
 
 
 @dataclass
@@ -72,6 +82,11 @@ class Plan:
     @property
     def final_pose(self) -> Pose:
         return self.pushes[-1].pose if self.pushes else self.start_pose
+
+    @property
+    def final_obstacle_poses(self) -> np.ndarray | None:
+        """The movable obstacles' predicted poses at the end, `(m, 7)`; None without movable obstacles or pushes."""
+        return self.pushes[-1].obstacles if self.pushes else None
 
     @property
     def goal_distance(self) -> float:
@@ -176,11 +191,19 @@ class Replay:
     """Distance from the plan's predicted final pose [m]."""
     rotation_diff_deg: float
     """Angle from the plan's predicted final pose [deg]."""
+    obstacle_poses: np.ndarray = field(default_factory=lambda: np.zeros((0, 7)))
+    """The movable obstacles' final poses, `(m, 7)`."""
+    obstacle_diff_m: float = 0.0
+    """Largest distance of a movable obstacle from its predicted final pose [m] ..."""
+    obstacle_diff_deg: float = 0.0
+    """... and largest angle [deg] (both 0 where the plan predicts none)."""
 
     @property
     def agrees(self) -> bool:
-        """Within 1e-6 m and 1e-4 degrees of the prediction."""
-        return self.translation_diff_m <= 1e-6 and self.rotation_diff_deg <= 1e-4
+        """Within 1e-6 m and 1e-4 degrees of the prediction, the object and every movable obstacle."""
+        return max(self.translation_diff_m, self.obstacle_diff_m) <= 1e-6 and (
+            max(self.rotation_diff_deg, self.obstacle_diff_deg) <= 1e-4
+        )
 
 
 def replay(plan: Plan) -> Replay:
@@ -194,9 +217,20 @@ def replay(plan: Plan) -> Replay:
         pose = world.object_pose()
         poses.append(pose)
     predicted = plan.final_pose
+    obstacles, expected = world.obstacle_poses(), plan.final_obstacle_poses
+    if expected is None or not len(expected):
+        expected = obstacles
     return Replay(
         poses=poses,
         final_pose=pose,
         translation_diff_m=float(translation_error(pose, predicted)),
         rotation_diff_deg=float(rotation_error_deg(pose, predicted)),
+        obstacle_poses=obstacles,
+        obstacle_diff_m=float(np.max(translation_error(obstacles, expected), initial=0.0)),
+        obstacle_diff_deg=float(np.max(rotation_error_deg(obstacles, expected), initial=0.0)),
     )
+
+
+def obstacle_prediction(world: World, state: np.ndarray) -> np.ndarray | None:
+    """What a planned push records of the movable obstacles at the settled `state`: their poses, or None if none."""
+    return world.obstacle_poses(state) if world.movable else None

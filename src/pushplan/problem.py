@@ -17,12 +17,13 @@ import tomli_w
 
 from pushplan.errors import PushplanError
 from pushplan.scene.objects import ObjectKind, make_object
+from pushplan.scene.obstacles import Obstacle, validate_obstacles
 from pushplan.scene.robots import KATANA_MIN_REACH, KATANA_REACH, katana_base, katana_reaches
 
 
 @dataclass(frozen=True)
 class SceneConfig:
-    """The table, the object and the robot."""
+    """The table, the object, the robot and the obstacles."""
 
     object: ObjectKind = "polyflap"
     """Which object is pushed."""
@@ -42,6 +43,8 @@ class SceneConfig:
     """Where the object may be: x_min, x_max, y_min, y_max [m] on the table top (z = 0)."""
     timestep: float = 0.002
     """Physics time step [s]."""
+    obstacles: tuple[Obstacle, ...] = ()
+    """Walls, fixtures and movable objects on the table (`[[obstacle]]` tables in a problem file)."""
 
     @property
     def diameter(self) -> float:
@@ -131,15 +134,24 @@ class Problem:
         return self
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain nested dict (the TOML and plan.json form); None fields are left out."""
-        return _drop_none(dataclasses.asdict(self))
+        """Plain nested dict (the TOML and plan.json form); None fields are left out.
+
+        The obstacles are the top-level list `obstacle` (TOML's `[[obstacle]]`), absent when there are none.
+        """
+        data = _drop_none(dataclasses.asdict(self))
+        obstacles = data["scene"].pop("obstacles")
+        if obstacles:
+            data["obstacle"] = [_drop_none(o) for o in obstacles]
+        return data
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], source: str = "problem") -> Problem:
         """Build from the nested dict form, naming unknown keys and wrong types."""
         if not isinstance(data, dict):
             raise PushplanError(f"{source}: expected a table of settings")
-        _check_keys(data, {"scene", "start", "goal", "planner", "seed"}, source)
+        _check_keys(data, {"scene", "start", "goal", "planner", "seed", "obstacle"}, source)
+        if isinstance(data.get("scene"), dict) and "obstacles" in data["scene"]:
+            raise PushplanError(f"{source}: [scene]: write obstacles as [[obstacle]] tables, not scene.obstacles")
         kwargs: dict[str, Any] = {}
         for key, kind in (
             ("scene", SceneConfig),
@@ -151,6 +163,12 @@ class Problem:
                 kwargs[key] = _build(kind, data[key], f"{source}: [{key}]")
         if "seed" in data:
             kwargs["seed"] = data["seed"]
+        if "obstacle" in data:
+            tables = data["obstacle"]
+            if not isinstance(tables, list):
+                raise PushplanError(f"{source}: obstacle must be an array of tables ([[obstacle]]), got {tables!r}")
+            obstacles = tuple(_build(Obstacle, t, f"{source}: [[obstacle]] {i}") for i, t in enumerate(tables, start=1))
+            kwargs["scene"] = dataclasses.replace(kwargs.get("scene", SceneConfig()), obstacles=obstacles)
         return cls(**kwargs)
 
     def save(self, path: str | Path) -> None:
@@ -200,6 +218,7 @@ def validate_scene(scene: SceneConfig) -> None:
         raise PushplanError(f"scene.workspace must be 4 finite numbers x_min, x_max, y_min, y_max, got {ws}")
     if not (ws[0] < ws[1] and ws[2] < ws[3]) or max(abs(v) for v in ws) > 2.0:
         raise PushplanError(f"scene.workspace must have x_min < x_max and y_min < y_max within 2 m, got {list(ws)}")
+    validate_obstacles(scene)
 
 
 def validate_planner(cfg: PlannerConfig) -> None:

@@ -29,6 +29,8 @@ APPROACH_GAP = 0.002
 """A push starts with the finger this close to the object [m] ..."""
 APPROACH_ITERATIONS = 32
 """... found within this many sphere-tracing steps, else the line is taken to miss it."""
+OBSTACLE_GAP = 0.001
+"""A push whose finger would start this close to an obstacle [m], or closer, is drawn again."""
 PUSH_UNIFORMS = 6
 """A push is picked by this many numbers in [0, 1] (`push_at_inplace`)."""
 
@@ -137,8 +139,8 @@ def push_at_inplace(
     area, on two different surfaces (u[0] and u[1] pick the surfaces by area, u[2:4] and
     u[4:6] the points on them); the line through them, extended by `distance` [m] beyond
     each, is the push (`push_through`). The free finger starts it where it meets the
-    object (`approach_inplace`); None when that line starts inside the object or misses
-    it. The arm starts it `distance` before the first point, as joint motion
+    object (`approach_inplace`); None when that line starts inside the object or an
+    obstacle, or misses the object. The arm starts it `distance` before the first point, as joint motion
     (`World.arm.realise`); None when the arm cannot make it.
     This is the whole push action space: the planners of `pushplan.baselines` search
     the same one through it. `free`: `free_surfaces(world, pose)`, if known. The finger
@@ -188,6 +190,8 @@ def push_through(p1: np.ndarray, p2: np.ndarray, distance: float, speed: float) 
 def approach_inplace(world: World, push: Push) -> Push | None:
     """The push started just short of where the finger first meets the object, or None if it never does.
 
+    None too where that start puts the finger in or against an obstacle (within OBSTACLE_GAP).
+
     The free-flying finger covers the free part of the line instantly instead of
     simulating it, which is the same physics at a fraction of the steps. Found by
     sphere tracing: the finger can always advance by its clearance without touching.
@@ -205,6 +209,8 @@ def approach_inplace(world: World, push: Push) -> Push | None:
             return None
     else:
         return None
+    if world.obstacles and world.finger_obstacle_clearance() <= OBSTACLE_GAP:
+        return None  # it would start in or against an obstacle
     return Push(push.start + travelled * u, push.end, push.speed)
 
 

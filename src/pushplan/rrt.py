@@ -12,7 +12,7 @@ import numpy as np
 
 from pushplan.errors import PushplanError
 from pushplan.local_planner import LocalPushPlanner, Outcome
-from pushplan.plan import Plan, PlannedPush
+from pushplan.plan import Plan, PlannedPush, obstacle_prediction
 from pushplan.poses import Pose, as_pose, quat_mul, random_poses, rho, rotation_error_deg, translation_error, yaw_quat
 from pushplan.problem import PlannerConfig, Problem
 from pushplan.world import World
@@ -64,7 +64,10 @@ class TwoLevelRRT:
         return within_tolerance(pose, self.goal, self.problem.planner)
 
     def random_state(self, rng: np.random.Generator) -> Pose:
-        """RANDOM STATE: the goal with probability goal_bias, else a stable (or uniform SE(3)) pose."""
+        """RANDOM STATE: the goal with probability goal_bias, else a stable (or uniform SE(3)) pose.
+
+        A pose is drawn again while the object there would be out of the robot's reach or overlap a fixed obstacle.
+        """
         cfg, world = self.problem.planner, self.world
         if rng.random() < cfg.goal_bias:
             return self.goal
@@ -78,7 +81,7 @@ class TwoLevelRRT:
                 yaw = rng.uniform(-math.pi, math.pi)
                 x, y = rng.uniform(x0, x1), rng.uniform(y0, y1)
                 pose = np.concatenate([[x, y, z], quat_mul(yaw_quat(yaw), quat)])
-            if world.in_reach(pose[0], pose[1]):
+            if world.in_reach(pose[0], pose[1]) and not world.overlaps_static(pose):
                 return pose
 
     def plan(self) -> Plan:
@@ -166,7 +169,9 @@ class TwoLevelRRT:
             path.append(parents[path[-1]])
         path.reverse()
         planned = [
-            PlannedPush(o.push, o.periods, o.pose, world.resting_face(o.pose), node)
+            PlannedPush(
+                o.push, o.periods, o.pose, world.resting_face(o.pose), node, obstacle_prediction(world, o.state)
+            )
             for node in path[1:]
             for o in edges[node]
         ]

@@ -8,6 +8,7 @@ start and the controls, and a restored run would then differ in the last bits.)
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 import time
@@ -34,10 +35,14 @@ REST_SPIN = 2e-2
 """... and this angular speed [rad/s]."""
 FACE_TOLERANCE_DEG = 15.0
 """A face rests on the table when its normal is within this angle of straight down."""
+OVERLAP_M = 1e-3
+"""A start or goal placement overlaps an obstacle when the object goes this far into it [m] (touching is fine)."""
+OFF_TABLE_Z = -0.01
+"""A body whose centre is below this height [m] has fallen off the table."""
 
 
 class World:
-    """A MuJoCo scene of table, object and robot (finger or arm), with exact save and restore."""
+    """A MuJoCo scene of table, object, robot (finger or arm) and obstacles, with exact save and restore."""
 
     def __init__(self, scene: SceneConfig) -> None:
         self.scene = scene
@@ -62,6 +67,16 @@ class World:
         self._table_geom = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, "table")
         self._object_body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "object")
         self._state_size = mujoco.mj_stateSize(self.model, STATE)
+        self.obstacles = scene.obstacles
+        self._obstacle_geoms = [self.model.geom(f"obstacle{i}").id for i in range(len(self.obstacles))]
+        self._static_geoms = [g for g, o in zip(self._obstacle_geoms, self.obstacles, strict=True) if not o.movable]
+        self.movable = [i for i, o in enumerate(self.obstacles) if o.movable]
+        """Indices of the movable obstacles in `scene.obstacles`."""
+        self._movable_qpos = [int(self.model.joint(f"obstacle{i}").qposadr[0]) for i in self.movable]
+        # Every free body's velocities (the object's first): the world is at rest when each is.
+        self._free_dofs = [0] + [int(self.model.joint(f"obstacle{i}").dofadr[0]) for i in self.movable]
+        self._probe = mujoco.MjData(self.model) if self.obstacles else None
+        """Geometry queries run on this, the obstacles where they start, never on `data`."""
         if self.robot == "katana":
             self.arm_qpos = np.array([self.model.joint(j).qposadr[0] for j in KATANA_JOINTS])
             self.arm_dof = np.array([self.model.joint(j).dofadr[0] for j in KATANA_JOINTS])
@@ -78,7 +93,7 @@ class World:
     @functools.cached_property
     def rest(self) -> dict[str, tuple[float, np.ndarray]]:
         """Stable faces: name -> (height of the centre of mass [m], orientation at yaw 0)."""
-        return rest_configurations(self.scene)
+        return rest_configurations(dataclasses.replace(self.scene, obstacles=()))  # on the bare table
 
     # --- state -----------------------------------------------------------------------------
     def snapshot(self) -> np.ndarray:
@@ -152,9 +167,13 @@ class World:
                 self.observer(self)
 
     def at_rest(self) -> bool:
-        """Is the object slower than REST_SPEED and REST_SPIN?"""
-        vx, vy, vz, wx, wy, wz = self.data.qvel[:6].tolist()
-        return vx * vx + vy * vy + vz * vz < REST_SPEED**2 and wx * wx + wy * wy + wz * wz < REST_SPIN**2
+        """Is every free body (the object, the movable obstacles) slower than REST_SPEED and REST_SPIN?"""
+        qvel = self.data.qvel
+        for adr in self._free_dofs:
+            vx, vy, vz, wx, wy, wz = qvel[adr : adr + 6].tolist()
+            if vx * vx + vy * vy + vz * vz >= REST_SPEED**2 or wx * wx + wy * wy + wz * wz >= REST_SPIN**2:
+                return False
+        return True
 
     def settle(self, max_time: float, check_every: float = 0.05) -> bool:
         """Simulate until the object is at rest, at most `max_time` [s]; True if it came to rest."""
@@ -232,9 +251,63 @@ class World:
 
     def finger_touches_object(self) -> bool:
         """Does the finger press on the object (its touch sensor, as of the last step)?"""
-        # The free finger collides with nothing but the object, so any touch is the object's;
-        # the arm's tip could touch the table too, but push lines keep it 1 mm above.
+        # The free finger collides with nothing but the object and the obstacles, and a touch
+        # on an obstacle may move the object too, so any touch counts; the arm's tip could
+        # touch the table too, but push lines keep it 1 mm above.
         return bool(self.data.sensordata[0] > 0.0)
+
+    def finger_obstacle_clearance(self) -> float:
+        """Distance [m] from the finger, where it is now, to the nearest obstacle (negative: inside); inf if none."""
+        model, data = self.model, self.data
+        mujoco.mj_kinematics(model, data)
+        distances = (mujoco.mj_geomDistance(model, data, self._finger_geom, g, 1.0, None) for g in self._obstacle_geoms)
+        return min(distances, default=math.inf)
+
+    # --- obstacles -------------------------------------------------------------------------
+    def obstacle_poses(self, state: np.ndarray | None = None) -> np.ndarray:
+        """The movable obstacles' poses, `(m, 7)` [x y z qw qx qy qz], now or at `state` (a `snapshot()`)."""
+        data = self.data
+        if state is not None and self.movable:
+            data = self._probe
+            mujoco.mj_setState(self.model, data, state, STATE)
+        return np.array([data.qpos[a : a + 7] for a in self._movable_qpos]).reshape(-1, 7)
+
+    def obstacles_in_bounds(self, poses: np.ndarray | None = None) -> bool:
+        """Is every movable obstacle (now, or at `poses` `(m, 7)`) on the table, inside the workspace and
+        within its max_displacement of where it started?"""
+        if not self.movable:
+            return True
+        x0, x1, y0, y1 = self.scene.workspace
+        for i, pose in zip(self.movable, self.obstacle_poses() if poses is None else poses, strict=True):
+            ob = self.obstacles[i]
+            if not (x0 <= pose[0] <= x1 and y0 <= pose[1] <= y1 and pose[2] > OFF_TABLE_Z):
+                return False
+            if ob.max_displacement is not None and math.hypot(pose[0] - ob.x, pose[1] - ob.y) > ob.max_displacement:
+                return False
+        return True
+
+    def obstacle_distance(self, pose: Pose, static_only: bool = False) -> tuple[float, int | None]:
+        """How far the object at `pose` is from the nearest obstacle where it starts (negative: how deep
+        inside), and which one (its index in `scene.obstacles`); (inf, None) if there is none."""
+        if not self.obstacles:
+            return math.inf, None
+        probe = self._probe
+        probe.qpos[:] = self.model.qpos0  # the obstacles where they start
+        probe.qpos[:7] = pose
+        mujoco.mj_kinematics(self.model, probe)
+        best, which = math.inf, None
+        for i, (g, ob) in enumerate(zip(self._obstacle_geoms, self.obstacles, strict=True)):
+            if static_only and ob.movable:
+                continue
+            for o in self._object_geoms:
+                d = mujoco.mj_geomDistance(self.model, probe, int(o), g, 0.05, None)
+                if d < best:
+                    best, which = d, i
+        return best, which
+
+    def overlaps_static(self, pose: Pose) -> bool:
+        """Does the object at `pose` overlap a fixed obstacle (RANDOM STATE draws again if so)?"""
+        return bool(self._static_geoms) and self.obstacle_distance(pose, static_only=True)[0] < 0.0
 
     # --- geometry --------------------------------------------------------------------------
     def lowest_point(self, pose: Pose) -> float:
@@ -262,7 +335,15 @@ class World:
             raise PushplanError(f"the {self.shape.kind} does not rest stably on face {face!r}; stable faces: {stable}")
         z, quat = self.rest[face]
         q = quat_mul(yaw_quat(math.radians(place.yaw_deg)), quat)
-        return np.concatenate([[place.x, place.y, z], q / np.linalg.norm(q)])
+        pose = np.concatenate([[place.x, place.y, z], q / np.linalg.norm(q)])
+        depth, which = self.obstacle_distance(pose)
+        if depth < -OVERLAP_M:
+            ob = self.obstacles[which]
+            raise PushplanError(
+                f"the object placed at ({place.x}, {place.y}), yaw {place.yaw_deg} deg, on face {face} overlaps "
+                f"obstacle {which + 1} (a {ob.kind} at ({ob.x}, {ob.y})) by {-depth * 1000:.0f} mm"
+            )
+        return pose
 
 
 def resting_face(shape: ObjectShape, pose: Pose) -> str | None:

@@ -7,6 +7,7 @@ import numpy as np
 
 from pushplan.problem import SceneConfig
 from pushplan.scene.objects import ObjectShape
+from pushplan.scene.obstacles import add_obstacles
 from pushplan.scene.robots import (
     OBJECT_AFFINITY,
     OBJECT_BITS,
@@ -18,7 +19,7 @@ from pushplan.scene.robots import (
 
 
 def build_model(scene: SceneConfig, shape: ObjectShape) -> mujoco.MjModel:
-    """Compile the scene: a table top at z = 0, the free object (first: its pose is qpos[:7]), and the robot."""
+    """Compile the scene: a table top at z = 0, the free object (first: its pose is qpos[:7]), the robot, obstacles."""
     spec = mujoco.MjSpec()
     spec.modelname = f"pushplan_{shape.kind}"
     spec.compiler.degree = False  # joint ranges in radians
@@ -78,6 +79,7 @@ def build_model(scene: SceneConfig, shape: ObjectShape) -> mujoco.MjModel:
         add_katana(spec, scene)
     else:
         add_finger(spec, scene)
+    add_obstacles(spec, scene)  # last: the object's and the robot's addresses stay as they are without them
     return spec.compile()
 
 

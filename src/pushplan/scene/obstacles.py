@@ -1,0 +1,184 @@
+"""Obstacles on the table: fixtures (walls, blocks, posts) and movable objects, and how they enter the model.
+
+An `Obstacle` is plain data, like the rest of a `SceneConfig`: a box, a cylinder or a
+wall (a box with a wall's default size, always fixed) standing on the table at (x, y),
+turned by yaw. A static obstacle is a geom fixed to the world; a movable one is a free
+body that the object (or the finger) can push, simulated and settled with the object,
+its state part of every snapshot. A movable obstacle may be given `max_displacement`:
+how far its centre may end up from where it started, in the plane.
+
+In the model, obstacles come after the object and the robot (bodies, joints, geoms), so
+that the object's pose stays `qpos[:7]` and the robot's joints keep their addresses;
+with no obstacles the model is exactly the one without this module.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Literal, get_args
+
+import mujoco
+import numpy as np
+
+from pushplan.errors import PushplanError
+from pushplan.scene.robots import OBJECT_AFFINITY, OBJECT_BITS
+
+if TYPE_CHECKING:
+    from pushplan.problem import SceneConfig
+
+ObstacleKind = Literal["box", "cylinder", "wall"]
+KINDS: tuple[str, ...] = get_args(ObstacleKind)
+DEFAULT_SIZES = {"box": (0.06, 0.06, 0.06), "cylinder": (0.05, 0.05, 0.10), "wall": (0.30, 0.02, 0.08)}
+"""Full extents [m] of an obstacle given no size: box (x, y, z), cylinder (diameter, diameter, height),
+wall (length, thickness, height)."""
+STATIC_RGBA = (0.36, 0.40, 0.47, 1.0)
+"""Fixtures are drawn slate grey ..."""
+MOVABLE_RGBA = (0.95, 0.60, 0.15, 1.0)
+"""... movable obstacles orange."""
+TABLE_BEYOND_WORKSPACE = 0.15
+"""The table top reaches at least this far beyond the workspace on every side [m] (`scene.build`)."""
+MAX_SIZE = 2.0
+"""No extent of an obstacle may exceed this [m]."""
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """Something on the table besides the object: fixed (a wall, a block) or movable (another object)."""
+
+    kind: ObstacleKind = "box"
+    """`box`, `cylinder`, or `wall` (a box with a wall's default size, always fixed)."""
+    size: tuple[float, float, float] | None = None
+    """Full extents [m]: box and wall (x, y, z) before the yaw; cylinder (diameter, diameter, height).
+    None: DEFAULT_SIZES of the kind."""
+    x: float = 0.0
+    """Centre of its footprint on the table [m] ..."""
+    y: float = 0.0
+    yaw_deg: float = 0.0
+    """... and its turn about the vertical [deg]. It stands on the table (its bottom at z = 0)."""
+    movable: bool = False
+    """False: fixed to the table; True: a free body the object and the finger can push."""
+    mass: float = 0.2
+    """[kg] (movable only)."""
+    friction: float | None = None
+    """Sliding friction coefficient of the obstacle against everything it touches (table, object, finger);
+    None: the scene's object-table friction."""
+    max_displacement: float | None = None
+    """Movable only: how far its centre may end up from (x, y) in the plane [m]; None: anywhere on the
+    table, inside the workspace."""
+
+    @property
+    def extents(self) -> tuple[float, float, float]:
+        """Full extents [m], the kind's default if none were given."""
+        return DEFAULT_SIZES[self.kind] if self.size is None else self.size
+
+    def footprint(self) -> np.ndarray:
+        """The corners of its footprint's bounding rectangle on the table, `(4, 2)` [m]."""
+        sx, sy, _ = self.extents
+        if self.kind == "cylinder":
+            sy = sx  # a disc's bounding square, whatever the yaw
+        yaw = math.radians(self.yaw_deg)
+        rot = np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
+        corners = np.array([[1, 1], [1, -1], [-1, -1], [-1, 1]]) * [sx / 2, sy / 2]
+        return corners @ rot.T + [self.x, self.y]
+
+    def quat(self) -> list[float]:
+        """Its orientation, [w x y z]: the yaw about the vertical."""
+        yaw = math.radians(self.yaw_deg)
+        return [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
+
+
+def validate_obstacles(scene: SceneConfig) -> None:
+    """Check every obstacle of `scene`; raise PushplanError naming the first bad one and its field."""
+    x0, x1, y0, y1 = scene.workspace
+    margin = TABLE_BEYOND_WORKSPACE
+    if not isinstance(scene.obstacles, tuple):
+        raise PushplanError(f"scene.obstacles must be a tuple of Obstacle, got {type(scene.obstacles).__name__}")
+    for i, ob in enumerate(scene.obstacles, start=1):
+        name = f"obstacle {i}"
+        if not isinstance(ob, Obstacle):
+            raise PushplanError(f"{name} must be an Obstacle, got {ob!r}")
+        if ob.kind not in KINDS:
+            raise PushplanError(f"{name}: unknown kind {ob.kind!r}; choose from {', '.join(KINDS)}")
+        size = ob.extents
+        if (
+            not isinstance(size, (tuple, list))
+            or len(size) != 3
+            or not all(_number(v) and 0 < v <= MAX_SIZE for v in size)
+        ):
+            raise PushplanError(f"{name}: size must be 3 numbers above 0 and up to {MAX_SIZE} m, got {_show(size)}")
+        if ob.kind == "cylinder" and size[0] != size[1]:
+            raise PushplanError(f"{name}: a cylinder's size is (diameter, diameter, height), got {list(size)}")
+        if not all(_number(v) for v in (ob.x, ob.y, ob.yaw_deg)):
+            raise PushplanError(f"{name}: x, y and yaw_deg must be finite numbers, got {[ob.x, ob.y, ob.yaw_deg]}")
+        if not isinstance(ob.movable, bool):
+            raise PushplanError(f"{name}: movable must be true or false, got {ob.movable!r}")
+        if ob.kind == "wall" and ob.movable:
+            raise PushplanError(f"{name}: a wall is fixed to the table; use kind = 'box' for a movable one")
+        if not (_number(ob.mass) and 0 < ob.mass <= 100):
+            raise PushplanError(f"{name}: mass must be a number above 0 and up to 100 kg, got {ob.mass!r}")
+        if ob.friction is not None and not (_number(ob.friction) and 0 <= ob.friction <= 5):
+            raise PushplanError(f"{name}: friction must be a number from 0 to 5, got {ob.friction!r}")
+        if ob.max_displacement is not None:
+            if not ob.movable:
+                raise PushplanError(f"{name}: max_displacement is for movable obstacles (movable = true)")
+            if not (_number(ob.max_displacement) and ob.max_displacement >= 0):
+                raise PushplanError(
+                    f"{name}: max_displacement must be a number of metres from 0 up, got {ob.max_displacement!r}"
+                )
+        (fx0, fy0), (fx1, fy1) = ob.footprint().min(axis=0), ob.footprint().max(axis=0)
+        if fx0 < x0 - margin or fx1 > x1 + margin or fy0 < y0 - margin or fy1 > y1 + margin:
+            raise PushplanError(
+                f"{name} at ({ob.x}, {ob.y}) is off the table: its footprint must lie within {margin} m of the "
+                f"workspace x [{x0}, {x1}], y [{y0}, {y1}]"
+            )
+        if ob.movable and not (x0 <= ob.x <= x1 and y0 <= ob.y <= y1):
+            raise PushplanError(
+                f"{name} at ({ob.x}, {ob.y}) is movable, so it must start inside the workspace "
+                f"x [{x0}, {x1}], y [{y0}, {y1}] (where it must stay)"
+            )
+
+
+def add_obstacles(spec: mujoco.MjSpec, scene: SceneConfig) -> None:
+    """Add the scene's obstacles to `spec`: fixtures as world geoms, movable ones as free bodies.
+
+    Obstacle `i` (from 0) is the geom (and, if movable, the body and free joint) `obstacle{i}`.
+    Its geom has contact priority over the others, so that its own friction is the one of
+    every contact it makes; it collides with the object, the robot, the table and the other
+    obstacles.
+    """
+    for i, ob in enumerate(scene.obstacles):
+        sx, sy, sz = ob.extents
+        friction = scene.friction if ob.friction is None else ob.friction
+        if ob.kind == "cylinder":
+            kind, size = mujoco.mjtGeom.mjGEOM_CYLINDER, [sx / 2, sz / 2, 0.0]
+            volume = math.pi * (sx / 2) ** 2 * sz
+        else:
+            kind, size = mujoco.mjtGeom.mjGEOM_BOX, [sx / 2, sy / 2, sz / 2]
+            volume = sx * sy * sz
+        pos = [float(ob.x), float(ob.y), sz / 2]
+        if ob.movable:
+            parent = spec.worldbody.add_body(name=f"obstacle{i}", pos=pos, quat=ob.quat())
+            parent.add_freejoint(name=f"obstacle{i}")
+            placement: dict = {"pos": [0.0, 0.0, 0.0], "density": ob.mass / volume, "rgba": list(MOVABLE_RGBA)}
+        else:
+            parent = spec.worldbody
+            placement = {"pos": pos, "quat": ob.quat(), "rgba": list(STATIC_RGBA)}
+        parent.add_geom(
+            name=f"obstacle{i}",
+            type=kind,
+            size=size,
+            friction=[friction, 0.0, 0.0],
+            priority=1,
+            contype=OBJECT_BITS,
+            conaffinity=OBJECT_AFFINITY,
+            **placement,
+        )
+
+
+def _number(value: object) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _show(value: object) -> object:
+    return list(value) if isinstance(value, tuple) else value

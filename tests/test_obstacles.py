@@ -1,0 +1,194 @@
+"""Obstacles: problem files, bad input, the physics of walls and movable objects, sampling and planning among them."""
+
+import dataclasses
+import itertools
+import subprocess
+import sys
+
+import mujoco
+import numpy as np
+import pytest
+
+from pushplan import Placement, PlannerConfig, Problem, SceneConfig, World, replay
+from pushplan import pushes as push_ops
+from pushplan.baselines import plan_with
+from pushplan.local_planner import simulate_action
+from pushplan.rrt import TwoLevelRRT
+from pushplan.scene.obstacles import Obstacle
+
+CUBE = (0.06, 0.06, 0.06)
+WALL = Obstacle("wall", size=(0.30, 0.02, 0.08), x=0.0, y=0.10)
+"""A wall along x whose near face is at y = 0.09."""
+
+
+def cube_scene(*obstacles: Obstacle) -> SceneConfig:
+    return SceneConfig(object="box", size=CUBE, obstacles=obstacles)
+
+
+def can(**changes: object) -> Obstacle:
+    """A light movable can in the way of a straight push along +y from the origin."""
+    return dataclasses.replace(
+        Obstacle("cylinder", size=(0.05, 0.05, 0.08), x=0.0, y=0.0, movable=True, mass=0.05), **changes
+    )
+
+
+def can_problem(seed: int = 1, **changes: object) -> Problem:
+    """The cube pushed 14 cm along y, position only, through where the can stands."""
+    cfg = dataclasses.replace(PlannerConfig(), goal_tolerance_deg=180.0, max_iterations=60)
+    start, goal = Placement(0.0, -0.08, 0.0, "-z"), Placement(0.0, 0.06, 0.0, "-z")
+    return Problem(scene=cube_scene(can(**changes)), start=start, goal=goal, planner=cfg, seed=seed)
+
+
+def straight_push(world: World, y0: float, y1: float) -> bool:
+    line = push_ops.Push(np.array([0.0, y0, 0.03]), np.array([0.0, y1, 0.03]), 0.1)
+    return push_ops.execute(world, line, line.periods(0.05), 0.05, 3.0)
+
+
+# --- the problem ---------------------------------------------------------------------------
+def test_obstacles_round_trip_through_toml_as_obstacle_tables(tmp_path):
+    problem = dataclasses.replace(Problem(), scene=cube_scene(WALL, can(x=0.15, max_displacement=0.05, friction=0.4)))
+    problem = dataclasses.replace(problem, start=Placement(0.0, -0.1, 0.0, "-z"), goal=Placement(0.0, -0.2, 0.0, "-z"))
+    path = tmp_path / "p.toml"
+    problem.save(path)
+    assert "[[obstacle]]" in path.read_text() and "obstacles" not in path.read_text()
+    assert Problem.load(path) == problem
+    assert "obstacle" not in Problem().to_dict()  # no obstacles: the dict (and plan.json) as before
+
+
+def test_the_commented_clutter_example_loads():
+    problem = Problem.load("examples/clutter_problem.toml")
+    assert [o.kind for o in problem.scene.obstacles] == ["wall", "cylinder"]
+    TwoLevelRRT(problem)  # its start and goal are clear of the obstacles
+
+
+BAD = {
+    "overlaps the start": ("kind = 'box'\nx = 0.0\ny = -0.1", "overlaps obstacle 1"),
+    "overlaps the goal": ("kind = 'wall'\nx = 0.0\ny = 0.1", "overlaps obstacle 1"),
+    "off the table": ("kind = 'box'\nx = 0.6\ny = 0.0", "off the table"),
+    "negative size": ("kind = 'box'\nsize = [0.1, -0.1, 0.1]\nx = 0.2\ny = 0.0", "size must be"),
+    "nan size": ("kind = 'box'\nsize = [nan, 0.1, 0.1]\nx = 0.2\ny = 0.0", "size must be"),
+    "unknown kind": ("kind = 'pyramid'\nx = 0.2\ny = 0.0", "unknown kind 'pyramid'"),
+    "unknown key": ("kind = 'box'\nheight = 0.1", "unknown key 'height'"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD))
+def test_bad_obstacles_are_one_error_line_exit_2_and_no_plan(case, tmp_path):
+    table, message = BAD[case]
+    problem = tmp_path / "bad.toml"
+    problem.write_text(
+        "[scene]\nobject = 'box'\nsize = [0.06, 0.06, 0.06]\n"
+        "[start]\nx = 0.0\ny = -0.1\nface = '-z'\n[goal]\nx = 0.0\ny = 0.1\nface = '-z'\n"
+        f"[[obstacle]]\n{table}\n"
+    )
+    out = tmp_path / "out"
+    result = subprocess.run(
+        [sys.executable, "-m", "pushplan.cli", "plan", "--problem", str(problem), "--out", str(out)],
+        capture_output=True,
+        text=True,
+    )
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("pushplan: error: ") and message in lines[0], result.stderr
+    assert not (out / "plan.json").exists()
+
+
+# --- physics -------------------------------------------------------------------------------
+def test_a_push_against_a_wall_stops_the_object_at_the_wall():
+    free, walled = World(cube_scene()), World(cube_scene(WALL))
+    for world in (free, walled):
+        world.place_at_rest(Placement(0.0, 0.0, 0.0, "-z"), 3.0)
+        assert straight_push(world, -0.1, 0.2)
+    assert free.object_pose()[1] > 0.15  # without the wall the push carries the cube far past it
+    # With it, the cube's far face ends at the wall's near face (y = 0.09), give or take the contact's softness.
+    assert walled.object_pose()[1] == pytest.approx(0.09 - 0.03, abs=0.002)
+    assert abs(walled.object_pose()[0]) < 0.005  # pushed square on, it stays on the line
+
+
+def test_a_movable_obstacle_is_pushed_by_the_object_and_its_pose_replays_exactly():
+    world = World(cube_scene(can()))
+    world.place_at_rest(Placement(0.0, -0.08, 0.0, "-z"), 3.0)
+    assert straight_push(world, -0.16, 0.08)
+    assert world.obstacle_poses()[0, 1] > 0.05 and world.at_rest()  # the cube shoved the can along
+    result = plan_with("greedy", can_problem(), workers=1)
+    moved = result.final_obstacle_poses
+    assert result.success and moved is not None and np.linalg.norm(moved[0, :2]) > 0.05
+    again = replay(result)
+    assert again.agrees and again.obstacle_diff_m <= 1e-9
+    data = result.to_dict()
+    assert np.allclose(data["pushes"][-1]["obstacle_poses"], moved)
+    result.pushes[-1].obstacles[0, 0] += 1e-3  # a prediction the replay does not meet
+    assert not replay(result).agrees
+
+
+def test_a_push_that_moves_an_obstacle_past_max_displacement_is_no_outcome():
+    for limit, kept in ((None, True), (0.2, True), (0.03, False)):
+        problem = can_problem(max_displacement=limit)
+        world = World(problem.scene)
+        world.place_at_rest(problem.start, 3.0)
+        line = push_ops.Push(np.array([0.0, -0.16, 0.03]), np.array([0.0, 0.08, 0.03]), 0.1)
+        target = world.placement_pose(problem.goal)
+        outcome = simulate_action(world, problem.planner, world.snapshot(), line, target)
+        assert (outcome is not None) == kept, limit
+
+
+def test_a_small_trap_that_the_rrt_solves_and_greedy_cannot():
+    # The can may move 3 cm at most: the cube cannot shove it out of the way and must go round it.
+    # Pushing straight at the goal is a local minimum; a tree that did not explore (RANDOM STATE
+    # always the goal) fails here too, within the same 200 iterations.
+    problem = can_problem(seed=1, max_displacement=0.03)
+    problem = dataclasses.replace(problem, planner=dataclasses.replace(problem.planner, max_iterations=200))
+    greedy = plan_with("greedy", problem, workers=1)
+    assert not greedy.success and greedy.stats["stop_reason"] == "local_minimum"
+    result = plan_with("two-level", problem, workers=1)
+    assert result.success and replay(result).agrees
+    assert np.linalg.norm(result.final_obstacle_poses[0, :2]) <= 0.03
+
+
+# --- search --------------------------------------------------------------------------------
+def test_sampled_states_never_overlap_static_obstacles():
+    # Two blocks cover a third of the workspace: unchecked, about a third of the samples would overlap one.
+    blocks = (
+        Obstacle("box", size=(0.5, 0.1, 0.05), x=0.0, y=-0.1),
+        Obstacle("box", size=(0.2, 0.2, 0.05), x=0.1, y=0.2),
+    )
+    cfg = dataclasses.replace(PlannerConfig(), goal_bias=0.0)
+    problem = Problem(cube_scene(*blocks), Placement(-0.2, 0.05, 0.0, "-z"), Placement(0.2, 0.05, 0.0, "-z"), cfg)
+    rrt = TwoLevelRRT(problem)
+    rng = np.random.default_rng(0)
+    # An independent check: MuJoCo's contacts between the cube, put there, and the blocks.
+    model = rrt.world.model
+    data = mujoco.MjData(model)
+    blocks_ids = {model.geom(f"obstacle{i}").id for i in range(2)}
+    for _ in range(300):
+        data.qpos[:7] = rrt.random_state(rng)
+        mujoco.mj_forward(model, data)
+        pairs, dist = data.contact.geom[: data.ncon], data.contact.dist[: data.ncon]
+        into = np.isin(pairs, list(blocks_ids)).any(axis=1) & (dist < 0.0)
+        assert not into.any(), data.qpos[:2]
+
+
+def test_the_arms_approach_goes_round_an_obstacle_never_through_it():
+    wall = Obstacle("wall", size=(0.02, 0.24, 0.06), x=-0.12, y=0.0)  # low, between the arm's base and the cube
+    world = World(SceneConfig(object="box", size=CUBE, robot="katana", obstacles=(wall,)))
+    world.place_at_rest(Placement(0.0, 0.0, 0.0, "-z"), 3.0)
+    world.set_arm(world.arm.ik.solve(np.array([-0.2, 0.0, 0.03])))  # the tip low on the base's side of the wall
+    model, data = world.model, mujoco.MjData(world.model)
+    data.qpos[:] = world.data.qpos
+    links = [g for g in range(model.ngeom) if model.body(model.geom_bodyid[g]).name.startswith("katana_link")]
+    links = [g for g in links if model.geom_contype[g]]
+
+    def clearance(q: np.ndarray) -> float:
+        data.qpos[world.arm_qpos] = q
+        mujoco.mj_kinematics(model, data)
+        return min(mujoco.mj_geomDistance(model, data, g, model.geom("obstacle0").id, 0.1, None) for g in links)
+
+    found = push_ops.sample_pushes_inplace(world, world.object_pose(), np.random.default_rng(0), 6, 0.05, 0.1, 0.05)
+    assert len(found) == 6
+    for push in found:
+        path = push.joints.approach[:, 1:]
+        assert clearance(path[0]) > 0 and clearance(path[-1]) > 0
+        # Straight through joint space the arm would sweep through the wall; the approach goes over it.
+        assert min(clearance(q) for q in np.linspace(path[0], path[-1], 100)) < 0
+        dense = np.concatenate([np.linspace(a, b, 50) for a, b in itertools.pairwise(path)])
+        assert min(clearance(q) for q in dense) > 0
