@@ -2,6 +2,7 @@
 
 import dataclasses
 import itertools
+import json
 import subprocess
 import sys
 
@@ -192,3 +193,34 @@ def test_the_arms_approach_goes_round_an_obstacle_never_through_it():
         assert min(clearance(q) for q in np.linspace(path[0], path[-1], 100)) < 0
         dense = np.concatenate([np.linspace(a, b, 50) for a, b in itertools.pairwise(path)])
         assert min(clearance(q) for q in dense) > 0
+
+
+# --- seeing --------------------------------------------------------------------------------
+def test_simulate_places_the_object_among_a_problems_obstacles(tmp_path, capsys):
+    from pushplan.cli import main
+
+    problem = dataclasses.replace(can_problem(), scene=cube_scene(WALL, can(x=0.15, y=-0.08)))
+    problem = dataclasses.replace(problem, start=Placement(0.0, 0.0, 0.0, "-z"))
+    problem.save(tmp_path / "p.toml")
+    assert main(["simulate", "--problem", str(tmp_path / "p.toml"), "--push=0,-0.1,0.03:0,0.2,0.03"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["pose"][1] == pytest.approx(0.06, abs=0.002)  # stopped by the wall
+    assert out["obstacle_poses"][0][:2] == pytest.approx([0.15, -0.08], abs=1e-4)  # the can, untouched
+
+
+def test_the_tree_view_draws_the_obstacles(tmp_path, monkeypatch):
+    import matplotlib.axes
+
+    from pushplan.viz.plots import plot_tree
+
+    result = plan_with("greedy", can_problem(), workers=1)
+    drawn = []
+    original = matplotlib.axes.Axes.add_patch
+    monkeypatch.setattr(
+        matplotlib.axes.Axes,
+        "add_patch",
+        lambda ax, p: drawn.append((type(p).__name__, p.get_fill())) or original(ax, p),
+    )
+    assert plot_tree(result, tmp_path / "tree.png").exists()
+    # The can where it starts (filled) and where the plan leaves it (an outline), and the workspace.
+    assert drawn == [("Circle", True), ("Circle", False), ("Rectangle", False)]

@@ -158,6 +158,7 @@ def replay_plan(
                 "planned_final_pose": loaded.final_pose.tolist(),
                 "translation_diff_m": result.translation_diff_m,
                 "rotation_diff_deg": result.rotation_diff_deg,
+                **({"obstacle_diff_m": result.obstacle_diff_m} if len(result.obstacle_poses) else {}),
                 "agrees": result.agrees,
             }
         )
@@ -172,8 +173,12 @@ def simulate(
     friction: float = SceneConfig.friction,
     face: str | None = None,
     speed: float = PlannerConfig.push_speed,
+    problem: Path | None = None,
 ) -> int:
     """Simulate one straight finger push on an object at rest at the origin, and print the outcome as JSON.
+
+    With --problem, the object is the problem's, at rest at its start among its obstacles
+    (--object, --size, --friction and --face do not apply).
 
     Args:
         push: The finger centre's line, from X0,Y0,Z0 to X1,Y1,Z1 (world frame, metres; table top at z = 0).
@@ -182,15 +187,21 @@ def simulate(
         friction: Object-table friction coefficient.
         face: The face it rests on (default: the object's first).
         speed: Finger speed [m/s].
+        problem: A TOML problem file: its scene (obstacles too) and start placement, pushed by the finger.
     """
-    scene = SceneConfig(
-        object=object, size=tuple(_numbers(size, 3, "--size").tolist()) if size else None, friction=friction
-    )
-    cfg = dataclasses.replace(PlannerConfig(), push_speed=speed)
-    prob = dataclasses.replace(
-        Problem(), scene=scene, planner=cfg, start=Placement(0.0, 0.0, 0.0, face), goal=Placement(0.0, 0.0, 0.0, face)
-    )
+    if problem is not None:
+        loaded = Problem.load(problem)
+        scene = dataclasses.replace(loaded.scene, robot="finger")
+        prob = dataclasses.replace(loaded, scene=scene, planner=dataclasses.replace(loaded.planner, push_speed=speed))
+    else:
+        scene = SceneConfig(
+            object=object, size=tuple(_numbers(size, 3, "--size").tolist()) if size else None, friction=friction
+        )
+        at = Placement(0.0, 0.0, 0.0, face)
+        prob = dataclasses.replace(Problem(), scene=scene, start=at, goal=at)
+        prob = dataclasses.replace(prob, planner=dataclasses.replace(PlannerConfig(), push_speed=speed))
     prob.validated()
+    cfg = prob.planner
     ends = push.split(":")
     if len(ends) != 2:
         raise PushplanError(f"--push must be X0,Y0,Z0:X1,Y1,Z1, got {push!r}")
@@ -202,7 +213,7 @@ def simulate(
     world = World(scene)
     before = world.place_at_rest(prob.start, cfg.settle_time)
     if not push_ops.begin(world, line):
-        raise PushplanError("--push starts with the finger inside the object")
+        raise PushplanError("--push starts with the finger inside the object or an obstacle")
     rested = push_ops.execute(world, line, line.periods(cfg.dt), cfg.dt, cfg.settle_time)
     after = world.object_pose()
     print(
@@ -213,6 +224,7 @@ def simulate(
                 "rotation_deg": float(rotation_error_deg(after, before)),
                 "resting_face": world.resting_face(),
                 "at_rest": rested,
+                **({"obstacle_poses": world.obstacle_poses().tolist()} if world.movable else {}),
             }
         )
     )

@@ -7,6 +7,7 @@ rotational error, the translational error and the computation time.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import statistics
 from pathlib import Path
@@ -17,6 +18,7 @@ import numpy as np
 from pushplan.errors import PushplanError
 from pushplan.experiments import RESULTS, failed, load_results
 from pushplan.plan import Plan
+from pushplan.scene.obstacles import MOVABLE_RGBA, STATIC_RGBA, Obstacle
 
 FIGURES = (
     ("fig1_cost", "rho", "mean cost rho to the goal"),
@@ -105,11 +107,23 @@ def plot_figures(rows: list[dict[str, Any]], folder: Path) -> list[Path]:
 
 
 def plot_tree(plan: Plan, path: Path) -> Path:
-    """Top view of a plan's RRT: object positions, tree edges, the solution path, start and goal."""
+    """Top view of a plan's RRT: object positions, tree edges, the solution path, start and goal, obstacles."""
     plt = _pyplot()
     poses = np.array(plan.tree["poses"])
     parents = plan.tree["parents"]
     fig, ax = plt.subplots(figsize=(6, 6))
+    obstacles = plan.problem.scene.obstacles
+    for obstacle in obstacles:
+        ax.add_patch(_footprint(plt, obstacle))
+    moved = plan.final_obstacle_poses
+    for i, pose in zip([i for i, o in enumerate(obstacles) if o.movable], [] if moved is None else moved, strict=True):
+        # Where the plan leaves a movable obstacle: its outline, turned as it ends up.
+        yaw = np.degrees(2 * np.arctan2(pose[6], pose[3]))
+        end = dataclasses.replace(obstacles[i], x=float(pose[0]), y=float(pose[1]), yaw_deg=float(yaw))
+        outline = _footprint(plt, end)
+        outline.set_fill(False)
+        outline.set_linestyle("--")
+        ax.add_patch(outline)
     for child, parent in enumerate(parents):
         if parent >= 0:
             ax.plot(*zip(poses[parent, :2], poses[child, :2], strict=True), color="0.75", linewidth=0.8, zorder=1)
@@ -139,6 +153,14 @@ def plot_tree(plan: Plan, path: Path) -> Path:
     fig.savefig(path.with_suffix(".pdf"))
     plt.close(fig)
     return path
+
+
+def _footprint(plt, obstacle: Obstacle):
+    """An obstacle's footprint where it starts, filled: fixtures slate grey, movable ones orange."""
+    colour = MOVABLE_RGBA if obstacle.movable else STATIC_RGBA
+    if obstacle.kind == "cylinder":
+        return plt.Circle((obstacle.x, obstacle.y), obstacle.extents[0] / 2, color=colour, alpha=0.8, zorder=0)
+    return plt.Polygon(obstacle.footprint(), closed=True, color=colour, alpha=0.8, zorder=0)
 
 
 def make_plots(folder: Path) -> Path:
