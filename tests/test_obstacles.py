@@ -10,7 +10,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from pushplan import Placement, PlannerConfig, Problem, SceneConfig, World, replay
+from pushplan import Placement, PlannerConfig, Problem, PushplanError, SceneConfig, World, replay
 from pushplan import pushes as push_ops
 from pushplan.baselines import plan_with
 from pushplan.local_planner import simulate_action
@@ -224,3 +224,9 @@ def test_the_tree_view_draws_the_obstacles(tmp_path, monkeypatch):
     assert plot_tree(result, tmp_path / "tree.png").exists()
     # The can where it starts (filled) and where the plan leaves it (an outline), and the workspace.
     assert drawn == [("Circle", True), ("Circle", False), ("Rectangle", False)]
+
+
+def test_a_movable_obstacle_inside_another_is_refused():
+    with pytest.raises(PushplanError, match="obstacle 2 is movable and starts inside obstacle 1"):
+        World(cube_scene(WALL, can(y=0.11)))
+    World(cube_scene(WALL, dataclasses.replace(WALL, x=0.1)))  # fixtures may overlap: they never move

@@ -77,6 +77,7 @@ class World:
         self._free_dofs = [0] + [int(self.model.joint(f"obstacle{i}").dofadr[0]) for i in self.movable]
         self._probe = mujoco.MjData(self.model) if self.obstacles else None
         """Geometry queries run on this, the obstacles where they start, never on `data`."""
+        self._check_movable_clear()
         if self.robot == "katana":
             self.arm_qpos = np.array([self.model.joint(j).qposadr[0] for j in KATANA_JOINTS])
             self.arm_dof = np.array([self.model.joint(j).dofadr[0] for j in KATANA_JOINTS])
@@ -304,6 +305,17 @@ class World:
                 if d < best:
                     best, which = d, i
         return best, which
+
+    def _check_movable_clear(self) -> None:
+        """Raise PushplanError if a movable obstacle starts inside another obstacle (fixtures may overlap)."""
+        if not self.movable:
+            return
+        mujoco.mj_kinematics(self.model, self._probe)
+        for i in self.movable:
+            for j, g in enumerate(self._obstacle_geoms):
+                depth = mujoco.mj_geomDistance(self.model, self._probe, self._obstacle_geoms[i], g, 0.01, None)
+                if j != i and depth < -OVERLAP_M:
+                    raise PushplanError(f"obstacle {i + 1} is movable and starts inside obstacle {j + 1}")
 
     def overlaps_static(self, pose: Pose) -> bool:
         """Does the object at `pose` overlap a fixed obstacle (RANDOM STATE draws again if so)?"""
