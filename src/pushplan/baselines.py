@@ -34,7 +34,7 @@ from pushplan.plan import Plan, PlannedPush, obstacle_prediction
 from pushplan.poses import Pose, rho_to
 from pushplan.problem import Problem
 from pushplan.pushes import PUSH_UNIFORMS, Push
-from pushplan.rrt import UNIFORM_HEIGHT, TwoLevelRRT, default_workers, within_tolerance
+from pushplan.rrt import UNIFORM_HEIGHT, TwoLevelRRT, aimed_at, default_workers, within_tolerance
 from pushplan.world import World
 
 PlannerName = Literal["two-level", "single-level", "greedy", "ompl-rrt", "ompl-kpiece", "ompl-est"]
@@ -80,7 +80,7 @@ def greedy(problem: Problem, workers: int = 1) -> Plan:
     goal = world.placement_pose(problem.goal)
     start = world.place_at_rest(problem.start, cfg.settle_time)
     local = LocalPushPlanner(world, cfg, np.random.default_rng(problem.seed), workers)
-    state, pose, zeta = world.snapshot(), start, rho_to(goal, world.diameter)(start)
+    state, pose = world.snapshot(), start
     chain: list[Link] = []
     failures = iterations = 0
     stop_reason = "max_iterations"
@@ -96,14 +96,16 @@ def greedy(problem: Problem, workers: int = 1) -> Plan:
                 stop_reason = "time_limit"
                 break
             iterations += 1
-            best = local.select_action(state, pose, goal)
+            target = aimed_at(goal, pose, cfg)
+            zeta = rho_to(target, world.diameter)(pose.tolist())
+            best = local.select_action(state, pose, target)
             if best is None or best.rho >= zeta:
                 failures += 1
                 continue
             failures = 0
             obstacles = obstacle_prediction(world, best.state)
             chain.append(Link(best.push, best.periods, best.pose, iterations, time.perf_counter() - clock, obstacles))
-            state, pose, zeta = best.state, best.pose, best.rho
+            state, pose = best.state, best.pose
     except KeyboardInterrupt:
         stop_reason = "interrupted"
     finally:

@@ -58,6 +58,15 @@ class TwoLevelRRT:
         self.world = World(problem.scene)
         self.goal = self.world.placement_pose(problem.goal)
         """The goal pose, `(7,)`."""
+        self.free_rotation = free_rotation(problem.planner)
+        """The goal leaves the orientation free: nearest means nearest in position, and every target
+        takes the orientation of the node it is sought from (see `plan`)."""
+
+    def distance(self, poses: np.ndarray, target: Pose) -> np.ndarray:
+        """What nearest-neighbour selection and the best node minimise: rho, or without rotation the distance [m]."""
+        if self.free_rotation:
+            return translation_error(poses, target)
+        return rho(poses, target, self.world.diameter)
 
     def satisfied(self, pose: Pose) -> bool:
         """SATISFIED: within the goal's translation and rotation tolerances."""
@@ -105,7 +114,7 @@ class TwoLevelRRT:
         edges: list[list[Outcome]] = [[]]
         iterations_at = [0]
         time_at = [0.0]
-        distances = [float(rho(start, self.goal, world.diameter))]
+        distances = [float(self.distance(start, self.goal))]
         goal_failures = [0]
         best = 0
         stop_reason = "goal" if self.satisfied(start) else "max_iterations"
@@ -120,13 +129,14 @@ class TwoLevelRRT:
                     break
                 iteration += 1
                 target = self.random_state(rng)
-                distance = rho(np.array(poses), target, world.diameter)
+                distance = self.distance(np.array(poses), target)
                 to_goal = target is self.goal
                 if to_goal and min(goal_failures) < GOAL_PATIENCE:
                     # The nearest node may be a dead end for the goal (no push there brings the object
                     # closer): after GOAL_PATIENCE failures the goal is sought from the next nearest.
                     distance = np.where(np.array(goal_failures) < GOAL_PATIENCE, distance, np.inf)
                 near = int(np.argmin(distance))
+                target = aimed_at(target, poses[near], cfg)
                 chain = local.extend(
                     states[near], poses[near], target, done=self.satisfied, deadline=clock + cfg.time_limit
                 )
@@ -142,7 +152,7 @@ class TwoLevelRRT:
                     edges.append(chain)
                     iterations_at.append(iteration)
                     time_at.append(time.perf_counter() - clock)
-                    distances.append(float(rho(chain[-1].pose, self.goal, world.diameter)))
+                    distances.append(float(self.distance(chain[-1].pose, self.goal)))
                     if distances[-1] < distances[best]:
                         best = len(poses) - 1
                     if reached:
@@ -153,7 +163,7 @@ class TwoLevelRRT:
                         Progress(
                             iteration,
                             len(poses),
-                            distances[best],
+                            float(rho(b, self.goal, world.diameter)),
                             float(translation_error(b, self.goal)),
                             float(rotation_error_deg(b, self.goal)),
                             time.perf_counter() - clock,
@@ -196,6 +206,17 @@ class TwoLevelRRT:
             "time_s": time_at,
         }
         return Plan(problem, start, self.goal, planned, stop_reason == "goal", tree, path, stats)
+
+
+def free_rotation(cfg: PlannerConfig) -> bool:
+    """Does the goal leave the orientation free (a rotation tolerance of 180 degrees: position only)?"""
+    return cfg.goal_tolerance_deg >= 180.0
+
+
+def aimed_at(target: Pose, pose: Pose, cfg: PlannerConfig) -> Pose:
+    """What the local planner is asked for from `pose`: `target`, or where the goal leaves the orientation free,
+    `target`'s position with `pose`'s orientation (the move alone, not a turn that nothing asks for)."""
+    return np.concatenate([target[:3], pose[3:]]) if free_rotation(cfg) else target
 
 
 def within_tolerance(pose: Pose, goal: Pose, cfg: PlannerConfig) -> bool:
