@@ -230,3 +230,19 @@ def test_a_movable_obstacle_inside_another_is_refused():
     with pytest.raises(PushplanError, match="obstacle 2 is movable and starts inside obstacle 1"):
         World(cube_scene(WALL, can(y=0.11)))
     World(cube_scene(WALL, dataclasses.replace(WALL, x=0.1)))  # fixtures may overlap: they never move
+
+
+def test_the_goal_bias_backs_off_while_goal_directed_extensions_bring_the_tree_no_closer(monkeypatch):
+    problem = can_problem(seed=1, max_displacement=0.03)
+    problem = dataclasses.replace(problem, planner=dataclasses.replace(problem.planner, goal_backoff=1))
+    seen = []
+    original = TwoLevelRRT.random_state
+
+    def spy(self, rng, goal_bias=None):
+        seen.append(goal_bias)
+        return original(self, rng, goal_bias)
+
+    monkeypatch.setattr(TwoLevelRRT, "random_state", spy)
+    assert TwoLevelRRT(problem, workers=1).plan().success
+    assert seen[0] == 0.5 and set(seen) == {0.5, 0.25, 0.125, 0.0625}  # halved, down to an eighth
+    assert 0.5 in seen[seen.index(0.0625) :]  # and restored once a node came closer

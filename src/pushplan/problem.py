@@ -73,6 +73,10 @@ class PlannerConfig:
     """Local-planner iterations with no improving push (in all, per edge) before it gives up."""
     goal_bias: float = 0.5
     """Probability that RANDOM STATE returns the goal."""
+    goal_backoff: int | None = None
+    """After this many goal-directed extensions in a row that bring no node closer to the goal, the goal
+    bias halves (again after as many more, down to an eighth); a node closer to the goal restores it.
+    None: the goal bias stays as it is."""
     sampling: Literal["stable", "uniform"] = "stable"
     """RANDOM STATE: `stable` resting poses on the table, or the paper's `uniform` SE(3)."""
     goal_tolerance_m: float = 0.02
@@ -81,8 +85,8 @@ class PlannerConfig:
     """... and this rotation [deg]."""
     time_limit: float = 300.0
     """Wall-clock budget [s]."""
-    max_nodes: int = 1000
-    """Most nodes in the tree."""
+    max_nodes: int = 20_000
+    """Most nodes in the tree (a trap grows a tree of 1000 within a minute: the time limit is the budget that binds)."""
     max_iterations: int = 100_000
     """Most RRT iterations (candidate poses drawn)."""
     settle_time: float = 3.0
@@ -243,6 +247,9 @@ def validate_planner(cfg: PlannerConfig) -> None:
     _positive("planner.time_limit", cfg.time_limit, upper=1e7)
     _positive("planner.settle_time", cfg.settle_time, upper=60.0)
     _positive("planner.goal_bias", cfg.goal_bias, upper=1.0, allow_zero=True)
+    backoff = cfg.goal_backoff
+    if backoff is not None and (not isinstance(backoff, int) or isinstance(backoff, bool) or backoff < 1):
+        raise PushplanError(f"planner.goal_backoff must be a positive integer (or left out), got {backoff!r}")
     if cfg.sampling not in ("stable", "uniform"):
         raise PushplanError(f"planner.sampling must be stable or uniform, got {cfg.sampling!r}")
 

@@ -72,13 +72,14 @@ class TwoLevelRRT:
         """SATISFIED: within the goal's translation and rotation tolerances."""
         return within_tolerance(pose, self.goal, self.problem.planner)
 
-    def random_state(self, rng: np.random.Generator) -> Pose:
-        """RANDOM STATE: the goal with probability goal_bias, else a stable (or uniform SE(3)) pose.
+    def random_state(self, rng: np.random.Generator, goal_bias: float | None = None) -> Pose:
+        """RANDOM STATE: the goal with probability `goal_bias` (default the planner's), else a stable (or uniform
+        SE(3)) pose.
 
         A pose is drawn again while the object there would be out of the robot's reach or overlap a fixed obstacle.
         """
         cfg, world = self.problem.planner, self.world
-        if rng.random() < cfg.goal_bias:
+        if rng.random() < (cfg.goal_bias if goal_bias is None else goal_bias):
             return self.goal
         x0, x1, y0, y1 = self.problem.scene.workspace
         while True:  # only where the robot reaches (the finger: anywhere, at the first draw)
@@ -118,7 +119,7 @@ class TwoLevelRRT:
         goal_failures = [0]
         best = 0
         stop_reason = "goal" if self.satisfied(start) else "max_iterations"
-        iteration = 0
+        iteration = stalls = 0
         try:
             while stop_reason != "goal" and iteration < cfg.max_iterations:
                 if len(poses) >= cfg.max_nodes:
@@ -128,7 +129,10 @@ class TwoLevelRRT:
                     stop_reason = "time_limit"
                     break
                 iteration += 1
-                target = self.random_state(rng)
+                bias = cfg.goal_bias
+                if cfg.goal_backoff is not None:
+                    bias *= 0.5 ** min(3, stalls // cfg.goal_backoff)
+                target = self.random_state(rng, bias)
                 distance = self.distance(np.array(poses), target)
                 to_goal = target is self.goal
                 if to_goal and min(goal_failures) < GOAL_PATIENCE:
@@ -142,6 +146,7 @@ class TwoLevelRRT:
                 )
                 if to_goal and not chain:
                     goal_failures[near] += 1
+                closest = distances[best]
                 if chain:
                     goal_failures.append(0)
                     # extend() stops at the first push that reaches the goal: only the last can.
@@ -157,6 +162,8 @@ class TwoLevelRRT:
                         best = len(poses) - 1
                     if reached:
                         best, stop_reason = len(poses) - 1, "goal"
+                # Goal-directed extensions that stop bringing the tree closer back the goal bias off.
+                stalls = 0 if distances[best] < closest else stalls + to_goal
                 if self.progress is not None:
                     b = poses[best]
                     self.progress(
