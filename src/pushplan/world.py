@@ -177,7 +177,7 @@ class World:
         return True
 
     def settle(self, max_time: float, check_every: float = 0.05) -> bool:
-        """Simulate until the object is at rest, at most `max_time` [s]; True if it came to rest."""
+        """Simulate until every free body is at rest, at most `max_time` [s]; True if they came to rest."""
         nsteps = self.steps_for(check_every)
         for _ in range(max(1, math.ceil(max_time / check_every))):
             self.step(nsteps)
@@ -273,13 +273,13 @@ class World:
             mujoco.mj_setState(self.model, data, state, STATE)
         return np.array([data.qpos[a : a + 7] for a in self._movable_qpos]).reshape(-1, 7)
 
-    def obstacles_in_bounds(self, poses: np.ndarray | None = None) -> bool:
-        """Is every movable obstacle (now, or at `poses` `(m, 7)`) on the table, inside the workspace and
-        within its max_displacement of where it started?"""
+    def obstacles_in_bounds(self) -> bool:
+        """Is every movable obstacle on the table, inside the workspace and within its max_displacement of
+        where it started?"""
         if not self.movable:
             return True
         x0, x1, y0, y1 = self.scene.workspace
-        for i, pose in zip(self.movable, self.obstacle_poses() if poses is None else poses, strict=True):
+        for i, pose in zip(self.movable, self.obstacle_poses(), strict=True):
             ob = self.obstacles[i]
             if not (x0 <= pose[0] <= x1 and y0 <= pose[1] <= y1 and pose[2] > OFF_TABLE_Z):
                 return False
@@ -313,8 +313,10 @@ class World:
         mujoco.mj_kinematics(self.model, self._probe)
         for i in self.movable:
             for j, g in enumerate(self._obstacle_geoms):
+                if j == i:
+                    continue
                 depth = mujoco.mj_geomDistance(self.model, self._probe, self._obstacle_geoms[i], g, 0.01, None)
-                if j != i and depth < -OVERLAP_M:
+                if depth < -OVERLAP_M:
                     raise PushplanError(f"obstacle {i + 1} is movable and starts inside obstacle {j + 1}")
 
     def overlaps_static(self, pose: Pose) -> bool:
