@@ -10,12 +10,11 @@ import mujoco
 import numpy as np
 import pytest
 
-from pushplan import Placement, PlannerConfig, Problem, PushplanError, SceneConfig, World, replay
+from pushplan import Obstacle, Placement, PlannerConfig, Problem, PushplanError, SceneConfig, World, replay
 from pushplan import pushes as push_ops
 from pushplan.baselines import plan_with
 from pushplan.local_planner import simulate_action
 from pushplan.rrt import TwoLevelRRT
-from pushplan.scene.obstacles import Obstacle
 
 CUBE = (0.06, 0.06, 0.06)
 WALL = Obstacle("wall", size=(0.30, 0.02, 0.08), x=0.0, y=0.10)

@@ -16,12 +16,14 @@ from pushplan.poses import Pose, rho
 from pushplan.problem import Placement, PlannerConfig, Problem, SceneConfig
 from pushplan.pushes import Push
 from pushplan.rrt import TwoLevelRRT, plan
+from pushplan.scene.obstacles import Obstacle
 from pushplan.world import World
 
 __version__ = "0.1.0"
 
 __all__ = [
     "LocalPushPlanner",
+    "Obstacle",
     "Outcome",
     "Placement",
     "Plan",
