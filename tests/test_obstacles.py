@@ -56,7 +56,7 @@ def test_obstacles_round_trip_through_toml_as_obstacle_tables(tmp_path):
 
 
 def test_the_commented_clutter_example_loads():
-    problem = Problem.load("examples/clutter_problem.toml")
+    problem = Problem.load("clutter")  # shipped, by name
     assert [o.kind for o in problem.scene.obstacles] == ["wall", "cylinder"]
     TwoLevelRRT(problem)  # its start and goal are clear of the obstacles
 
@@ -201,7 +201,7 @@ def test_simulate_places_the_object_among_a_problems_obstacles(tmp_path, capsys)
     problem = dataclasses.replace(can_problem(), scene=cube_scene(WALL, can(x=0.15, y=-0.08)))
     problem = dataclasses.replace(problem, start=Placement(0.0, 0.0, 0.0, "-z"))
     problem.save(tmp_path / "p.toml")
-    assert main(["simulate", "--problem", str(tmp_path / "p.toml"), "--push=0,-0.1,0.03:0,0.2,0.03"]) == 0
+    assert main(["simulate", "--problem", str(tmp_path / "p.toml"), "--push=0,-0.1,0.03:0,0.2,0.03", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["pose"][1] == pytest.approx(0.06, abs=0.002)  # stopped by the wall
     assert out["obstacle_poses"][0][:2] == pytest.approx([0.15, -0.08], abs=1e-4)  # the can, untouched

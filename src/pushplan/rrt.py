@@ -130,7 +130,7 @@ class TwoLevelRRT:
                     break
                 iteration += 1
                 bias = cfg.goal_bias
-                if cfg.goal_backoff is not None:
+                if cfg.goal_backoff:
                     bias *= 0.5 ** min(3, stalls // cfg.goal_backoff)
                 target = self.random_state(rng, bias)
                 distance = self.distance(np.array(poses), target)
