@@ -172,21 +172,21 @@ def test_the_arms_approach_goes_round_an_obstacle_never_through_it():
     wall = Obstacle("wall", size=(0.02, 0.24, 0.06), x=-0.12, y=0.0)  # low, between the arm's base and the cube
     world = World(SceneConfig(object="box", size=CUBE, robot="katana", obstacles=(wall,)))
     world.place_at_rest(Placement(0.0, 0.0, 0.0, "-z"), 3.0)
-    world.set_arm(world.arm.ik.solve(np.array([-0.2, 0.0, 0.03])))  # the tip low on the base's side of the wall
+    world.driver.hold(world.driver.ik.solve(np.array([-0.2, 0.0, 0.03])))  # the tip low on the base's side of the wall
     model, data = world.model, mujoco.MjData(world.model)
     data.qpos[:] = world.data.qpos
     links = [g for g in range(model.ngeom) if model.body(model.geom_bodyid[g]).name.startswith("katana_link")]
     links = [g for g in links if model.geom_contype[g]]
 
     def clearance(q: np.ndarray) -> float:
-        data.qpos[world.arm_qpos] = q
+        data.qpos[[model.joint(j).qposadr[0] for j in world.robot.joints]] = q
         mujoco.mj_kinematics(model, data)
         return min(mujoco.mj_geomDistance(model, data, g, model.geom("obstacle0").id, 0.1, None) for g in links)
 
     found = push_ops.sample_pushes_inplace(world, world.object_pose(), np.random.default_rng(0), 6, 0.05, 0.1, 0.05)
     assert len(found) == 6
     for push in found:
-        path = push.joints.approach[:, 1:]
+        path = push.motion.approach[:, 1:]
         assert clearance(path[0]) > 0 and clearance(path[-1]) > 0
         # Straight through joint space the arm would sweep through the wall; the approach goes over it.
         assert min(clearance(q) for q in np.linspace(path[0], path[-1], 100)) < 0

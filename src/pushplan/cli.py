@@ -41,6 +41,7 @@ from pushplan.problem import (
     problem_path,
     read_problem_file,
 )
+from pushplan.robots.registry import RobotName
 from pushplan.rrt import Progress, TwoLevelRRT, default_workers
 from pushplan.scene.objects import make_object
 from pushplan.viz.render import CameraConfig
@@ -64,7 +65,7 @@ class PlanCommand:
     """
 
     problem: Annotated[Path | None, tyro.conf.arg(help_behavior_hint="(default: the paper's flip problem)")] = None
-    """TOML problem file, or the name of one shipped with pushplan: default, box, cylinder."""
+    """TOML problem file, or the name of one shipped with pushplan: default, box, cylinder, mjcf_panda."""
     start: Annotated[
         str | None, tyro.conf.arg(metavar="X,Y,YAW_DEG[,FACE]", help_behavior_hint="(default: the problem's)")
     ] = None
@@ -335,11 +336,10 @@ def simulate(
         raise PushplanError(f"--push must keep the finger centre at least {push_ops.TABLE_CLEARANCE} m above the table")
     world = World(scene)
     before = world.place_at_rest(prob.start, cfg.settle_time)
-    if world.finger_clearance(line.start) < 0.0:
-        raise PushplanError(f"--push starts with the finger inside the {object}")
-    if world.finger_obstacle_clearance() < 0.0:
-        raise PushplanError("--push starts with the finger inside an obstacle")
-    touches = push_ops.approach_inplace(world, line) is not None
+    if not push_ops.begin(world, line):
+        inside = f"the {object} or an obstacle" if scene.obstacles else f"the {object}"
+        raise PushplanError(f"--push starts with the finger inside {inside}")
+    touches = world.driver.realise(line, np.zeros(push_ops.PUSH_UNIFORMS), cfg.dt) is not None  # it meets the object
     rested = push_ops.execute(world, line, line.periods(cfg.dt), cfg.dt, cfg.settle_time)
     after = world.object_pose()
     moved_m, turned_deg = float(translation_error(after, before)), float(rotation_error_deg(after, before))
@@ -376,7 +376,7 @@ def experiment(
     time_limit: float = ExperimentConfig.time_limit,
     workers: int = 0,
     preset: Literal["paper", "random"] = ExperimentConfig.preset,
-    robot: Literal["finger", "katana"] = ExperimentConfig.robot,
+    robot: RobotName = ExperimentConfig.robot,
     seed: int = ExperimentConfig.seed,
     max_iterations: int | None = None,
     executor: Literal["local", "ray"] = "local",

@@ -6,20 +6,13 @@ import mujoco
 import numpy as np
 
 from pushplan.problem import SceneConfig
+from pushplan.robots.base import OBJECT_AFFINITY, OBJECT_BITS, TABLE_AFFINITY, TABLE_BITS, Robot
 from pushplan.scene.objects import ObjectShape
 from pushplan.scene.obstacles import add_obstacles
-from pushplan.scene.robots import (
-    OBJECT_AFFINITY,
-    OBJECT_BITS,
-    TABLE_AFFINITY,
-    TABLE_BITS,
-    add_finger,
-    add_katana,
-)
 
 
-def build_model(scene: SceneConfig, shape: ObjectShape) -> mujoco.MjModel:
-    """Compile the scene: a table top at z = 0, the free object (first: its pose is qpos[:7]), the robot, obstacles."""
+def build_model(scene: SceneConfig, shape: ObjectShape, robot: Robot) -> mujoco.MjModel:
+    """Compile the scene: a table top at z = 0, the free object (joint `object`), the robot, obstacles."""
     spec = mujoco.MjSpec()
     spec.modelname = f"pushplan_{shape.kind}"
     spec.compiler.degree = False  # joint ranges in radians
@@ -42,7 +35,7 @@ def build_model(scene: SceneConfig, shape: ObjectShape) -> mujoco.MjModel:
     )
 
     x0, x1, y0, y1 = scene.workspace
-    margin = 0.25 if scene.robot == "katana" else 0.15  # the arm stands on the table too
+    margin = robot.table_margin  # an arm stands on the table too
     world = spec.worldbody
     world.add_light(name="sun", pos=[0.0, 0.0, 1.5], dir=[0.0, 0.0, -1.0], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
     # MuJoCo combines the friction of two geoms by taking the larger, so the object's own
@@ -75,10 +68,7 @@ def build_model(scene: SceneConfig, shape: ObjectShape) -> mujoco.MjModel:
             conaffinity=OBJECT_AFFINITY,
         )
 
-    if scene.robot == "katana":
-        add_katana(spec, scene)
-    else:
-        add_finger(spec, scene)
+    robot.add_to(spec)
     add_obstacles(spec, scene)  # last: the object's and the robot's addresses stay as they are without them
     return spec.compile()
 

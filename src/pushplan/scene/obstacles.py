@@ -22,7 +22,7 @@ import mujoco
 import numpy as np
 
 from pushplan.errors import PushplanError
-from pushplan.scene.robots import OBJECT_AFFINITY, OBJECT_BITS
+from pushplan.robots.base import OBJECT_AFFINITY, OBJECT_BITS
 
 if TYPE_CHECKING:
     from pushplan.problem import SceneConfig

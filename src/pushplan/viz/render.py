@@ -23,7 +23,7 @@ from pushplan import pushes as push_ops
 from pushplan.errors import PushplanError
 from pushplan.plan import Plan
 from pushplan.poses import quat_to_mat
-from pushplan.scene.robots import FINGER_PARK
+from pushplan.robots.finger import FINGER_PARK
 from pushplan.world import World
 
 PHANTOM_RGBA = (0.15, 0.85, 0.30, 0.35)
@@ -234,14 +234,14 @@ def render_plan(
             if push_ops.begin(world, push):
                 for period in range(planned.periods):
                     push_ops.advance(world, push, period, cfg.dt)
-                    if renderer.mark.contact is None and world.finger_touches_object():
+                    if renderer.mark.contact is None and world.tip_touches_object():
                         renderer.mark = dataclasses.replace(renderer.mark, contact=along((period + 1) * step))
                     done += 1
                     if progress is not None:
                         progress(done, total, i)
                 push_ops.finish(world, push, planned.periods, cfg.settle_time)
             else:
-                world.park_finger()  # as push_ops.execute does: never leave the finger inside the object
+                world.driver.park()  # as push_ops.execute does: never leave the finger inside the object
             key_frame(f"{i:02d}_push")
         renderer.mark = None
         if frames is not None:
