@@ -21,11 +21,12 @@ import tomli_w
 from pushplan.errors import InvalidSetting, PushplanError
 from pushplan.robots.registry import RobotName, robot_for
 from pushplan.scene.objects import DEFAULT_FACES, ObjectKind, make_object
+from pushplan.scene.obstacles import Obstacle, validate_obstacles
 
 
 @dataclass(frozen=True)
 class SceneConfig:
-    """The table, the object and the robot."""
+    """The table, the object, the robot and the obstacles."""
 
     object: ObjectKind = "polyflap"
     """Which object is pushed."""
@@ -60,6 +61,8 @@ class SceneConfig:
     """`mjcf`: where the arm waits [rad], one angle per joint; None: the file's keyframe `home`, else zeros."""
     joint_speeds: tuple[float, ...] | None = None
     """`mjcf`: the joints' speed limits [rad/s]; None: 2.0 each."""
+    obstacles: tuple[Obstacle, ...] = ()
+    """Walls, fixtures and movable objects on the table (`[[obstacle]]` tables in a problem file)."""
 
     @property
     def diameter(self) -> float:
@@ -88,6 +91,10 @@ class PlannerConfig:
     """Local-planner iterations with no improving push (in all, per edge) before it gives up."""
     goal_bias: float = 0.5
     """Probability that RANDOM STATE returns the goal."""
+    goal_backoff: int = 0
+    """After this many goal-directed extensions in a row that bring no node closer to the goal, the goal
+    bias halves (again after as many more, down to an eighth); a node closer to the goal restores it.
+    0: the goal bias stays as it is."""
     sampling: Literal["stable", "uniform"] = "stable"
     """RANDOM STATE: `stable` resting poses on the table, or the paper's `uniform` SE(3)."""
     goal_tolerance_m: float = 0.02
@@ -96,8 +103,8 @@ class PlannerConfig:
     """... and this rotation [deg]."""
     time_limit: float = 300.0
     """Wall-clock budget [s]."""
-    max_nodes: int = 1000
-    """Most nodes in the tree."""
+    max_nodes: int = 20_000
+    """Most nodes in the tree (a trap grows a tree of 1000 within a minute: the time limit is the budget that binds)."""
     max_iterations: int = 100_000
     """Most RRT iterations (candidate poses drawn)."""
     settle_time: float = 3.0
@@ -171,15 +178,24 @@ class Problem:
         return dict_digest(self.to_dict())
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain nested dict (the TOML and plan.json form); None fields are left out."""
-        return _drop_none(dataclasses.asdict(self))
+        """Plain nested dict (the TOML and plan.json form); None fields are left out.
+
+        The obstacles are the top-level list `obstacle` (TOML's `[[obstacle]]`), absent when there are none.
+        """
+        data = _drop_none(dataclasses.asdict(self))
+        obstacles = data["scene"].pop("obstacles")
+        if obstacles:
+            data["obstacle"] = [_drop_none(o) for o in obstacles]
+        return data
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], source: str = "problem") -> Problem:
         """Build from the nested dict form, naming unknown keys and wrong types."""
         if not isinstance(data, dict):
             raise PushplanError(f"{source}: expected a table of settings")
-        _check_keys(data, {"scene", "start", "goal", "planner", "seed"}, source)
+        _check_keys(data, {"scene", "start", "goal", "planner", "seed", "obstacle"}, source)
+        if isinstance(data.get("scene"), dict) and "obstacles" in data["scene"]:
+            raise PushplanError(f"{source}: [scene]: write obstacles as [[obstacle]] tables, not scene.obstacles")
         kwargs: dict[str, Any] = {}
         for key, kind in (
             ("scene", SceneConfig),
@@ -191,6 +207,12 @@ class Problem:
                 kwargs[key] = _build(kind, data[key], f"{source}: [{key}]")
         if "seed" in data:
             kwargs["seed"] = data["seed"]
+        if "obstacle" in data:
+            tables = data["obstacle"]
+            if not isinstance(tables, list):
+                raise PushplanError(f"{source}: obstacle must be an array of tables ([[obstacle]]), got {tables!r}")
+            obstacles = tuple(_build(Obstacle, t, f"{source}: [[obstacle]] {i}") for i, t in enumerate(tables, start=1))
+            kwargs["scene"] = dataclasses.replace(kwargs.get("scene", SceneConfig()), obstacles=obstacles)
         return cls(**kwargs)
 
     @classmethod
@@ -285,6 +307,7 @@ def validate_scene(scene: SceneConfig) -> None:
         raise InvalidSetting("scene.workspace", f"must be 4 finite numbers x_min, x_max, y_min, y_max, got {ws}")
     if not (ws[0] < ws[1] and ws[2] < ws[3]) or max(abs(v) for v in ws) > 2.0:
         raise InvalidSetting("scene.workspace", f"must have x_min < x_max and y_min < y_max within 2 m, got {list(ws)}")
+    validate_obstacles(scene)
     robot_for(scene)  # an unknown robot, or one that cannot be made, says why
 
 
@@ -310,6 +333,9 @@ def validate_planner(cfg: PlannerConfig) -> None:
     _positive("planner.time_limit", cfg.time_limit, upper=1e7)
     _positive("planner.settle_time", cfg.settle_time, upper=60.0)
     _positive("planner.goal_bias", cfg.goal_bias, upper=1.0, allow_zero=True)
+    backoff = cfg.goal_backoff
+    if not isinstance(backoff, int) or isinstance(backoff, bool) or backoff < 0:
+        raise InvalidSetting("planner.goal_backoff", f"must be a non-negative integer (0: off), got {backoff!r}")
     if cfg.sampling not in ("stable", "uniform"):
         raise InvalidSetting("planner.sampling", f"must be stable or uniform, got {cfg.sampling!r}")
 

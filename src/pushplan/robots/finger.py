@@ -40,6 +40,8 @@ APPROACH_GAP = 0.002
 """A push starts with the finger this close to the object [m] ..."""
 APPROACH_ITERATIONS = 32
 """... found within this many sphere-tracing steps, else the line is taken to miss it."""
+OBSTACLE_GAP = 0.001
+"""A push whose finger would start this close to an obstacle [m], or closer, is drawn again."""
 BACK_OFF_STEP = 0.005
 """A push whose finger would start inside the displaced object backs off along its line by this much at a time [m]."""
 BACK_OFF_MAX = 0.2
@@ -143,6 +145,8 @@ class FingerDriver:
     def realise(self, push: Line, u: np.ndarray, dt: float) -> Line | None:
         """The push started just short of where the finger first meets the object, or None if it never does.
 
+        None too where that start puts the finger in or against an obstacle (within OBSTACLE_GAP).
+
         Found by sphere tracing: the finger can always advance by its clearance without
         touching. The finger is parked afterwards.
         """
@@ -160,6 +164,8 @@ class FingerDriver:
                     return None
             else:
                 return None
+            if self.world.obstacles and self.world.tip_obstacle_clearance() <= OBSTACLE_GAP:
+                return None  # it would start in or against an obstacle
             return dataclasses.replace(push, start=push.start + travelled * direction)
         finally:
             self.park()

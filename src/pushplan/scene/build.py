@@ -8,10 +8,11 @@ import numpy as np
 from pushplan.problem import SceneConfig
 from pushplan.robots.base import OBJECT_AFFINITY, OBJECT_BITS, TABLE_AFFINITY, TABLE_BITS, Robot
 from pushplan.scene.objects import ObjectShape
+from pushplan.scene.obstacles import add_obstacles
 
 
 def build_model(scene: SceneConfig, shape: ObjectShape, robot: Robot) -> mujoco.MjModel:
-    """Compile the scene: a table top at z = 0, the free object (joint `object`), and the robot."""
+    """Compile the scene: a table top at z = 0, the free object (joint `object`), the robot, obstacles."""
     spec = mujoco.MjSpec()
     spec.modelname = f"pushplan_{shape.kind}"
     spec.compiler.degree = False  # joint ranges in radians
@@ -68,6 +69,7 @@ def build_model(scene: SceneConfig, shape: ObjectShape, robot: Robot) -> mujoco.
         )
 
     robot.add_to(spec)
+    add_obstacles(spec, scene)  # last: the object's and the robot's addresses stay as they are without them
     return spec.compile()
 
 
