@@ -473,7 +473,7 @@ def plots(folder: Annotated[Path, tyro.conf.Positional]) -> int:
 def execute(
     plan: Annotated[Path, tyro.conf.Positional],
     perturb: Annotated[str, tyro.conf.arg(metavar="friction=F,mass=M,com=C,pose=P")] = "",
-    trials: int = ExecutionConfig.trials,
+    trials: Annotated[int | None, tyro.conf.arg(help_behavior_hint="(default: 20; 1 through a robot)")] = None,
     seed: int = ExecutionConfig.seed,
     closed_loop: bool = False,
     replan_time: float = ExecutionConfig.replan_time,
@@ -494,7 +494,7 @@ def execute(
         plan: A plan.json written by `pushplan plan`.
         perturb: Ranges: friction and mass scaled by factors within 1 +- F and 1 +- M, centre of mass
             moved up to C [m], start moved up to P [m] and turned up to P [rad]. Empty: the model itself.
-        trials: How many perturbed worlds.
+        trials: How many perturbed worlds (through a robot: how many executions, one after the other).
         seed: Seed of the perturbations.
         closed_loop: Observe the object before and after every push; push it where it is, replan when it drifted.
         replan_time: Budget of one replanning [s].
@@ -516,6 +516,8 @@ def execute(
         raise PushplanError(f"--seed must be a non-negative integer, got {seed}")
     if not (replan_time > 0 and replan_time < 1e6):
         raise PushplanError(f"--replan-time must be a positive number of seconds, got {replan_time}")
+    if trials is None:
+        trials = ExecutionConfig.trials if robot_address is None else 1
     if not (robot_timeout > 0 and robot_timeout < 1e6):
         raise PushplanError(f"--robot-timeout must be a positive number of seconds, got {robot_timeout}")
     if robot_address is not None and perturb:
