@@ -75,7 +75,7 @@ class Faulty(SimulatedRobot):
         seen = super().observe()
         if self.pushes >= 2:
             if self.fault == "timeout":
-                time.sleep(1.0)
+                time.sleep(2.5)
             elif self.fault == "jump":
                 seen.pose[0] += 0.5
             elif self.fault == "nan":
@@ -90,7 +90,7 @@ class Faulty(SimulatedRobot):
 
 
 REASONS = {
-    "timeout": ["no observation within 0.3 s", "no answer from the robot to 'observe' within 0.3 s"],
+    "timeout": ["no observation within 1.5 s", "no answer from the robot to 'observe' within 1.5 s"],
     "push": ["push 2 failed: gripper stalled", "the robot failed 'perform': gripper stalled"],
     "jump": ["the observed pose jumped 0.5"] * 2,
     "nan": ["an observed pose is 7 finite numbers", "the robot failed 'observe': an observed pose is 7 finite numbers"],
@@ -102,7 +102,7 @@ REASONS = {
 def test_a_failing_robot_stops_execution_with_its_reason_and_a_complete_record(easy_plan, fault, link):
     assert len(easy_plan.pushes) >= 2
     problem = easy_plan.problem
-    cfg = ExecutionConfig(closed_loop=True, robot_timeout=0.3)
+    cfg = ExecutionConfig(closed_loop=True, robot_timeout=1.5)
     world, _ = drawn_world(problem, Perturbation(), 0, 0)
     robot = Faulty(world, problem.planner.settle_time, fault)
     rows: list[dict] = []
@@ -119,7 +119,7 @@ def test_a_failing_robot_stops_execution_with_its_reason_and_a_complete_record(e
         )
         server.start()
         assert listening.wait(10)
-        remote = RemoteRobot(f"127.0.0.1:{ports[0]}", world.robot, timeout=0.3)
+        remote = RemoteRobot(f"127.0.0.1:{ports[0]}", world.robot, timeout=1.5)
         result = execute_live(easy_plan, remote, cfg, record=rows.append)
         remote.close()
     reason = REASONS[fault][link == "socket"]

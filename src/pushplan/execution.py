@@ -12,6 +12,10 @@ push planner, on the model, brings the object back near the prediction it missed
 the plan goes on from there. Otherwise the planner is asked again, from the observed
 pose, with a short budget, on its nominal model, and execution carries on with the new
 plan.
+
+The loop (`execute_live`) talks to a robot's side only through `live.RobotIO` (observe,
+perform): `execute_plan` gives it simulated robots over perturbed worlds,
+`execute_remote` robots over the protocol (`protocol.RemoteRobot`), a user their own.
 """
 
 from __future__ import annotations
