@@ -76,17 +76,17 @@ def greedy(problem: Problem, workers: int = 1) -> Plan:
     """Best of N pushes towards the goal, again and again, while rho falls; no tree, no backtracking."""
     cfg = problem.planner
     clock = time.perf_counter()
-    world = World(problem.scene)
+    world = World(problem.scene, problem.symmetry)
     goal = world.placement_pose(problem.goal)
     start = world.place_at_rest(problem.start, cfg.settle_time)
     local = LocalPushPlanner(world, cfg, np.random.default_rng(problem.seed), workers)
-    state, pose, zeta = world.snapshot(), start, rho_to(goal, world.diameter)(start)
+    state, pose, zeta = world.snapshot(), start, rho_to(goal, world.diameter, world.symmetry)(start)
     chain: list[Link] = []
     failures = iterations = 0
     stop_reason = "max_iterations"
     try:
         while iterations < cfg.max_iterations:
-            if within_tolerance(pose, goal, cfg):
+            if within_tolerance(pose, goal, cfg, problem.symmetry):
                 stop_reason = "goal"
                 break
             if failures >= GREEDY_PATIENCE:
@@ -126,7 +126,7 @@ def ompl_control(problem: Problem, planner: str) -> Plan:
 
     cfg = problem.planner
     clock = time.perf_counter()
-    world = World(problem.scene)
+    world = World(problem.scene, problem.symmetry)
     goal = world.placement_pose(problem.goal)
     start = world.place_at_rest(problem.start, cfg.settle_time)
     steps, caps = world.sim_steps, world.settle_cap_hits  # the start's settling is not the planner's
@@ -242,7 +242,7 @@ def chain_plan(
 ) -> Plan:
     """The Plan of one chain of pushes from `start`; its tree is the chain (`stats["nodes"]`: what was grown)."""
     planned = [PlannedPush(k.push, k.periods, k.pose, world.resting_face(k.pose), i + 1) for i, k in enumerate(chain)]
-    success = within_tolerance(chain[-1].pose if chain else start, goal, problem.planner)
+    success = within_tolerance(chain[-1].pose if chain else start, goal, problem.planner, problem.symmetry)
     tree = {
         "poses": [start.tolist()] + [k.pose.tolist() for k in chain],
         "parents": list(range(-1, len(chain))),
@@ -263,7 +263,7 @@ def _tolerance_goal(ob: Any, si: Any, goal: Pose, problem: Problem) -> Any:
 
     Sampleable (it samples the goal pose itself), so that the planners' goal bias works.
     """
-    distance = rho_to(goal, problem.scene.diameter)
+    distance = rho_to(goal, problem.scene.diameter, problem.symmetry)
 
     class ToleranceGoal(ob.GoalSampleableRegion):
         def __init__(self) -> None:
@@ -280,7 +280,7 @@ def _tolerance_goal(ob: Any, si: Any, goal: Pose, problem: Problem) -> Any:
             pose = _read(state)
             if not np.all(np.isfinite(pose)):
                 return float("inf")
-            return 0.0 if within_tolerance(pose, goal, problem.planner) else max(distance(pose), 1e-9)
+            return 0.0 if within_tolerance(pose, goal, problem.planner, problem.symmetry) else max(distance(pose), 1e-9)
 
     return ToleranceGoal()
 

@@ -42,7 +42,7 @@ from pushplan.problem import (
     read_problem_file,
 )
 from pushplan.rrt import Progress, TwoLevelRRT, default_workers
-from pushplan.scene.objects import make_object
+from pushplan.scene.kinds import make_object
 from pushplan.viz.render import CameraConfig
 from pushplan.world import World, resting_face
 
@@ -203,7 +203,7 @@ def replay_plan(
         )
     else:
         scene, final = loaded.problem.scene, result.final_pose
-        face = resting_face(make_object(scene.object, scene.size, scene.mass), final)
+        face = resting_face(make_object(scene), final)
         if result.agrees:
             verdict = "agrees with the plan (to 1e-6 m and 1e-4 deg)"
         else:
@@ -214,7 +214,7 @@ def replay_plan(
         print(
             f"replayed {len(loaded.pushes)} pushes: the {scene.object} ends {_pose_text(final, face)}, "
             f"{translation_error(final, loaded.goal_pose) * 100:.2f} cm and "
-            f"{rotation_error_deg(final, loaded.goal_pose):.2f} deg from the goal; {verdict}"
+            f"{rotation_error_deg(final, loaded.goal_pose, loaded.problem.symmetry):.2f} deg from the goal; {verdict}"
         )
     return 0 if result.agrees else 1
 

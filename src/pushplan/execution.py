@@ -117,7 +117,7 @@ def still_reaches(
         push_ops.run_planned(
             model, closed_push(model, planned, before, cfg.dt), planned.periods, cfg.dt, cfg.settle_time
         )
-    return within_tolerance(model.object_pose(), goal, cfg)
+    return within_tolerance(model.object_pose(), goal, cfg, model.symmetry)
 
 
 def closed_push(world: World, planned: PlannedPush, before: Pose, dt: float) -> push_ops.Push:
@@ -180,9 +180,9 @@ def _execute_once(plan: Plan, perturbation: Perturbation, cfg: ExecutionConfig, 
     world.settle_at(displaced(world.placement_pose(problem.start), factors), pcfg.settle_time)
 
     def reached(pose: Pose) -> bool:
-        return within_tolerance(pose, plan.goal_pose, pcfg)
+        return within_tolerance(pose, plan.goal_pose, pcfg, problem.symmetry)
 
-    model = World(problem.scene)
+    model = World(problem.scene, problem.symmetry)
     repair_rng = np.random.default_rng([cfg.seed, trial, 1])
     pushes, i, replans, replan_time, executed, skipped = list(plan.pushes), 0, 0, 0.0, 0, 0
     befores = befores_of(plan.start_pose, pushes)
@@ -242,7 +242,7 @@ def _execute_once(plan: Plan, perturbation: Perturbation, cfg: ExecutionConfig, 
         "trial": trial,
         "success": reached(final),
         "translation_error_m": float(translation_error(final, plan.goal_pose)),
-        "rotation_error_deg": float(rotation_error_deg(final, plan.goal_pose)),
+        "rotation_error_deg": float(rotation_error_deg(final, plan.goal_pose, problem.symmetry)),
         "final_pose": final.tolist(),
         "pushes_executed": executed,
         "pushes_skipped": skipped,

@@ -113,7 +113,7 @@ class LocalPushPlanner:
         `time.perf_counter()` `deadline` has passed (between iterations: the chain so far).
         """
         cfg = self.config
-        zeta = rho_to(target, self.world.diameter)(pose)
+        zeta = rho_to(target, self.world.diameter, self.world.symmetry)(pose)
         chain: list[Outcome] = []
         failures = 0
         while len(chain) < cfg.max_pushes_per_edge and failures < cfg.max_failures:
@@ -209,7 +209,7 @@ class CandidatePool:
         try:
             for _ in range(processes):
                 ours, theirs = context.Pipe()
-                args = (theirs, self._next, bench.world.scene, config, copies)
+                args = (theirs, self._next, bench.world.scene, bench.world.symmetry, config, copies)
                 process = context.Process(target=_serve, args=args, daemon=True)
                 with warnings.catch_warnings():
                     # Python 3.12+ warns against forking a process with threads (a progress
@@ -300,13 +300,15 @@ def _collect(working: list[Connection], results: list, timeout: float | None) ->
             results[index] = result
 
 
-def _serve(conn: Connection, counter: Any, scene: SceneConfig, config: PlannerConfig, copies: list[dict]) -> None:
+def _serve(
+    conn: Connection, counter: Any, scene: SceneConfig, symmetry: str, config: PlannerConfig, copies: list[dict]
+) -> None:
     """A candidate worker process: for each job, `(index, result)` per candidate it takes, then None.
 
     A failure is sent as `(exception, traceback text)` instead; None as the job stops the worker.
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the planner's to handle
-    bench = Bench.of(World(scene), copies)
+    bench = Bench.of(World(scene, symmetry), copies)
     while (message := conn.recv()) is not None:
         job, count = message
         while (index := _take(counter, count)) is not None:
@@ -329,8 +331,8 @@ def robust_score(bench: Bench, cfg: PlannerConfig, state: np.ndarray, outcome: O
     model's settled pose (how far the outcome lands from the plan's prediction, which is
     what a closed loop compares against); the model adds its rho and no spread.
     """
-    distance = rho_to(target, bench.world.diameter)
-    spread = rho_to(outcome.pose, bench.world.diameter)
+    distance = rho_to(target, bench.world.diameter, bench.world.symmetry)
+    spread = rho_to(outcome.pose, bench.world.diameter, bench.world.symmetry)
     rhos, spreads = [outcome.rho], [0.0]
     for copy, factors in bench.copies:
         copy.restore(state)
@@ -353,7 +355,7 @@ def simulate_action(world: World, cfg: PlannerConfig, state: np.ndarray, push: P
     start = world.object_pose()
     if not push_ops.begin(world, push):
         return None
-    distance = rho_to(target, world.diameter)
+    distance = rho_to(target, world.diameter, world.symmetry)
     initial = best = distance(start)
     kept, periods, touched, interrupted = state, 0, False, False
     for period in range(push.periods(cfg.dt)):

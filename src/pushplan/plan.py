@@ -75,7 +75,7 @@ class Plan:
 
     @property
     def goal_distance(self) -> float:
-        return float(rho(self.final_pose, self.goal_pose, self.problem.scene.diameter))
+        return float(rho(self.final_pose, self.goal_pose, self.problem.scene.diameter, self.problem.symmetry))
 
     @property
     def translation_error_m(self) -> float:
@@ -83,7 +83,7 @@ class Plan:
 
     @property
     def rotation_error_deg(self) -> float:
-        return float(rotation_error_deg(self.final_pose, self.goal_pose))
+        return float(rotation_error_deg(self.final_pose, self.goal_pose, self.problem.symmetry))
 
     def to_dict(self) -> dict[str, Any]:
         dt = self.problem.planner.dt

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from typing import Literal
 
 import numpy as np
 
@@ -117,21 +118,46 @@ def random_quat(rng: np.random.Generator, n: int | None = None) -> np.ndarray:
     return q
 
 
-def rotation_distance(q1: np.ndarray, q2: np.ndarray) -> np.ndarray:
-    """Eq. (2): (2/pi) * min(acos(q.q'), acos(q.(-q'))) in [0, 1]."""
-    dot = np.abs(np.sum(np.asarray(q1) * np.asarray(q2), axis=-1))
+Symmetry = Literal["none", "axis", "yaw", "box"]
+"""Which turns of the object leave a pose the same, for the rotation error, rho and the goal test:
+`none`: every turn counts (faces told apart); `axis`: a spin about the object's own z axis does not
+count (a cylinder's axis); `yaw`: a turn about the world's vertical does not count (only the face on
+the table matters); `box`: the 180-degree turns about the object's x, y and z axes do not count."""
+SYMMETRIES: tuple[str, ...] = ("none", "axis", "yaw", "box")
+
+
+def _closeness(q: np.ndarray, goal: np.ndarray, symmetry: str) -> np.ndarray:
+    """max |q . g'| over the symmetric copies g' of `goal`: cos(half the smallest turn from q to them)."""
+    q, goal = np.asarray(q, dtype=float), np.asarray(goal, dtype=float)
+    if symmetry == "yaw":  # g' = yaw * goal: the world-frame turn from goal to q, its twist about z removed
+        w, _, _, z = np.moveaxis(quat_mul(q, quat_conj(goal)), -1, 0)
+        return np.sqrt(w * w + z * z)
+    w, x, y, z = np.moveaxis(quat_mul(quat_conj(goal), q), -1, 0)  # the body-frame turn from goal to q
+    if symmetry == "axis":  # g' = goal * spin about the body z axis
+        return np.sqrt(w * w + z * z)
+    if symmetry == "box":  # g' = goal * (1, x, y or z half-turn)
+        return np.max(np.abs(np.stack([w, x, y, z])), axis=0)
+    return np.abs(w)
+
+
+def rotation_distance(q1: np.ndarray, q2: np.ndarray, symmetry: str = "none") -> np.ndarray:
+    """Eq. (2): (2/pi) * min(acos(q.q'), acos(q.(-q'))) in [0, 1]; with a `symmetry`, the least over `q2`'s copies."""
+    if symmetry == "none":
+        dot = np.abs(np.sum(np.asarray(q1) * np.asarray(q2), axis=-1))
+    else:
+        dot = _closeness(q1, q2, symmetry)
     return (2.0 / np.pi) * np.arccos(np.clip(dot, 0.0, 1.0))
 
 
-def rho(x1: Pose, x2: Pose, diameter: float) -> np.ndarray:
+def rho(x1: Pose, x2: Pose, diameter: float, symmetry: str = "none") -> np.ndarray:
     """Eq. (4): 1/2 rotation distance + 1/2 position distance / L, L = `diameter` [m]."""
     x1 = np.asarray(x1, dtype=float)
     x2 = np.asarray(x2, dtype=float)
     trans = np.linalg.norm(x1[..., :3] - x2[..., :3], axis=-1)
-    return 0.5 * rotation_distance(x1[..., 3:], x2[..., 3:]) + 0.5 * trans / diameter
+    return 0.5 * rotation_distance(x1[..., 3:], x2[..., 3:], symmetry) + 0.5 * trans / diameter
 
 
-def rho_to(target: Pose, diameter: float) -> Callable[[Sequence[float]], float]:
+def rho_to(target: Pose, diameter: float, symmetry: str = "none") -> Callable[[Sequence[float]], float]:
     """rho(pose, target) of eq. (4) as a fast scalar function of one pose.
 
     The same formula as `rho`, in plain floats: it runs once per control period
@@ -140,12 +166,23 @@ def rho_to(target: Pose, diameter: float) -> Callable[[Sequence[float]], float]:
     tx, ty, tz, tw, ti, tj, tk = (float(v) for v in target)
     half_over_l = 0.5 / diameter
 
-    def distance(pose: Sequence[float]) -> float:
-        x, y, z, w, i, j, k = pose
-        dot = min(1.0, abs(w * tw + i * ti + j * tj + k * tk))
+    if symmetry == "none":
+
+        def distance(pose: Sequence[float]) -> float:
+            x, y, z, w, i, j, k = pose
+            dot = min(1.0, abs(w * tw + i * ti + j * tj + k * tk))
+            return math.acos(dot) / math.pi + half_over_l * math.sqrt((x - tx) ** 2 + (y - ty) ** 2 + (z - tz) ** 2)
+
+        return distance
+
+    goal = np.array([tw, ti, tj, tk])
+
+    def symmetric_distance(pose: Sequence[float]) -> float:
+        x, y, z = pose[0], pose[1], pose[2]
+        dot = min(1.0, float(_closeness(np.asarray(pose[3:7], dtype=float), goal, symmetry)))
         return math.acos(dot) / math.pi + half_over_l * math.sqrt((x - tx) ** 2 + (y - ty) ** 2 + (z - tz) ** 2)
 
-    return distance
+    return symmetric_distance
 
 
 def translation_error(x1: Pose, x2: Pose) -> np.ndarray:
@@ -153,8 +190,16 @@ def translation_error(x1: Pose, x2: Pose) -> np.ndarray:
     return np.linalg.norm(np.asarray(x1)[..., :3] - np.asarray(x2)[..., :3], axis=-1)
 
 
-def rotation_error_deg(x1: Pose, x2: Pose) -> np.ndarray:
-    """Angle of the rotation taking one orientation to the other [deg], in [0, 180]."""
+def rotation_error_deg(x1: Pose, x2: Pose, symmetry: str = "none") -> np.ndarray:
+    """Angle of the rotation taking one orientation to the other [deg], in [0, 180].
+
+    With a `symmetry` (see `Symmetry`): the smallest angle from `x1` to a symmetric copy of `x2`.
+    """
+    if symmetry != "none":
+        c = np.clip(
+            _closeness(np.asarray(x1, dtype=float)[..., 3:], np.asarray(x2, dtype=float)[..., 3:], symmetry), 0, 1
+        )
+        return np.degrees(2.0 * np.arctan2(np.sqrt(np.maximum(0.0, 1.0 - c * c)), c))
     # atan2 of the relative quaternion stays exact near zero, where acos(dot) loses digits.
     rel = quat_mul(quat_conj(np.asarray(x1, dtype=float)[..., 3:]), np.asarray(x2, dtype=float)[..., 3:])
     return np.degrees(2.0 * np.arctan2(np.linalg.norm(rel[..., 1:], axis=-1), np.abs(rel[..., 0])))

@@ -19,7 +19,9 @@ from typing import Any, Literal
 import tomli_w
 
 from pushplan.errors import InvalidSetting, PushplanError
-from pushplan.scene.objects import DEFAULT_FACES, ObjectKind, make_object
+from pushplan.poses import SYMMETRIES, Symmetry
+from pushplan.scene.kinds import make_object
+from pushplan.scene.objects import DEFAULT_FACES, ObjectKind, ObjectShape
 from pushplan.scene.robots import KATANA_MIN_REACH, KATANA_REACH, katana_base, katana_reaches
 
 
@@ -28,12 +30,23 @@ class SceneConfig:
     """The table, the object and the robot."""
 
     object: ObjectKind = "polyflap"
-    """Which object is pushed."""
+    """Which object is pushed (`mesh`: the one in the `mesh` file)."""
     size: tuple[float, float, float] | None = None
     """Full extents [m]: polyflap (flange length, width, thickness); box (x, y, z);
     cylinder (diameter, diameter, height). None: the object's default."""
     mass: float | None = None
-    """Object mass [kg]; None: the object's default."""
+    """Object mass [kg]; None: the object's default (a mesh: density times its volume)."""
+    mesh: str | None = None
+    """A mesh object's OBJ or STL file (in a problem file: relative to that file)."""
+    scale: float | None = None
+    """A mesh object's scale: file units times this are metres; None: 1."""
+    density: float | None = None
+    """A mesh object's density [kg/m^3], if no mass is given; None: 500."""
+    com: tuple[float, float, float] | None = None
+    """A mesh object's centre of mass in its file's frame, scaled [m]; None: that of a uniform solid."""
+    rolling_friction: float | None = None
+    """Rolling and torsional friction of object-table contacts [m] (MuJoCo's condim 6: the resisting torque
+    is this times the normal force); None: 0.002 for objects that roll (a cylinder, a mesh), none for others."""
     friction: float = 0.5
     """Sliding friction coefficient between object and table."""
     finger_friction: float = 0.3
@@ -108,8 +121,14 @@ class Placement:
     x: float
     y: float
     yaw_deg: float = 0.0
-    face: str | None = None
-    """The face on the table (`a` or `b` for the polyflap); None: the object's first stable face."""
+    face: str | int | tuple[float, float, float] | None = None
+    """The face on the table: its name (`a` or `b` for the polyflap), its index in the object's list
+    (`pushplan faces`), or the body-frame direction that faces the table (`[0, 0, -1]`: the nearest
+    face's); None: the object's first stable face."""
+    symmetry: Symmetry | None = None
+    """Goal only: which turns of the object count as the same pose (see `poses.Symmetry`): `none`,
+    `axis` (spin about the object's own z axis), `yaw` (turn about the vertical), `box` (half-turns
+    about its axes); None: the object's own (a cylinder: `axis`; the others: `none`)."""
 
 
 DEFAULT_START = (0.0, -0.14)
@@ -140,13 +159,22 @@ class Problem:
             if getattr(self, name) is None:
                 object.__setattr__(self, name, Placement(*xy, 0.0, face))
 
+    @property
+    def symmetry(self) -> str:
+        """The symmetry of the goal: the goal's, else the object's own."""
+        return self.goal.symmetry or make_object(self.scene).symmetry
+
     def validated(self) -> Problem:
         """Check every field; return self, or raise PushplanError naming the bad one."""
         validate_scene(self.scene)
         validate_planner(self.planner)
-        shape = make_object(self.scene.object, self.scene.size, self.scene.mass)
+        shape = make_object(self.scene)
         for name, place in (("start", self.start), ("goal", self.goal)):
-            _check_placement(name, place, self.scene, [f.name for f in shape.faces])
+            _check_placement(name, place, self.scene, shape)
+        if self.start.symmetry is not None:
+            raise InvalidSetting("start.symmetry", "is the goal's: set it in [goal]")
+        if self.goal.symmetry is not None and self.goal.symmetry not in SYMMETRIES:
+            raise InvalidSetting("goal.symmetry", f"must be one of {', '.join(SYMMETRIES)}, got {self.goal.symmetry!r}")
         if not isinstance(self.seed, int) or isinstance(self.seed, bool) or self.seed < 0:
             raise InvalidSetting("seed", f"must be a non-negative integer, got {self.seed!r}")
         return self
@@ -181,6 +209,13 @@ class Problem:
     @classmethod
     def from_file_dict(cls, data: dict[str, Any], path: str | Path) -> Problem:
         """`from_dict(data)` validated, a bad setting named with the file it came from."""
+        scene = data.get("scene") if isinstance(data, dict) else None
+        if isinstance(scene, dict) and isinstance(scene.get("mesh"), str):
+            # A mesh file is named relative to the problem file that names it.
+            data = {
+                **data,
+                "scene": {**scene, "mesh": str((Path(path).parent / Path(scene["mesh"]).expanduser()).resolve())},
+            }
         try:
             return cls.from_dict(data, str(path)).validated()
         except InvalidSetting as err:
@@ -247,12 +282,14 @@ def parse_placement(text: str, name: str) -> Placement:
 
 
 def validate_scene(scene: SceneConfig) -> None:
-    tries = (("scene.object", None, None), ("scene.size", scene.size, None), ("scene.mass", None, scene.mass))
-    for key, size, mass in tries:
-        try:
-            make_object(scene.object, size, mass)
-        except PushplanError as err:
-            raise InvalidSetting(key, f"is refused: {err}") from None
+    try:
+        make_object(scene)
+    except InvalidSetting:
+        raise
+    except PushplanError as err:
+        raise InvalidSetting("scene.object", f"is refused: {err}") from None
+    if scene.rolling_friction is not None:
+        _positive("scene.rolling_friction", scene.rolling_friction, upper=0.1, allow_zero=True)
     _positive("scene.friction", scene.friction, upper=5.0, allow_zero=True)
     _positive("scene.finger_friction", scene.finger_friction, upper=5.0, allow_zero=True)
     _positive("scene.timestep", scene.timestep, upper=0.01)
@@ -302,7 +339,7 @@ def _positive(name: str, value: Any, upper: float, allow_zero: bool = False) -> 
         raise InvalidSetting(name, f"must be a number {within}, got {value!r}")
 
 
-def _check_placement(name: str, place: Placement, scene: SceneConfig, faces: list[str]) -> None:
+def _check_placement(name: str, place: Placement, scene: SceneConfig, shape: ObjectShape) -> None:
     values = (place.x, place.y, place.yaw_deg)
     if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in values):
         raise InvalidSetting(name, f"must have finite numbers x, y, yaw_deg, got {list(values)}")
@@ -318,10 +355,11 @@ def _check_placement(name: str, place: Placement, scene: SceneConfig, faces: lis
             f"position ({place.x}, {place.y}) is out of the katana arm's reach: it must be {KATANA_MIN_REACH} "
             f"to {KATANA_REACH} m from its base at ({bx:.2f}, {by:.2f})",
         )
-    if place.face is not None and place.face not in faces:
-        raise InvalidSetting(
-            f"{name}.face", f"{place.face!r} is not a face of the {scene.object}; faces: {', '.join(faces)}"
-        )
+    if place.face is not None:
+        try:
+            shape.face_name(place.face)
+        except PushplanError as err:
+            raise InvalidSetting(f"{name}.face", str(err)) from None
 
 
 def _check_keys(data: dict, allowed: set[str], where: str) -> None:

@@ -55,13 +55,13 @@ class TwoLevelRRT:
         self.workers = default_workers() if workers is None else workers
         if not isinstance(self.workers, int) or self.workers < 1:
             raise PushplanError(f"workers must be a positive integer, got {workers!r}")
-        self.world = World(problem.scene)
+        self.world = World(problem.scene, problem.symmetry)
         self.goal = self.world.placement_pose(problem.goal)
         """The goal pose, `(7,)`."""
 
     def satisfied(self, pose: Pose) -> bool:
         """SATISFIED: within the goal's translation and rotation tolerances."""
-        return within_tolerance(pose, self.goal, self.problem.planner)
+        return within_tolerance(pose, self.goal, self.problem.planner, self.world.symmetry)
 
     def random_state(self, rng: np.random.Generator) -> Pose:
         """RANDOM STATE: the goal with probability goal_bias, else a stable (or uniform SE(3)) pose."""
@@ -102,7 +102,7 @@ class TwoLevelRRT:
         edges: list[list[Outcome]] = [[]]
         iterations_at = [0]
         time_at = [0.0]
-        distances = [float(rho(start, self.goal, world.diameter))]
+        distances = [float(rho(start, self.goal, world.diameter, world.symmetry))]
         goal_failures = [0]
         best = 0
         stop_reason = "goal" if self.satisfied(start) else "max_iterations"
@@ -117,7 +117,7 @@ class TwoLevelRRT:
                     break
                 iteration += 1
                 target = self.random_state(rng)
-                distance = rho(np.array(poses), target, world.diameter)
+                distance = rho(np.array(poses), target, world.diameter, world.symmetry)
                 to_goal = target is self.goal
                 if to_goal and min(goal_failures) < GOAL_PATIENCE:
                     # The nearest node may be a dead end for the goal (no push there brings the object
@@ -139,7 +139,7 @@ class TwoLevelRRT:
                     edges.append(chain)
                     iterations_at.append(iteration)
                     time_at.append(time.perf_counter() - clock)
-                    distances.append(float(rho(chain[-1].pose, self.goal, world.diameter)))
+                    distances.append(float(rho(chain[-1].pose, self.goal, world.diameter, world.symmetry)))
                     if distances[-1] < distances[best]:
                         best = len(poses) - 1
                     if reached:
@@ -152,7 +152,7 @@ class TwoLevelRRT:
                             len(poses),
                             distances[best],
                             float(translation_error(b, self.goal)),
-                            float(rotation_error_deg(b, self.goal)),
+                            float(rotation_error_deg(b, self.goal, world.symmetry)),
                             time.perf_counter() - clock,
                         )
                     )
@@ -193,11 +193,11 @@ class TwoLevelRRT:
         return Plan(problem, start, self.goal, planned, stop_reason == "goal", tree, path, stats)
 
 
-def within_tolerance(pose: Pose, goal: Pose, cfg: PlannerConfig) -> bool:
-    """Is `pose` within the planner's goal tolerances (translation and rotation) of `goal`?"""
+def within_tolerance(pose: Pose, goal: Pose, cfg: PlannerConfig, symmetry: str = "none") -> bool:
+    """Is `pose` within the planner's goal tolerances (translation and rotation, up to `symmetry`) of `goal`?"""
     return bool(
         translation_error(pose, goal) <= cfg.goal_tolerance_m
-        and rotation_error_deg(pose, goal) <= cfg.goal_tolerance_deg
+        and rotation_error_deg(pose, goal, symmetry) <= cfg.goal_tolerance_deg
     )
 
 

@@ -21,7 +21,8 @@ from pushplan.errors import PushplanError
 from pushplan.poses import Pose, quat_between, quat_mul, rotate, transform_points, yaw_quat
 from pushplan.problem import Placement, SceneConfig
 from pushplan.scene.build import build_model
-from pushplan.scene.objects import ObjectShape, make_object
+from pushplan.scene.kinds import make_object
+from pushplan.scene.objects import ObjectShape
 from pushplan.scene.robots import FINGER_PARK, KATANA_HOME, KATANA_JOINTS, katana_reaches
 
 if TYPE_CHECKING:
@@ -39,9 +40,11 @@ FACE_TOLERANCE_DEG = 15.0
 class World:
     """A MuJoCo scene of table, object and robot (finger or arm), with exact save and restore."""
 
-    def __init__(self, scene: SceneConfig) -> None:
+    def __init__(self, scene: SceneConfig, symmetry: str | None = None) -> None:
+        """`symmetry`: the turns that rho and the rotation error ignore (`poses.Symmetry`); None: the object's own."""
         self.scene = scene
-        self.shape: ObjectShape = make_object(scene.object, scene.size, scene.mass)
+        self.shape: ObjectShape = make_object(scene)
+        self.symmetry = symmetry or self.shape.symmetry
         self.model = build_model(scene, self.shape)
         self.data = mujoco.MjData(self.model)
         self.diameter = scene.diameter
@@ -256,7 +259,8 @@ class World:
 
     def placement_pose(self, place: Placement) -> Pose:
         """The resting pose of a placement: the face's stable orientation turned by yaw."""
-        face = place.face or next(iter(self.rest))  # the first stable face
+        # The first stable face, if none is named.
+        face = next(iter(self.rest)) if place.face is None else self.shape.face_name(place.face)
         if face not in self.rest:
             stable = ", ".join(self.rest)
             raise PushplanError(f"the {self.shape.kind} does not rest stably on face {face!r}; stable faces: {stable}")

@@ -6,7 +6,7 @@ import mujoco
 import numpy as np
 
 from pushplan.problem import SceneConfig
-from pushplan.scene.objects import ObjectShape
+from pushplan.scene.objects import PINK, ObjectShape
 from pushplan.scene.robots import (
     OBJECT_AFFINITY,
     OBJECT_BITS,
@@ -46,7 +46,7 @@ def build_model(scene: SceneConfig, shape: ObjectShape) -> mujoco.MjModel:
     world.add_light(name="sun", pos=[0.0, 0.0, 1.5], dir=[0.0, 0.0, -1.0], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
     # MuJoCo combines the friction of two geoms by taking the larger, so the object's own
     # geoms have none: object-table contacts get the table's, finger-object the finger's.
-    world.add_geom(
+    table = world.add_geom(
         name="table",
         type=mujoco.mjtGeom.mjGEOM_PLANE,
         pos=[(x0 + x1) / 2, (y0 + y1) / 2, 0.0],
@@ -56,15 +56,37 @@ def build_model(scene: SceneConfig, shape: ObjectShape) -> mujoco.MjModel:
         contype=TABLE_BITS,
         conaffinity=TABLE_AFFINITY,
     )
+    rolling = rolling_friction(scene, shape)
+    if rolling > 0:
+        # Contacts take the larger condim and friction of their two geoms: the table's condim 6
+        # gives object-table contacts torsional and rolling resistance, and finger contacts none.
+        table.condim = 6
+        table.friction = [scene.friction, rolling, rolling]
 
     body = world.add_body(name="object", pos=[0.0, 0.0, 0.5])
     body.add_freejoint(name="object")
-    volumes = [_volume(g.type, g.size) for g in shape.geoms]
-    density = shape.mass / sum(volumes)
+    if shape.inertia is None:
+        density = shape.mass / sum(_volume(g.type, g.size) for g in shape.geoms)
+    else:  # the body's own mass and inertia about its origin, the centre of mass; the geoms add none
+        body.explicitinertial = True
+        body.mass = shape.mass
+        body.ipos = [0.0, 0.0, 0.0]
+        i = shape.inertia
+        body.fullinertia = [i[0, 0], i[1, 1], i[2, 2], i[0, 1], i[0, 2], i[1, 2]]
+        density = 0.0
     for geom in shape.geoms:
+        kinds = {"box": mujoco.mjtGeom.mjGEOM_BOX, "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER}
+        extra = {}
+        if geom.type == "mesh":
+            spec.add_mesh(name=geom.name, uservert=geom.vertices.flatten().tolist())
+            extra = {
+                "type": mujoco.mjtGeom.mjGEOM_MESH,
+                "meshname": geom.name,
+                "group": 3,
+            }  # hidden: looks are the visual's
         body.add_geom(
             name=geom.name,
-            type=mujoco.mjtGeom.mjGEOM_BOX if geom.type == "box" else mujoco.mjtGeom.mjGEOM_CYLINDER,
+            type=kinds.get(geom.type, mujoco.mjtGeom.mjGEOM_MESH),
             size=list(geom.size) + [0.0] * (3 - len(geom.size)),
             pos=list(geom.pos),
             rgba=list(geom.rgba),
@@ -72,6 +94,20 @@ def build_model(scene: SceneConfig, shape: ObjectShape) -> mujoco.MjModel:
             friction=[0.0, 0.0, 0.0],
             contype=OBJECT_BITS,
             conaffinity=OBJECT_AFFINITY,
+            **extra,
+        )
+    if shape.visual is not None:
+        vertices, faces = shape.visual
+        mesh = spec.add_mesh(name="visual", uservert=vertices.flatten().tolist(), userface=faces.flatten().tolist())
+        mesh.inertia = mujoco.mjtMeshInertia.mjMESH_INERTIA_SHELL  # a mesh as given need not be closed
+        body.add_geom(
+            name="visual",
+            type=mujoco.mjtGeom.mjGEOM_MESH,
+            meshname="visual",
+            rgba=list(PINK),
+            density=0.0,
+            contype=0,
+            conaffinity=0,
         )
 
     if scene.robot == "katana":
@@ -79,6 +115,19 @@ def build_model(scene: SceneConfig, shape: ObjectShape) -> mujoco.MjModel:
     else:
         add_finger(spec, scene)
     return spec.compile()
+
+
+ROLLING_FRICTION = 0.002
+"""Rolling and torsional friction of an object that rolls, where the scene gives none [m]: a 4 cm
+lying cylinder pushed at 0.1 m/s stops within about 1.5 cm (deceleration 2 mu g / (3 r))."""
+
+
+def rolling_friction(scene: SceneConfig, shape: ObjectShape) -> float:
+    """The object-table contacts' rolling (and torsional) friction [m]: the scene's, else ROLLING_FRICTION
+    for an object that rolls, else 0 (the model as it always was)."""
+    if scene.rolling_friction is not None:
+        return float(scene.rolling_friction)
+    return ROLLING_FRICTION if shape.rolls else 0.0
 
 
 def _volume(kind: str, size: tuple[float, ...]) -> float:

@@ -6,14 +6,17 @@ an object's pose is the pose of its centre of mass.
 
 from __future__ import annotations
 
+import functools
+import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
-from pushplan.errors import PushplanError
+from pushplan.errors import InvalidSetting, PushplanError
 
-ObjectKind = Literal["polyflap", "box", "cylinder"]
+ObjectKind = Literal["polyflap", "box", "cylinder", "mesh"]
 
 PINK = (0.91, 0.42, 0.62, 1.0)
 GREY = (0.55, 0.57, 0.60, 1.0)
@@ -21,13 +24,15 @@ GREY = (0.55, 0.57, 0.60, 1.0)
 
 @dataclass(frozen=True)
 class Geom:
-    """One collision geom: `box` half-extents or `cylinder` (radius, half-height) [m]."""
+    """One collision geom: `box` half-extents, `cylinder` (radius, half-height) [m], or a convex `mesh`
+    (`vertices` `(n, 3)` in the body frame, `size` unused)."""
 
     name: str
-    type: Literal["box", "cylinder"]
+    type: Literal["box", "cylinder", "mesh"]
     size: tuple[float, ...]
     pos: tuple[float, float, float]
     rgba: tuple[float, float, float, float]
+    vertices: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -37,18 +42,23 @@ class Surface:
     `rect`: centre + u*a + v*b for u, v in [-1, 1] (a, b half-edge vectors).
     `disc`: centre + radius inside the plane normal to `normal`.
     `tube`: the lateral surface of a cylinder of axis `a` (half-height vector) and `radius`.
+    `mesh`: the triangles `(k, 3, 3)` of a mesh whose outward normals lie near `normal` (`center`:
+    their area-weighted centroid).
     """
 
     name: str
-    kind: Literal["rect", "disc", "tube"]
+    kind: Literal["rect", "disc", "tube", "mesh"]
     center: np.ndarray
     normal: np.ndarray
     a: np.ndarray
     b: np.ndarray
     radius: float = 0.0
+    triangles: np.ndarray | None = None
 
     @property
     def area(self) -> float:
+        if self.kind == "mesh":
+            return float(self._cumulative_areas[-1])
         if self.kind == "rect":
             return 4.0 * float(np.linalg.norm(self.a) * np.linalg.norm(self.b))
         if self.kind == "disc":
@@ -57,6 +67,15 @@ class Surface:
 
     def point(self, u: np.ndarray) -> np.ndarray:
         """The point of the patch at `u` `(2,)` in [0, 1]^2 (uniform `u`: uniform on the area), body frame `(3,)`."""
+        if self.kind == "mesh":
+            # u[0] picks a triangle by area; what is left of it and u[1] place the point uniformly in it.
+            cumulative = self._cumulative_areas
+            at = float(u[0]) * cumulative[-1]
+            i = min(int(np.searchsorted(cumulative, at, side="right")), len(cumulative) - 1)
+            lower = cumulative[i - 1] if i else 0.0
+            s = np.sqrt(np.clip((at - lower) / max(cumulative[i] - lower, 1e-300), 0.0, 1.0))
+            a, b, c = self.triangles[i]
+            return (1 - s) * a + s * (1 - u[1]) * b + s * u[1] * c
         if self.kind == "rect":
             return self.center + (-1.0 + 2.0 * u[0]) * self.a + (-1.0 + 2.0 * u[1]) * self.b
         e1, e2 = _perpendicular_basis(self.normal if self.kind == "disc" else self.a)
@@ -65,6 +84,11 @@ class Surface:
         if self.kind == "disc":
             return self.center + self.radius * np.sqrt(u[1]) * radial
         return self.center + (-1.0 + 2.0 * u[1]) * self.a + self.radius * radial
+
+    @functools.cached_property
+    def _cumulative_areas(self) -> np.ndarray:
+        t = self.triangles
+        return np.cumsum(0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1))
 
 
 @dataclass(frozen=True)
@@ -91,6 +115,44 @@ class ObjectShape:
     faces: tuple[Face, ...]
     hull: np.ndarray
     """`(n, 3)` points whose convex hull is the object: for lowest-point checks."""
+    symmetry: str = "none"
+    """The turns that leave the object the same (`poses.Symmetry`): a goal's rotation error ignores them."""
+    rolls: bool = False
+    """Can it roll on the table (a round face, a mesh)? Then its contacts get rolling resistance."""
+    visual: tuple[np.ndarray, np.ndarray] | None = None
+    """A mesh object's mesh as given, for looks: vertices `(n, 3)` in the body frame, triangles `(m, 3)`."""
+    inertia: np.ndarray | None = None
+    """`(3, 3)` inertia about the centre of mass [kg m^2] where it is not the geoms' (a mesh object's)."""
+
+    def face_name(self, face: str | int | tuple[float, ...] | list[float]) -> str:
+        """The name of the face that `face` means: a name, an index into `faces`, or a body-frame direction
+        `(3,)` that faces the table (the nearest face's, within 30 degrees)."""
+        names = [f.name for f in self.faces]
+        listed = ", ".join(f"{i}: {n}" for i, n in enumerate(names))
+        if isinstance(face, str) and face in names:
+            return face
+        if isinstance(face, str) and face.isdigit():
+            face = int(face)
+        if isinstance(face, int) and not isinstance(face, bool):
+            if not 0 <= face < len(names):
+                raise PushplanError(f"the {self.kind} has no face {face}; its faces: {listed}")
+            return names[face]
+        if isinstance(face, (tuple, list)) and len(face) == 3 and all(_is_number(v) for v in face):
+            down = np.asarray(face, dtype=float)
+            if np.linalg.norm(down) < 1e-9:
+                raise PushplanError(f"a face direction must not be zero, got {list(face)}")
+            down /= np.linalg.norm(down)
+            scores = [
+                math.sqrt(max(0.0, 1.0 - float(f.normal @ down) ** 2)) if f.round else float(f.normal @ down)
+                for f in self.faces
+            ]
+            best = int(np.argmax(scores))
+            if scores[best] < math.cos(math.radians(30.0)):
+                raise PushplanError(
+                    f"no face of the {self.kind} points within 30 degrees of {list(face)}; its faces: {listed}"
+                )
+            return names[best]
+        raise PushplanError(f"{face!r} is not a face of the {self.kind}; its faces: {listed}")
 
     @property
     def radius(self) -> float:
@@ -109,23 +171,39 @@ DEFAULT_FACES: dict[str, tuple[str | None, str | None]] = {"polyflap": ("a", "b"
 not named here rests on its first stable face at both (None)."""
 
 
-def make_object(
-    kind: ObjectKind, size: tuple[float, float, float] | None = None, mass: float | None = None
-) -> ObjectShape:
-    """Build the shape of a `polyflap`, `box` or `cylinder`; sizes are full extents [m]."""
-    builders = {"polyflap": _polyflap, "box": _box, "cylinder": _cylinder}
-    if kind not in builders:
-        raise PushplanError(f"unknown object {kind!r}; choose polyflap, box or cylinder")
-    size = DEFAULT_SIZES[kind] if size is None else size
-    mass = DEFAULT_MASSES[kind] if mass is None else mass
-    if not (
-        isinstance(size, (tuple, list)) and len(size) == 3 and all(_is_number(s) and 0.005 <= s <= 1.0 for s in size)
-    ):
-        raise PushplanError(f"object size must be 3 extents between 0.005 and 1 m, got {size!r}")
+MESH_KEYS = ("mesh", "scale", "density", "com")
+"""The scene keys that only a mesh object takes."""
+
+
+def primitive(kind: str, build: Callable[[tuple, float], ObjectShape]) -> Callable[[Any], ObjectShape]:
+    """The object kind of a built-in shape: `build(size, mass)` with the scene's size and mass or the defaults."""
+
+    def make(scene: Any) -> ObjectShape:
+        for key in MESH_KEYS:
+            if getattr(scene, key, None) is not None:
+                raise InvalidSetting(f"scene.{key}", f"is refused: it is for object = mesh, not the {kind}")
+        size = DEFAULT_SIZES[kind] if scene.size is None else scene.size
+        mass = DEFAULT_MASSES[kind] if scene.mass is None else scene.mass
+        if not (
+            isinstance(size, (tuple, list))
+            and len(size) == 3
+            and all(_is_number(s) and 0.005 <= s <= 1.0 for s in size)
+        ):
+            raise InvalidSetting(
+                "scene.size", f"is refused: object size must be 3 extents between 0.005 and 1 m, got {size!r}"
+            )
+        check_mass(mass)
+        try:
+            return build(tuple(float(s) for s in size), float(mass))
+        except PushplanError as err:
+            raise InvalidSetting("scene.size", f"is refused: {err}") from None
+
+    return make
+
+
+def check_mass(mass: object) -> None:
     if not (_is_number(mass) and 0.001 <= mass <= 100.0):
-        raise PushplanError(f"object mass must be between 0.001 and 100 kg, got {mass!r}")
-    size, mass = tuple(float(s) for s in size), float(mass)
-    return builders[kind](size, mass)
+        raise InvalidSetting("scene.mass", f"is refused: object mass must be between 0.001 and 100 kg, got {mass!r}")
 
 
 def _is_number(value: object) -> bool:
@@ -157,7 +235,7 @@ def _box_surfaces(prefix: str, center, half) -> list[Surface]:
     return surfaces
 
 
-def _box(size, mass) -> ObjectShape:
+def box_shape(size, mass) -> ObjectShape:
     half = np.array(size) / 2
     geoms = (Geom("box", "box", tuple(half), (0.0, 0.0, 0.0), PINK),)
     # The first face is the default resting face: the box as built, on its bottom.
@@ -169,7 +247,7 @@ def _box(size, mass) -> ObjectShape:
     )
 
 
-def _cylinder(size, mass) -> ObjectShape:
+def cylinder_shape(size, mass) -> ObjectShape:
     if abs(size[0] - size[1]) > 1e-9:
         raise PushplanError(f"a cylinder's first two sizes are its diameter and must be equal, got {list(size)}")
     radius, half_height = size[0] / 2, size[2] / 2
@@ -184,10 +262,10 @@ def _cylinder(size, mass) -> ObjectShape:
     angles = np.linspace(0, 2 * np.pi, 48, endpoint=False)
     rim = np.stack([radius * np.cos(angles), radius * np.sin(angles), np.zeros_like(angles)], axis=1)
     hull = np.concatenate([rim + z * half_height, rim - z * half_height])
-    return ObjectShape("cylinder", size, mass, geoms, surfaces, faces, hull)
+    return ObjectShape("cylinder", size, mass, geoms, surfaces, faces, hull, symmetry="axis", rolls=True)
 
 
-def _polyflap(size, mass) -> ObjectShape:
+def polyflap_shape(size, mass) -> ObjectShape:
     """Two flanges joined at 90 degrees along the body y axis: `a` lies along +x, `b` rises along +z.
 
     Built in a fold frame (the outer fold edge on the y axis), then shifted to the centre of mass.
