@@ -74,16 +74,12 @@ def build_model(scene: SceneConfig, shape: ObjectShape) -> mujoco.MjModel:
         i = shape.inertia
         body.fullinertia = [i[0, 0], i[1, 1], i[2, 2], i[0, 1], i[0, 2], i[1, 2]]
         density = 0.0
+    kinds = {"box": mujoco.mjtGeom.mjGEOM_BOX, "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER}
     for geom in shape.geoms:
-        kinds = {"box": mujoco.mjtGeom.mjGEOM_BOX, "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER}
         extra = {}
-        if geom.type == "mesh":
+        if geom.type == "mesh":  # a convex part, hidden (group 3): the looks are the visual mesh's
             spec.add_mesh(name=geom.name, uservert=geom.vertices.flatten().tolist())
-            extra = {
-                "type": mujoco.mjtGeom.mjGEOM_MESH,
-                "meshname": geom.name,
-                "group": 3,
-            }  # hidden: looks are the visual's
+            extra = {"meshname": geom.name, "group": 3}
         body.add_geom(
             name=geom.name,
             type=kinds.get(geom.type, mujoco.mjtGeom.mjGEOM_MESH),

@@ -66,9 +66,17 @@ def mesh_object(scene: Any) -> ObjectShape:
     return _shape(vertices * scale, triangles, [v * scale for v in parts], scene.mass, scene.density, com)
 
 
+def _trimesh() -> Any:
+    try:
+        import trimesh
+    except ImportError:
+        raise PushplanError("mesh objects need trimesh and CoACD: pip install 'pushplan[mesh]'") from None
+    return trimesh
+
+
 @functools.lru_cache(maxsize=8)
 def _load_cached(path: str, stamp: tuple[int, int]) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, ...]]:
-    import trimesh
+    trimesh = _trimesh()
 
     try:
         data = Path(path).read_bytes()
@@ -106,8 +114,10 @@ def _decomposition(mesh: Any, key: str) -> tuple[np.ndarray, ...]:
     if cached.is_file():
         with np.load(cached) as stored:
             return tuple(stored[f"part{i}"] for i in range(len(stored.files)))
-    import coacd
-
+    try:
+        import coacd
+    except ImportError:
+        raise PushplanError("a non-convex mesh needs CoACD: pip install 'pushplan[mesh]'") from None
     coacd.set_log_level("error")
     clock = time.perf_counter()
     result = coacd.run_coacd(coacd.Mesh(np.asarray(mesh.vertices, float), np.asarray(mesh.faces, int)), **DECOMPOSITION)
@@ -121,7 +131,7 @@ def _decomposition(mesh: Any, key: str) -> tuple[np.ndarray, ...]:
 
 
 def _shape(vertices, triangles, parts, mass, density, com) -> ObjectShape:
-    import trimesh
+    trimesh = _trimesh()
 
     mesh = trimesh.Trimesh(vertices, triangles, process=False)
     solid = mesh if mesh.is_volume else trimesh.util.concatenate([trimesh.convex.convex_hull(p) for p in parts])
@@ -202,7 +212,7 @@ def _faces(hull: Any) -> tuple[Face, ...]:
         foot = normal * float(corners[0, 0] @ normal)  # the centre of mass projected onto the facet's plane
         if any(_inside(foot, tri, normal) for tri in corners):
             candidates.append((float(hull.area_faces[group].sum()), normal))
-    candidates.sort(key=lambda c: (-(c[1][2] < -math.cos(math.radians(1.0))), -c[0]))
+    candidates.sort(key=lambda c: (float(c[1][2]) > -math.cos(math.radians(1.0)), -c[0]))
     faces: list[np.ndarray] = []
     for _, normal in candidates:
         if all(normal @ other < math.cos(math.radians(FACE_SPREAD_DEG)) for other in faces):
@@ -212,12 +222,13 @@ def _faces(hull: Any) -> tuple[Face, ...]:
     return tuple(Face(str(i), np.asarray(n, float)) for i, n in enumerate(faces))
 
 
-def _inside(point: np.ndarray, tri: np.ndarray, normal: np.ndarray, margin: float = 1e-4) -> bool:
-    """Is `point` (on the plane of triangle `tri`) inside it, `margin` [m] from its edges?"""
+def _inside(point: np.ndarray, tri: np.ndarray, normal: np.ndarray, margin: float = -1e-9) -> bool:
+    """Is `point` (on the plane of triangle `tri`) inside it or on its edges (within `margin` [m])?"""
     for i in range(3):
-        a, b = tri[i], tri[(i + 1) % 3]
-        edge = np.cross(normal, b - a)
-        if (point - a) @ edge / max(np.linalg.norm(edge), 1e-12) < margin:
+        a, b, c = tri[i], tri[(i + 1) % 3], tri[(i + 2) % 3]
+        inward = np.cross(normal, b - a)
+        inward *= np.sign(inward @ (c - a)) / max(np.linalg.norm(inward), 1e-12)
+        if (point - a) @ inward < margin:
             return False
     return True
 
