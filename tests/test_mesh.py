@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -12,6 +13,7 @@ import pytest
 
 from pushplan import Placement, PlannerConfig, Problem, Push, SceneConfig, World, plan, replay
 from pushplan import pushes as push_ops
+from pushplan.errors import PushplanError
 from pushplan.poses import quat_conj, quat_from_axis_angle, quat_mul, rotate, rotation_error_deg
 from pushplan.scene import mesh as mesh_module
 
@@ -181,3 +183,33 @@ def test_bad_mesh_input_is_one_line_exit_2_and_no_plan(tmp_path, mesh, scene, fa
     lines = [line for line in result.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and lines[0].startswith("pushplan: error: "), result.stderr
     assert not (out / "plan.json").exists()
+
+
+def test_faces_lists_the_stable_faces_and_draws_them(tmp_path):
+    problem = tmp_path / "t.toml"
+    problem.write_text(f'[scene]\nobject = "mesh"\nmesh = "{OBJECTS / "tblock.obj"}"\n')
+    result = subprocess.run(
+        [sys.executable, "-m", "pushplan.cli", "faces", "--problem", str(problem), "--pictures", str(tmp_path / "f")],
+        capture_output=True,
+        text=True,
+    )
+    assert result.returncode == 0, result.stderr
+    lines = result.stdout.splitlines()
+    assert lines[0].startswith("0: 0") and "down [0.000, 0.000, -1.000]" in lines[0]  # flat, as modelled
+    stable = [line for line in lines if "cm high" in line]
+    assert len(stable) >= 2
+    assert len(list((tmp_path / "f").glob("face_*.png"))) == len(stable)
+
+
+def test_the_goal_symmetry_is_a_problem_setting_and_a_flag(tmp_path):
+    base = Problem(scene=SceneConfig(object="cylinder"), goal=Placement(0.0, 0.1, 30.0, symmetry="none"))
+    assert base.symmetry == "none"
+    with pytest.raises(PushplanError, match=r"goal\.symmetry"):
+        Problem(goal=Placement(0.0, 0.1, symmetry="spin")).validated()
+    path = tmp_path / "c.toml"
+    base.save(path)
+    assert Problem.load(path).symmetry == "none"
+    out = tmp_path / "out"
+    args = ["plan", "--problem", str(path), "--symmetry", "axis", "--max-nodes", "2", "--workers", "1"]
+    subprocess.run([sys.executable, "-m", "pushplan.cli", *args, "--out", str(out)], capture_output=True, check=False)
+    assert Problem.from_dict(json.loads((out / "plan.json").read_text())["problem"]).symmetry == "axis"

@@ -31,7 +31,7 @@ from pushplan.errors import InvalidSetting, PushplanError
 from pushplan.execution import ExecutionConfig
 from pushplan.experiments import Executor, ExperimentConfig, failed
 from pushplan.plan import Plan, replay, write_json_atomic
-from pushplan.poses import rotation_error_deg, translation_error
+from pushplan.poses import Symmetry, rotation_error_deg, translation_error
 from pushplan.problem import (
     Placement,
     PlannerConfig,
@@ -73,6 +73,10 @@ class PlanCommand:
         str | None, tyro.conf.arg(metavar="X,Y,YAW_DEG[,FACE]", help_behavior_hint="(default: the problem's)")
     ] = None
     """Goal, as for start."""
+    symmetry: Annotated[Symmetry | None, tyro.conf.arg(help_behavior_hint="(default: the problem's)")] = None
+    """Which turns of the object at the goal count as the same pose: none, axis (its spin about its own z
+    axis), yaw (a turn about the vertical), box (half-turns about its axes); the problem's own if left out
+    (a cylinder: axis; the others: none)."""
     out: Path = Path("pushplan-out")
     """Output folder for plan.json."""
     workers: int = 0
@@ -104,7 +108,10 @@ class PlanCommand:
             loaded = Problem.from_dict(tables, str(self.problem))
             start = start or (loaded.start if "start" in tables else None)
             goal = goal or (loaded.goal if "goal" in tables else None)
-        return Problem(scene=self.scene, start=start, goal=goal, planner=self.settings, seed=self.seed)
+        problem = Problem(scene=self.scene, start=start, goal=goal, planner=self.settings, seed=self.seed)
+        if self.symmetry is None:
+            return problem
+        return dataclasses.replace(problem, goal=dataclasses.replace(problem.goal, symmetry=self.symmetry))
 
 
 SHORT_FLAGS = {
@@ -317,6 +324,33 @@ def simulate(
             f"{_pose_text(after, world.resting_face())}, "
             + ("at rest" if rested else "still moving after the settle time")
         )
+    return 0
+
+
+def faces(
+    problem: Annotated[str, tyro.conf.arg(metavar="FILE")],
+    pictures: Annotated[Path | None, tyro.conf.arg(metavar="FOLDER")] = None,
+) -> int:
+    """List the faces the problem's object rests on: index, name, the body-frame direction that faces the table.
+
+    Start and goal choose a face by its name, its index or that direction (`face = [0, 0, -1]`).
+
+    Args:
+        problem: TOML problem file, or the name of one shipped with pushplan.
+        pictures: Also write a picture of the object on each stable face, FOLDER/face_<index>.png.
+    """
+    prob = Problem.load(problem)
+    world = World(prob.scene)
+    stable = world.rest
+    for i, face in enumerate(world.shape.faces):
+        down = ", ".join(f"{v:.3f}" for v in face.normal)
+        where = f"centre of mass {stable[face.name][0] * 100:.1f} cm high" if face.name in stable else "not stable"
+        print(f"{i}: {face.name:<8} down [{down}]{' (its axis; it lies on its side)' if face.round else ''}: {where}")
+    if pictures is not None:
+        from pushplan.viz.render import render_faces
+
+        written = render_faces(world, pictures)
+        print(f"wrote {len(written)} pictures to {pictures}")
     return 0
 
 
@@ -700,6 +734,7 @@ COMMANDS: dict[str, Callable[..., int]] = {
     "plan": plan,
     "replay": replay_plan,
     "simulate": simulate,
+    "faces": faces,
     "execute": execute,
     "experiment": experiment,
     "bench": bench,

@@ -101,6 +101,15 @@ class Renderer:
 
     def _phantom_geoms(self, pose: np.ndarray) -> list[tuple]:
         mujoco, rot = self._mujoco, quat_to_mat(pose[3:])
+        if self.world.shape.visual is not None:  # a mesh object: its visual mesh (data id 2 x mesh id)
+            model = self.world.model
+            mesh = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_MESH, "visual")
+            geom = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "visual")
+            # MuJoCo keeps a mesh in its own principal frame, the geom placed where the file had it.
+            at = rot @ quat_to_mat(model.geom_quat[geom])
+            return [
+                (mujoco.mjtGeom.mjGEOM_MESH, np.ones(3), rot @ model.geom_pos[geom] + pose[:3], at.flatten(), 2 * mesh)
+            ]
         geoms = []
         for geom in self.world.shape.geoms:
             kind = mujoco.mjtGeom.mjGEOM_BOX if geom.type == "box" else mujoco.mjtGeom.mjGEOM_CYLINDER
@@ -114,8 +123,10 @@ class Renderer:
         """The current frame, `(height, width, 3)` uint8."""
         self._renderer.update_scene(self.world.data, self._camera)
         self._hide_parked()
-        for kind, size, pos, mat in self._phantom:
-            self._add(kind, size, pos, mat, PHANTOM_RGBA)
+        for kind, size, pos, mat, *data in self._phantom:
+            geom = self._add(kind, size, pos, mat, PHANTOM_RGBA)
+            if data and geom is not None:
+                geom.dataid = data[0]
         if self.mark is None:
             return self._renderer.render().copy()
         self._draw_mark(self.mark)
@@ -257,6 +268,30 @@ def render_plan(
         if writer is not None:
             writer.close()
             tmp.unlink(missing_ok=True)
+        renderer.close()
+    return written
+
+
+def render_faces(world: World, folder: Path, width: int = 480, height: int = 360) -> list[Path]:
+    """A picture of the object resting on each of its stable faces, `face_<index>.png` in `folder`."""
+    import imageio.v3 as iio
+
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise PushplanError(f"cannot write pictures there: {err}") from None
+    camera = CameraConfig(distance=max(0.25, 4 * world.shape.radius), lookat=(0.0, 0.0, world.shape.radius / 2))
+    renderer = Renderer(world, None, width, height, camera)
+    written = []
+    try:
+        names = [f.name for f in world.shape.faces]
+        for name, (z, quat) in world.rest.items():
+            world.place_object(np.concatenate([[0.0, 0.0, z], quat]))
+            index = names.index(name)
+            path = folder / f"face_{index}.png"
+            iio.imwrite(path, caption(renderer.render(), f"face {index} ({name})"))
+            written.append(path)
+    finally:
         renderer.close()
     return written
 
