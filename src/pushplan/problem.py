@@ -30,7 +30,7 @@ class SceneConfig:
     """The table, the object and the robot."""
 
     object: ObjectKind = "polyflap"
-    """Which object is pushed (`mesh`: the one in the `mesh` file)."""
+    """Which object is pushed (mesh: see `mesh`)."""
     size: tuple[float, float, float] | None = None
     """Full extents [m]: polyflap (flange length, width, thickness); box (x, y, z);
     cylinder (diameter, diameter, height). None: the object's default."""

@@ -55,6 +55,8 @@ def mesh_object(scene: Any) -> ObjectShape:
     scale = 1.0 if scene.scale is None else scene.scale
     if not (_is_number(scale) and 0 < scale <= 100):
         raise InvalidSetting("scene.scale", f"is refused: it must be a number above 0 and at most 100, got {scale!r}")
+    if scene.mass is not None:
+        check_mass(scene.mass)
     if scene.mass is not None and scene.density is not None:
         raise InvalidSetting("scene.density", "is refused: give mass or density, not both")
     if scene.density is not None and not (_is_number(scene.density) and 1 <= scene.density <= 50_000):
@@ -62,8 +64,16 @@ def mesh_object(scene: Any) -> ObjectShape:
     com = scene.com
     if com is not None and not (isinstance(com, (tuple, list)) and len(com) == 3 and all(_is_number(v) for v in com)):
         raise InvalidSetting("scene.com", f"is refused: it must be 3 numbers x, y, z [m], got {com!r}")
-    vertices, triangles, parts = load(scene.mesh)
-    return _shape(vertices * scale, triangles, [v * scale for v in parts], scene.mass, scene.density, com)
+    path = str(Path(scene.mesh).expanduser().resolve())
+    return _scaled_shape(
+        path, _stamp(path), float(scale), scene.mass, scene.density, None if com is None else tuple(com)
+    )
+
+
+@functools.lru_cache(maxsize=16)
+def _scaled_shape(path: str, stamp: tuple[int, int], scale: float, mass, density, com) -> ObjectShape:
+    vertices, triangles, parts = _load_cached(path, stamp)
+    return _shape(vertices * scale, triangles, [v * scale for v in parts], mass, density, com)
 
 
 def _trimesh() -> Any:
@@ -98,11 +108,16 @@ def _load_cached(path: str, stamp: tuple[int, int]) -> tuple[np.ndarray, np.ndar
 def load(path: str | Path) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, ...]]:
     """The mesh in `path` (vertices `(n, 3)`, triangles `(m, 3)`) and its convex parts' vertices, in its own units."""
     path = str(Path(path).expanduser().resolve())
+    return _load_cached(path, _stamp(path))
+
+
+def _stamp(path: str) -> tuple[int, int]:
+    """The file's modification time and size: a changed file is loaded again."""
     try:
         stat = os.stat(path)
     except OSError as err:
         raise InvalidSetting("scene.mesh", f"is refused: cannot read {path}: {err.strerror}") from None
-    return _load_cached(path, (stat.st_mtime_ns, stat.st_size))
+    return stat.st_mtime_ns, stat.st_size
 
 
 def _decomposition(mesh: Any, key: str) -> tuple[np.ndarray, ...]:
