@@ -217,9 +217,8 @@ def _faces(hull: Any) -> tuple[Face, ...]:
     The one facing straight down as the file is built comes first (the object as modelled, on its
     bottom), then the others by area.
     """
-    groups = [list(f) for f in hull.facets] + [
-        [i] for i in set(range(len(hull.faces))) - set(np.concatenate(hull.facets) if len(hull.facets) else [])
-    ]
+    in_facets = set(np.concatenate(hull.facets).tolist()) if len(hull.facets) else set()
+    groups = [list(f) for f in hull.facets] + [[i] for i in sorted(set(range(len(hull.faces))) - in_facets)]
     candidates = []
     for group in groups:
         normal = hull.face_normals[group[0]]
