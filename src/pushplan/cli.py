@@ -86,6 +86,9 @@ class PlanCommand:
     """Which planner: the paper's two-level RRT, or a baseline (see `pushplan bench`)."""
     seed: int = 0
     """Seed of every random draw."""
+    view: bool = False
+    """Watch the tree grow in the browser (http://127.0.0.1:8080; pip install 'pushplan[view]'), then look around the
+    plan there until Ctrl-C."""
     scene: SceneConfig = dataclasses.field(default_factory=lambda: SceneConfig(robot="katana"))
     settings: Annotated[PlannerConfig, tyro.conf.arg(name="planner")] = dataclasses.field(default_factory=PlannerConfig)
 
@@ -133,6 +136,8 @@ def plan(args: list[str]) -> int:
         raise PushplanError(f"--workers must be 0 (all cores) or more, got {command.workers}")
     target = _writable(command.out) / "plan.json"
     workers = command.workers or None
+    if command.view and command.planner != "two-level":
+        raise PushplanError(f"--view watches the two-level planner; view a {command.planner} plan with `pushplan view`")
     if command.planner != "two-level":
         with console.status(f"planning with {command.planner} ..."):
             result = plan_with(command.planner, prob, workers=workers)
@@ -146,8 +151,17 @@ def plan(args: list[str]) -> int:
                 f"{p.best_rotation_deg:.1f} deg from the goal (rho {p.best_rho:.3f}), {p.elapsed_s:.0f} s"
             )
 
-        result = TwoLevelRRT(prob, progress=show, workers=workers).plan()
-    return _report_plan(result, target)
+        watch = None
+        if command.view:
+            from pushplan.view import LiveView
+
+            watch = LiveView(prob)
+        progress = show if watch is None else lambda p: (show(p), watch.progress(p))
+        result = TwoLevelRRT(prob, progress=progress, workers=workers).plan()
+    code = _report_plan(result, target)
+    if watch is not None:
+        watch.serve(result)
+    return code
 
 
 def _report_plan(result: Plan, target: Path) -> int:
@@ -258,6 +272,25 @@ SIMULATE_FLAGS = {
     "goal.face": "--face",
 }
 """The problem settings `simulate` takes, by the flags that set them."""
+
+
+def view(plan: Annotated[Path, tyro.conf.Positional], port: int = 8080, host: str = "127.0.0.1") -> int:
+    """Look around a plan in the browser: the scene in 3D, a timeline over its pushes, the tree (until Ctrl-C).
+
+    Needs the optional extra: pip install 'pushplan[view]'.
+
+    Args:
+        plan: A plan.json written by `pushplan plan`.
+        port: Port to serve the page on (0: any free port; a busy one: the next free one).
+        host: Address to serve on (127.0.0.1: this machine only; from elsewhere, forward the port:
+            ssh -L 8080:127.0.0.1:8080 HOST).
+    """
+    from pushplan.view import require_viser, view_plan
+
+    loaded = Plan.load(plan)
+    require_viser()
+    view_plan(loaded, host, port)
+    return 0
 
 
 def simulate(
@@ -733,6 +766,7 @@ def _value_problem(message: str) -> str:
 COMMANDS: dict[str, Callable[..., int]] = {
     "plan": plan,
     "replay": replay_plan,
+    "view": view,
     "simulate": simulate,
     "faces": faces,
     "execute": execute,
