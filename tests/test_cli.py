@@ -76,8 +76,9 @@ def test_plan_help_shows_every_setting_with_its_real_default(tmp_path):
     shown = run("plan", "--help").stdout
     for config, table in ((PlannerConfig, "planner"), (SceneConfig, "scene")):
         for name in config.__dataclass_fields__:
-            assert f"--{table}.{name.replace('_', '-')}" in shown
-    for flag, default in (("--pushes INT", "8"), ("--time-limit FLOAT", "300.0"), ("--max-nodes INT", "1000")):
+            if name != "obstacles":  # [[obstacle]] tables: flags for each obstacle of a problem file
+                assert f"--{table}.{name.replace('_', '-')}" in shown
+    for flag, default in (("--pushes INT", "8"), ("--time-limit FLOAT", "300.0"), ("--max-nodes INT", "20000")):
         assert flag in shown and f"(default: {default})" in shown
     assert "(default: None)" not in shown.split("planner options")[1]  # no planner setting hides its default
     assert "(default: katana)" in shown  # the robot of `pushplan plan` without a problem file

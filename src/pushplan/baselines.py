@@ -30,11 +30,11 @@ from pushplan import pushes as push_ops
 from pushplan._ompl import bounds, quiet
 from pushplan.errors import PushplanError
 from pushplan.local_planner import LocalPushPlanner, moved_pose
-from pushplan.plan import Plan, PlannedPush
+from pushplan.plan import Plan, PlannedPush, obstacle_prediction
 from pushplan.poses import Pose, rho_to
 from pushplan.problem import Problem
 from pushplan.pushes import PUSH_UNIFORMS, Push
-from pushplan.rrt import UNIFORM_HEIGHT, TwoLevelRRT, default_workers, within_tolerance
+from pushplan.rrt import UNIFORM_HEIGHT, TwoLevelRRT, aimed_at, default_workers, within_tolerance
 from pushplan.world import World
 
 PlannerName = Literal["two-level", "single-level", "greedy", "ompl-rrt", "ompl-kpiece", "ompl-est"]
@@ -80,7 +80,7 @@ def greedy(problem: Problem, workers: int = 1) -> Plan:
     goal = world.placement_pose(problem.goal)
     start = world.place_at_rest(problem.start, cfg.settle_time)
     local = LocalPushPlanner(world, cfg, np.random.default_rng(problem.seed), workers)
-    state, pose, zeta = world.snapshot(), start, rho_to(goal, world.diameter, world.symmetry)(start)
+    state, pose = world.snapshot(), start
     chain: list[Link] = []
     failures = iterations = 0
     stop_reason = "max_iterations"
@@ -96,13 +96,16 @@ def greedy(problem: Problem, workers: int = 1) -> Plan:
                 stop_reason = "time_limit"
                 break
             iterations += 1
-            best = local.select_action(state, pose, goal)
+            target = aimed_at(goal, pose, cfg)
+            zeta = rho_to(target, world.diameter, world.symmetry)(pose.tolist())
+            best = local.select_action(state, pose, target)
             if best is None or best.rho >= zeta:
                 failures += 1
                 continue
             failures = 0
-            chain.append(Link(best.push, best.periods, best.pose, iterations, time.perf_counter() - clock))
-            state, pose, zeta = best.state, best.pose, best.rho
+            obstacles = obstacle_prediction(world, best.state)
+            chain.append(Link(best.push, best.periods, best.pose, iterations, time.perf_counter() - clock, obstacles))
+            state, pose = best.state, best.pose
     except KeyboardInterrupt:
         stop_reason = "interrupted"
     finally:
@@ -158,7 +161,8 @@ def ompl_control(problem: Problem, planner: str) -> Plan:
                 return
             push, periods, pose, settled = outcome
             _write(result, pose)
-            link = Link(push, periods, pose, counts["propagations"], time.perf_counter() - clock)
+            obstacles = obstacle_prediction(world, settled)
+            link = Link(push, periods, pose, counts["propagations"], time.perf_counter() - clock, obstacles)
             known[_key(_read(result))] = (settled, link)
 
         setup.setStatePropagator(propagate)
@@ -228,6 +232,8 @@ class Link:
     pose: Pose
     iteration: int
     time_s: float
+    obstacles: np.ndarray | None = None
+    """The movable obstacles' settled poses after the push, `(m, 7)`; None when there are none."""
 
 
 def chain_plan(
@@ -241,7 +247,10 @@ def chain_plan(
     stats: dict[str, Any],
 ) -> Plan:
     """The Plan of one chain of pushes from `start`; its tree is the chain (`stats["nodes"]`: what was grown)."""
-    planned = [PlannedPush(k.push, k.periods, k.pose, world.resting_face(k.pose), i + 1) for i, k in enumerate(chain)]
+    planned = [
+        PlannedPush(k.push, k.periods, k.pose, world.resting_face(k.pose), i + 1, k.obstacles)
+        for i, k in enumerate(chain)
+    ]
     success = within_tolerance(chain[-1].pose if chain else start, goal, problem.planner, problem.symmetry)
     tree = {
         "poses": [start.tolist()] + [k.pose.tolist() for k in chain],

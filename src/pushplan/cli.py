@@ -219,6 +219,7 @@ def replay_plan(
                     "planned_final_pose": loaded.final_pose.tolist(),
                     "translation_diff_m": result.translation_diff_m,
                     "rotation_diff_deg": result.rotation_diff_deg,
+                    **({"obstacle_diff_m": result.obstacle_diff_m} if len(result.obstacle_poses) else {}),
                     "agrees": result.agrees,
                 }
             )
@@ -301,9 +302,13 @@ def simulate(
     friction: float = SceneConfig.friction,
     face: Annotated[str | None, tyro.conf.arg(help_behavior_hint="(default: the object's first stable face)")] = None,
     speed: float = PlannerConfig.push_speed,
+    problem: Path | None = None,
     json_output: Annotated[bool, tyro.conf.arg(name="json")] = False,
 ) -> int:
     """Simulate one straight finger push on an object at rest at the origin, and print what it did.
+
+    With --problem, the object is the problem's, at rest at its start among its obstacles
+    (--object, --size, --friction and --face do not apply).
 
     Args:
         push: The finger centre's line, from X0,Y0,Z0 to X1,Y1,Z1 (world frame, metres; table top at z = 0).
@@ -312,14 +317,22 @@ def simulate(
         friction: Object-table friction coefficient.
         face: The face it rests on.
         speed: Finger speed [m/s].
+        problem: A TOML problem file: its scene (obstacles too) and start placement, pushed by the finger.
         json_output: Print the outcome as one JSON object (full precision) instead of a summary.
     """
-    scene = SceneConfig(
-        object=object, size=tuple(_numbers(size, 3, "--size").tolist()) if size else None, friction=friction
-    )
-    cfg = dataclasses.replace(PlannerConfig(), push_speed=speed)
-    at_origin = Placement(0.0, 0.0, 0.0, face)
-    prob = _validated(Problem(scene=scene, planner=cfg, start=at_origin, goal=at_origin), SIMULATE_FLAGS)
+    if problem is not None:
+        loaded = Problem.load(problem)
+        scene = dataclasses.replace(loaded.scene, robot="finger")
+        prob = dataclasses.replace(loaded, scene=scene, planner=dataclasses.replace(loaded.planner, push_speed=speed))
+        prob = prob.validated()
+    else:
+        scene = SceneConfig(
+            object=object, size=tuple(_numbers(size, 3, "--size").tolist()) if size else None, friction=friction
+        )
+        at_origin = Placement(0.0, 0.0, 0.0, face)
+        planner = dataclasses.replace(PlannerConfig(), push_speed=speed)
+        prob = _validated(Problem(scene=scene, planner=planner, start=at_origin, goal=at_origin), SIMULATE_FLAGS)
+    cfg, object = prob.planner, scene.object
     ends = push.split(":")
     if len(ends) != 2:
         raise PushplanError(f"--push must be X0,Y0,Z0:X1,Y1,Z1, got {push!r}")
@@ -331,7 +344,8 @@ def simulate(
     world = World(scene)
     before = world.place_at_rest(prob.start, cfg.settle_time)
     if not push_ops.begin(world, line):
-        raise PushplanError(f"--push starts with the finger inside the {object}")
+        inside = f"the {object} or an obstacle" if scene.obstacles else f"the {object}"
+        raise PushplanError(f"--push starts with the finger inside {inside}")
     touches = world.driver.realise(line, np.zeros(push_ops.PUSH_UNIFORMS), cfg.dt) is not None  # it meets the object
     rested = push_ops.execute(world, line, line.periods(cfg.dt), cfg.dt, cfg.settle_time)
     after = world.object_pose()
@@ -346,6 +360,7 @@ def simulate(
                     "resting_face": world.resting_face(),
                     "at_rest": rested,
                     "touched": touches,
+                    **({"obstacle_poses": world.obstacle_poses().tolist()} if world.movable else {}),
                 }
             )
         )

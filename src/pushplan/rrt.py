@@ -12,7 +12,7 @@ import numpy as np
 
 from pushplan.errors import PushplanError
 from pushplan.local_planner import LocalPushPlanner, Outcome
-from pushplan.plan import Plan, PlannedPush
+from pushplan.plan import Plan, PlannedPush, obstacle_prediction
 from pushplan.poses import Pose, as_pose, quat_mul, random_poses, rho, rotation_error_deg, translation_error, yaw_quat
 from pushplan.problem import PlannerConfig, Problem
 from pushplan.world import World
@@ -63,15 +63,28 @@ class TwoLevelRRT:
         self.world = World(problem.scene, problem.symmetry)
         self.goal = self.world.placement_pose(problem.goal)
         """The goal pose, `(7,)`."""
+        self.free_rotation = free_rotation(problem.planner)
+        """The goal leaves the orientation free: nearest means nearest in position, and every target
+        takes the orientation of the node it is sought from (see `plan`)."""
+
+    def distance(self, poses: np.ndarray, target: Pose) -> np.ndarray:
+        """What nearest-neighbour selection and the best node minimise: rho, or without rotation the distance [m]."""
+        if self.free_rotation:
+            return translation_error(poses, target)
+        return rho(poses, target, self.world.diameter, self.world.symmetry)
 
     def satisfied(self, pose: Pose) -> bool:
         """SATISFIED: within the goal's translation and rotation tolerances."""
         return within_tolerance(pose, self.goal, self.problem.planner, self.world.symmetry)
 
-    def random_state(self, rng: np.random.Generator) -> Pose:
-        """RANDOM STATE: the goal with probability goal_bias, else a stable (or uniform SE(3)) pose."""
+    def random_state(self, rng: np.random.Generator, goal_bias: float | None = None) -> Pose:
+        """RANDOM STATE: the goal with probability `goal_bias` (default the planner's), else a stable (or uniform
+        SE(3)) pose.
+
+        A pose is drawn again while the object there would be out of the robot's reach or overlap a fixed obstacle.
+        """
         cfg, world = self.problem.planner, self.world
-        if rng.random() < cfg.goal_bias:
+        if rng.random() < (cfg.goal_bias if goal_bias is None else goal_bias):
             return self.goal
         x0, x1, y0, y1 = self.problem.scene.workspace
         while True:  # only where the robot reaches (the finger: anywhere, at the first draw)
@@ -83,7 +96,7 @@ class TwoLevelRRT:
                 yaw = rng.uniform(-math.pi, math.pi)
                 x, y = rng.uniform(x0, x1), rng.uniform(y0, y1)
                 pose = np.concatenate([[x, y, z], quat_mul(yaw_quat(yaw), quat)])
-            if world.in_reach(pose[0], pose[1]):
+            if world.in_reach(pose[0], pose[1]) and not world.overlaps_static(pose):
                 return pose
 
     def plan(self) -> Plan:
@@ -107,11 +120,11 @@ class TwoLevelRRT:
         edges: list[list[Outcome]] = [[]]
         iterations_at = [0]
         time_at = [0.0]
-        distances = [float(rho(start, self.goal, world.diameter, world.symmetry))]
+        distances = [float(self.distance(start, self.goal))]
         goal_failures = [0]
         best = 0
         stop_reason = "goal" if self.satisfied(start) else "max_iterations"
-        iteration = 0
+        iteration = stalls = 0
         try:
             while stop_reason != "goal" and iteration < cfg.max_iterations:
                 if len(poses) >= cfg.max_nodes:
@@ -121,19 +134,24 @@ class TwoLevelRRT:
                     stop_reason = "time_limit"
                     break
                 iteration += 1
-                target = self.random_state(rng)
-                distance = rho(np.array(poses), target, world.diameter, world.symmetry)
+                bias = cfg.goal_bias
+                if cfg.goal_backoff:
+                    bias *= 0.5 ** min(3, stalls // cfg.goal_backoff)
+                target = self.random_state(rng, bias)
+                distance = self.distance(np.array(poses), target)
                 to_goal = target is self.goal
                 if to_goal and min(goal_failures) < GOAL_PATIENCE:
                     # The nearest node may be a dead end for the goal (no push there brings the object
                     # closer): after GOAL_PATIENCE failures the goal is sought from the next nearest.
                     distance = np.where(np.array(goal_failures) < GOAL_PATIENCE, distance, np.inf)
                 near = int(np.argmin(distance))
+                target = aimed_at(target, poses[near], cfg)
                 chain = local.extend(
                     states[near], poses[near], target, done=self.satisfied, deadline=clock + cfg.time_limit
                 )
                 if to_goal and not chain:
                     goal_failures[near] += 1
+                closest = distances[best]
                 if chain:
                     goal_failures.append(0)
                     # extend() stops at the first push that reaches the goal: only the last can.
@@ -144,18 +162,20 @@ class TwoLevelRRT:
                     edges.append(chain)
                     iterations_at.append(iteration)
                     time_at.append(time.perf_counter() - clock)
-                    distances.append(float(rho(chain[-1].pose, self.goal, world.diameter, world.symmetry)))
+                    distances.append(float(self.distance(chain[-1].pose, self.goal)))
                     if distances[-1] < distances[best]:
                         best = len(poses) - 1
                     if reached:
                         best, stop_reason = len(poses) - 1, "goal"
+                # Goal-directed extensions that stop bringing the tree closer back the goal bias off.
+                stalls = 0 if distances[best] < closest else stalls + to_goal
                 if self.progress is not None:
                     b = poses[best]
                     self.progress(
                         Progress(
                             iteration,
                             len(poses),
-                            distances[best],
+                            float(rho(b, self.goal, world.diameter, world.symmetry)),
                             float(translation_error(b, self.goal)),
                             float(rotation_error_deg(b, self.goal, world.symmetry)),
                             time.perf_counter() - clock,
@@ -173,7 +193,9 @@ class TwoLevelRRT:
             path.append(parents[path[-1]])
         path.reverse()
         planned = [
-            PlannedPush(o.push, o.periods, o.pose, world.resting_face(o.pose), node)
+            PlannedPush(
+                o.push, o.periods, o.pose, world.resting_face(o.pose), node, obstacle_prediction(world, o.state)
+            )
             for node in path[1:]
             for o in edges[node]
         ]
@@ -198,6 +220,17 @@ class TwoLevelRRT:
             "time_s": time_at,
         }
         return Plan(problem, start, self.goal, planned, stop_reason == "goal", tree, path, stats)
+
+
+def free_rotation(cfg: PlannerConfig) -> bool:
+    """Does the goal leave the orientation free (a rotation tolerance of 180 degrees: position only)?"""
+    return cfg.goal_tolerance_deg >= 180.0
+
+
+def aimed_at(target: Pose, pose: Pose, cfg: PlannerConfig) -> Pose:
+    """What the local planner is asked for from `pose`: `target`, or where the goal leaves the orientation free,
+    `target`'s position with `pose`'s orientation (the move alone, not a turn that nothing asks for)."""
+    return np.concatenate([target[:3], pose[3:]]) if free_rotation(cfg) else target
 
 
 def within_tolerance(pose: Pose, goal: Pose, cfg: PlannerConfig, symmetry: str = "none") -> bool:
