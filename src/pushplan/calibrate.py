@@ -80,7 +80,7 @@ def read_records(path: Path, problem: Problem) -> tuple[list[RecordedPush], list
             raise PushplanError(f"{path} row {number} is not a recorded push: {err}") from None
         recorded = RecordedPush(number, before, push, periods, dt, after)
         moved_m = translation_error(before.pose, after.pose)
-        if moved_m < UNTOUCHED_M and rotation_error_deg(before.pose, after.pose) < UNTOUCHED_DEG:
+        if moved_m < UNTOUCHED_M and rotation_error_deg(before.pose, after.pose, problem.symmetry) < UNTOUCHED_DEG:
             untouched.append(number)
         else:
             pushes.append(recorded)
@@ -114,7 +114,8 @@ class Fit:
                 world.driver.hold(rec.before.configuration)
             push_ops.execute(world, rec.push, rec.periods, rec.dt, self.problem.planner.settle_time)
             pose = world.object_pose()
-            out[k] = translation_error(pose, rec.after.pose), rotation_error_deg(pose, rec.after.pose)
+            rotation = rotation_error_deg(pose, rec.after.pose, self.problem.symmetry)
+            out[k] = translation_error(pose, rec.after.pose), rotation
         return out
 
     def cost(self, x: np.ndarray) -> float:

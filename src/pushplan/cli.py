@@ -31,7 +31,7 @@ from pushplan.errors import InvalidSetting, PushplanError
 from pushplan.execution import ExecutionConfig
 from pushplan.experiments import Executor, ExperimentConfig, failed
 from pushplan.plan import Plan, replay, write_json_atomic
-from pushplan.poses import rotation_error_deg, translation_error
+from pushplan.poses import Symmetry, rotation_error_deg, translation_error
 from pushplan.problem import (
     Placement,
     PlannerConfig,
@@ -43,7 +43,7 @@ from pushplan.problem import (
 )
 from pushplan.robots.registry import RobotName
 from pushplan.rrt import Progress, TwoLevelRRT, default_workers
-from pushplan.scene.objects import make_object
+from pushplan.scene.kinds import make_object
 from pushplan.viz.render import CameraConfig
 from pushplan.world import World, resting_face
 
@@ -74,6 +74,10 @@ class PlanCommand:
         str | None, tyro.conf.arg(metavar="X,Y,YAW_DEG[,FACE]", help_behavior_hint="(default: the problem's)")
     ] = None
     """Goal, as for start."""
+    symmetry: Annotated[Symmetry | None, tyro.conf.arg(help_behavior_hint="(default: the problem's)")] = None
+    """Which turns of the object at the goal count as the same pose: none, axis (its spin about its own z
+    axis), yaw (a turn about the vertical), box (half-turns about its axes); the problem's own if left out
+    (a cylinder: axis; the others: none)."""
     out: Path = Path("pushplan-out")
     """Output folder for plan.json."""
     workers: int = 0
@@ -108,7 +112,10 @@ class PlanCommand:
             loaded = Problem.from_dict(tables, str(self.problem))
             start = start or (loaded.start if "start" in tables else None)
             goal = goal or (loaded.goal if "goal" in tables else None)
-        return Problem(scene=self.scene, start=start, goal=goal, planner=self.settings, seed=self.seed)
+        problem = Problem(scene=self.scene, start=start, goal=goal, planner=self.settings, seed=self.seed)
+        if self.symmetry is None:
+            return problem
+        return dataclasses.replace(problem, goal=dataclasses.replace(problem.goal, symmetry=self.symmetry))
 
 
 SHORT_FLAGS = {
@@ -219,7 +226,7 @@ def replay_plan(
         )
     else:
         scene, final = loaded.problem.scene, result.final_pose
-        face = resting_face(make_object(scene.object, scene.size, scene.mass), final)
+        face = resting_face(make_object(scene), final)
         if result.agrees:
             verdict = "agrees with the plan (to 1e-6 m and 1e-4 deg)"
         else:
@@ -230,7 +237,7 @@ def replay_plan(
         print(
             f"replayed {len(loaded.pushes)} pushes: the {scene.object} ends {_pose_text(final, face)}, "
             f"{translation_error(final, loaded.goal_pose) * 100:.2f} cm and "
-            f"{rotation_error_deg(final, loaded.goal_pose):.2f} deg from the goal; {verdict}"
+            f"{rotation_error_deg(final, loaded.goal_pose, loaded.problem.symmetry):.2f} deg from the goal; {verdict}"
         )
     return 0 if result.agrees else 1
 
@@ -366,6 +373,33 @@ def simulate(
             f"{_pose_text(after, world.resting_face())}, "
             + ("at rest" if rested else "still moving after the settle time")
         )
+    return 0
+
+
+def faces(
+    problem: Annotated[str, tyro.conf.arg(metavar="FILE")],
+    pictures: Annotated[Path | None, tyro.conf.arg(metavar="FOLDER")] = None,
+) -> int:
+    """List the faces the problem's object rests on: index, name, the body-frame direction that faces the table.
+
+    Start and goal choose a face by its name, its index or that direction (`face = [0, 0, -1]`).
+
+    Args:
+        problem: TOML problem file, or the name of one shipped with pushplan.
+        pictures: Also write a picture of the object on each stable face, FOLDER/face_<index>.png.
+    """
+    prob = Problem.load(problem)
+    world = World(prob.scene)
+    stable = world.rest
+    for i, face in enumerate(world.shape.faces):
+        down = ", ".join(f"{v:.3f}" for v in face.normal)
+        where = f"centre of mass {stable[face.name][0] * 100:.1f} cm high" if face.name in stable else "not stable"
+        print(f"{i}: {face.name:<8} down [{down}]{' (its axis; it lies on its side)' if face.round else ''}: {where}")
+    if pictures is not None:
+        from pushplan.viz.render import render_faces
+
+        written = render_faces(world, pictures)
+        print(f"wrote {len(written)} pictures to {pictures}")
     return 0
 
 
@@ -896,6 +930,7 @@ COMMANDS: dict[str, Callable[..., int]] = {
     "replay": replay_plan,
     "view": view,
     "simulate": simulate,
+    "faces": faces,
     "execute": execute,
     "robot-sim": robot_sim,
     "calibrate": calibrate,

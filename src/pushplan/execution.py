@@ -177,7 +177,7 @@ def still_reaches(
         push_ops.run_planned(
             model, closed_push(model, planned, before, cfg.dt), planned.periods, cfg.dt, cfg.settle_time
         )
-    return within_tolerance(model.object_pose(), goal, cfg)
+    return within_tolerance(model.object_pose(), goal, cfg, model.symmetry)
 
 
 def closed_push(world: World, planned: PlannedPush, before: Pose, dt: float) -> push_ops.Push:
@@ -249,13 +249,13 @@ def execute_live(
     """
     problem = plan.problem
     pcfg = problem.planner
-    model = World(problem.scene)
+    model = World(problem.scene, problem.symmetry)
     guard = Guarded(
         robot, kind=model.robot, timeout=cfg.robot_timeout, max_jump=cfg.max_jump, record=record, trial=trial
     )
 
     def reached(pose: Pose) -> bool:
-        return within_tolerance(pose, plan.goal_pose, pcfg)
+        return within_tolerance(pose, plan.goal_pose, pcfg, problem.symmetry)
 
     repair_rng = np.random.default_rng([cfg.seed, trial, 1])
     pushes, i, replans, replan_time, skipped = list(plan.pushes), 0, 0, 0.0, 0
@@ -328,7 +328,7 @@ def execute_live(
         "success": stopped is None and reached(final),
         "stopped": stopped,
         "translation_error_m": float(translation_error(final, plan.goal_pose)),
-        "rotation_error_deg": float(rotation_error_deg(final, plan.goal_pose)),
+        "rotation_error_deg": float(rotation_error_deg(final, plan.goal_pose, problem.symmetry)),
         "final_pose": final.tolist(),
         "pushes_executed": guard.performed,
         "pushes_skipped": skipped,

@@ -60,7 +60,7 @@ class TwoLevelRRT:
         self.workers = default_workers() if workers is None else workers
         if not isinstance(self.workers, int) or self.workers < 1:
             raise PushplanError(f"workers must be a positive integer, got {workers!r}")
-        self.world = World(problem.scene)
+        self.world = World(problem.scene, problem.symmetry)
         self.goal = self.world.placement_pose(problem.goal)
         """The goal pose, `(7,)`."""
         self.free_rotation = free_rotation(problem.planner)
@@ -71,11 +71,11 @@ class TwoLevelRRT:
         """What nearest-neighbour selection and the best node minimise: rho, or without rotation the distance [m]."""
         if self.free_rotation:
             return translation_error(poses, target)
-        return rho(poses, target, self.world.diameter)
+        return rho(poses, target, self.world.diameter, self.world.symmetry)
 
     def satisfied(self, pose: Pose) -> bool:
         """SATISFIED: within the goal's translation and rotation tolerances."""
-        return within_tolerance(pose, self.goal, self.problem.planner)
+        return within_tolerance(pose, self.goal, self.problem.planner, self.world.symmetry)
 
     def random_state(self, rng: np.random.Generator, goal_bias: float | None = None) -> Pose:
         """RANDOM STATE: the goal with probability `goal_bias` (default the planner's), else a stable (or uniform
@@ -175,9 +175,9 @@ class TwoLevelRRT:
                         Progress(
                             iteration,
                             len(poses),
-                            float(rho(b, self.goal, world.diameter)),
+                            float(rho(b, self.goal, world.diameter, world.symmetry)),
                             float(translation_error(b, self.goal)),
-                            float(rotation_error_deg(b, self.goal)),
+                            float(rotation_error_deg(b, self.goal, world.symmetry)),
                             time.perf_counter() - clock,
                             chain[-1].pose if chain else None,
                             near if chain else -1,
@@ -233,11 +233,11 @@ def aimed_at(target: Pose, pose: Pose, cfg: PlannerConfig) -> Pose:
     return np.concatenate([target[:3], pose[3:]]) if free_rotation(cfg) else target
 
 
-def within_tolerance(pose: Pose, goal: Pose, cfg: PlannerConfig) -> bool:
-    """Is `pose` within the planner's goal tolerances (translation and rotation) of `goal`?"""
+def within_tolerance(pose: Pose, goal: Pose, cfg: PlannerConfig, symmetry: str = "none") -> bool:
+    """Is `pose` within the planner's goal tolerances (translation and rotation, up to `symmetry`) of `goal`?"""
     return bool(
         translation_error(pose, goal) <= cfg.goal_tolerance_m
-        and rotation_error_deg(pose, goal) <= cfg.goal_tolerance_deg
+        and rotation_error_deg(pose, goal, symmetry) <= cfg.goal_tolerance_deg
     )
 
 

@@ -72,11 +72,19 @@ def rho_colours(values: np.ndarray) -> np.ndarray:
     return (255 * colormaps["viridis"](1.0 - values / top)[:, :3]).astype(np.uint8)
 
 
-def draw_tree(server: viser.ViserServer, poses: np.ndarray, parents: list[int], goal: Pose, diameter: float, path=()):
-    """The tree's nodes (coloured by rho to the goal) and edges above the table, the edges of `path` emphasised;
-    the nodes' handle."""
+def draw_tree(
+    server: viser.ViserServer,
+    poses: np.ndarray,
+    parents: list[int],
+    goal: Pose,
+    diameter: float,
+    path=(),
+    symmetry: str = "none",
+):
+    """The tree's nodes (coloured by rho to the goal, up to the goal's `symmetry`) and edges above the table, the
+    edges of `path` emphasised; the nodes' handle."""
     points = poses[:, :3] + np.array([0.0, 0.0, TREE_LIFT])
-    colours = rho_colours(rho(poses, goal, diameter))
+    colours = rho_colours(rho(poses, goal, diameter, symmetry))
     nodes = server.scene.add_point_cloud(
         "/tree/nodes", points, colours, point_size=NODE_SIZE, point_shape="circle", precision="float32"
     )
@@ -239,12 +247,13 @@ class PlanPage:
             position=contact if contact is not None else start,
             visible=contact is not None,
         )
-        goal, pose = self.plan.goal_pose, planned.pose
+        goal, pose, symmetry = self.plan.goal_pose, planned.pose, self.plan.problem.symmetry
         where = f"{contact[0]:.3f}, {contact[1]:.3f}, {contact[2]:.3f} m" if contact is not None else "none"
         self.panel.content = (
             f"**push {push} of {self.n}** (tree node {planned.node})  \n"
-            f"after it: rho to the goal {float(rho(pose, goal, self.diameter)):.4f}, "
-            f"{float(translation_error(pose, goal)) * 100:.2f} cm and {float(rotation_error_deg(pose, goal)):.1f} deg "
+            f"after it: rho to the goal {float(rho(pose, goal, self.diameter, symmetry)):.4f}, "
+            f"{float(translation_error(pose, goal)) * 100:.2f} cm and "
+            f"{float(rotation_error_deg(pose, goal, symmetry)):.1f} deg "
             f"from it, resting on {planned.face or 'no face'}  \n"
             f"duration {planned.periods * self.plan.problem.planner.dt:.2f} s at {planned.push.speed:.2f} m/s; "
             f"contact at {where}"
@@ -258,7 +267,13 @@ class PlanPage:
         self.nodes = None
         if len(poses):
             self.nodes = draw_tree(
-                self.server, poses, list(tree["parents"]), self.plan.goal_pose, self.diameter, self.plan.path
+                self.server,
+                poses,
+                list(tree["parents"]),
+                self.plan.goal_pose,
+                self.diameter,
+                self.plan.path,
+                self.plan.problem.symmetry,
             )
 
     def _summary(self) -> None:
@@ -327,8 +342,9 @@ class LivePage:
                 continue
             with self.server.atomic():
                 if len(poses) != self._drawn:
-                    self.nodes = draw_tree(self.server, poses, parents, self.goal, self.problem.scene.diameter)
-                    best = poses[int(np.argmin(rho(poses, self.goal, self.problem.scene.diameter)))]
+                    diameter, symmetry = self.problem.scene.diameter, self.problem.symmetry
+                    self.nodes = draw_tree(self.server, poses, parents, self.goal, diameter, symmetry=symmetry)
+                    best = poses[int(np.argmin(rho(poses, self.goal, diameter, symmetry)))]
                     shown = self.scene.shown.copy()
                     shown[self._object] = best  # the object's body pose is its free joint's pose
                     self.scene.show(shown, [self._object])
