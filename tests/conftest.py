@@ -10,7 +10,7 @@ import pytest
 
 from pushplan import Placement, PlannerConfig, Problem
 
-TIMINGS = {"wall_time_s", "sim_steps_per_s", "workers", "physics_s", "ik_s", "ompl_s"}
+TIMINGS = {"wall_time_s", "sim_steps_per_s", "workers", "physics_s", "ik_s", "ompl_s", "first_solution_s", "improve_s"}
 """Plan stats that measure time (or the worker count), not what the planner found."""
 
 

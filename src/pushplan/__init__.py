@@ -9,13 +9,14 @@ The two-level RRT of Zito et al. (IROS 2012) on MuJoCo. Build a `Problem`, `plan
     True
 """
 
+from pushplan.baselines import plan
 from pushplan.errors import PushplanError
 from pushplan.local_planner import LocalPushPlanner, Outcome
 from pushplan.plan import Plan, PlannedPush, Replay, replay
 from pushplan.poses import Pose, rho
 from pushplan.problem import Placement, PlannerConfig, Problem, SceneConfig
 from pushplan.pushes import Push
-from pushplan.rrt import TwoLevelRRT, plan
+from pushplan.rrt import TwoLevelRRT
 from pushplan.world import World
 
 __version__ = "0.1.0"

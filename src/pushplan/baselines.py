@@ -1,6 +1,8 @@
 """Every planner behind one interface, `plan_with(name, problem, budget) -> Plan`, on the same push action space.
 
-- `two-level`: the paper's planner (`pushplan.rrt`).
+- `two-level`: the paper's planner (`pushplan.rrt`), its first solution then shortened
+  (`pushplan.improve`), as every planner's here is unless `improve` is 0.
+- `two-level-paper`: the paper's planner as published: no improvement.
 - `single-level`: the same RRT with one best-of-N push per edge (the paper's section
   II-B: without the local search the tree clusters near what it has explored).
 - `greedy`: no tree; take the best of N pushes towards the goal while rho falls, and
@@ -21,6 +23,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Literal, get_args
 
@@ -29,26 +32,42 @@ import numpy as np
 from pushplan import pushes as push_ops
 from pushplan._ompl import bounds, quiet
 from pushplan.errors import PushplanError
+from pushplan.improve import improve
 from pushplan.local_planner import LocalPushPlanner, moved_pose
 from pushplan.plan import Plan, PlannedPush
 from pushplan.poses import Pose, rho_to
 from pushplan.problem import Problem
 from pushplan.pushes import PUSH_UNIFORMS, Push
-from pushplan.rrt import UNIFORM_HEIGHT, TwoLevelRRT, default_workers, within_tolerance
+from pushplan.rrt import UNIFORM_HEIGHT, Progress, TwoLevelRRT, default_workers, within_tolerance
 from pushplan.world import World
 
-PlannerName = Literal["two-level", "single-level", "greedy", "ompl-rrt", "ompl-kpiece", "ompl-est"]
+PlannerName = Literal["two-level", "two-level-paper", "single-level", "greedy", "ompl-rrt", "ompl-kpiece", "ompl-est"]
 PLANNERS: tuple[str, ...] = get_args(PlannerName)
 OMPL_PLANNERS = {"ompl-rrt": "RRT", "ompl-kpiece": "KPIECE1", "ompl-est": "EST"}
 GREEDY_PATIENCE = 20
 """Rounds of N pushes in a row with none lowering rho after which greedy is at a local minimum."""
 
 
-def plan_with(name: str, problem: Problem, budget: float | None = None, workers: int | None = 1) -> Plan:
+def plan(problem: Problem, progress: Callable[[Progress], None] | None = None, workers: int | None = None) -> Plan:
+    """Plan pushes for `problem` with the default planner (`two-level`), `workers` simulating candidates (all cores)."""
+    return plan_with("two-level", problem, workers=workers, progress=progress)
+
+
+def plan_with(
+    name: str,
+    problem: Problem,
+    budget: float | None = None,
+    workers: int | None = 1,
+    progress: Callable[[Progress], None] | None = None,
+) -> Plan:
     """Plan `problem` with the planner called `name` within `budget` seconds (default: the problem's time limit).
 
     `workers` workers (None: all cores) simulate candidate pushes for the planners that
     draw N at a time (the plan does not depend on it); OMPL's planners run on one.
+    `progress` is told after every iteration of the two-level planners. The first
+    solution is then improved (`pushplan.improve`) within what is left of the budget,
+    except by `two-level-paper`; `stats` has `first_solution_s` (None if none was found)
+    and `improve_s`, and `wall_time_s` is their sum.
     """
     workers = default_workers() if workers is None else workers
     if name not in PLANNERS:
@@ -58,8 +77,8 @@ def plan_with(name: str, problem: Problem, budget: float | None = None, workers:
     problem = problem.validated()
     if problem.planner.robust and name in OMPL_PLANNERS:
         raise PushplanError(f"robust push scoring works with the planners that draw N pushes at a time, not {name}")
-    if name == "two-level":
-        result = TwoLevelRRT(problem, workers=workers).plan()
+    if name in ("two-level", "two-level-paper"):
+        result = TwoLevelRRT(problem, progress=progress, workers=workers).plan()
     elif name == "single-level":
         single = dataclasses.replace(problem.planner, max_pushes_per_edge=1, max_failures=1)
         result = TwoLevelRRT(dataclasses.replace(problem, planner=single), workers=workers).plan()
@@ -69,6 +88,11 @@ def plan_with(name: str, problem: Problem, budget: float | None = None, workers:
     else:
         result = ompl_control(problem, OMPL_PLANNERS[name])
     result.stats["planner"] = name
+    wall = result.stats["wall_time_s"]
+    result.stats["first_solution_s"] = wall if result.success else None
+    if name != "two-level-paper":
+        result = improve(result, workers=workers, budget_s=problem.planner.time_limit - wall)
+        result.stats["wall_time_s"] = wall + result.stats["improve_s"]
     return result
 
 

@@ -41,7 +41,7 @@ from pushplan.problem import (
     problem_path,
     read_problem_file,
 )
-from pushplan.rrt import Progress, TwoLevelRRT, default_workers
+from pushplan.rrt import Progress, default_workers
 from pushplan.scene.objects import make_object
 from pushplan.viz.render import CameraConfig
 from pushplan.world import World, resting_face
@@ -126,12 +126,7 @@ def plan(args: list[str]) -> int:
         raise PushplanError(f"--workers must be 0 (all cores) or more, got {command.workers}")
     target = _writable(command.out) / "plan.json"
     workers = command.workers or None
-    if command.planner != "two-level":
-        with console.status(f"planning with {command.planner} ..."):
-            result = plan_with(command.planner, prob, workers=workers)
-        return _report_plan(result, target)
-
-    with console.status("planning ...") as status:
+    with console.status(f"planning with {command.planner} ...") as status:
 
         def show(p: Progress) -> None:
             status.update(
@@ -139,7 +134,7 @@ def plan(args: list[str]) -> int:
                 f"{p.best_rotation_deg:.1f} deg from the goal (rho {p.best_rho:.3f}), {p.elapsed_s:.0f} s"
             )
 
-        result = TwoLevelRRT(prob, progress=show, workers=workers).plan()
+        result = plan_with(command.planner, prob, workers=workers, progress=show)
     return _report_plan(result, target)
 
 
@@ -154,9 +149,14 @@ def _report_plan(result: Plan, target: Path) -> int:
             f"did not reach the goal ({s['stop_reason']}): {distance}, tolerance "
             f"{cfg.goal_tolerance_m * 100:g} cm and {cfg.goal_tolerance_deg:g} deg"
         )
+    cost = result.cost()
+    motion = f", arm motion {cost['arm_motion_s']:.1f} s" if cost["arm_motion_s"] is not None else ""
+    first = s.get("first_solution_s")
+    timing = f"{s['wall_time_s']:.1f} s" if first is None else f"first solution {first:.1f} s, {s['wall_time_s']:.1f} s"
     print(
-        f"{word} (rho {result.goal_distance:.4f}); {len(result.pushes)} pushes, {s['nodes']} nodes, "
-        f"{s['iterations']} iterations, {s['wall_time_s']:.1f} s; wrote {target}"
+        f"{word} (rho {result.goal_distance:.4f}); {len(result.pushes)} pushes (finger path "
+        f"{cost['finger_path_m']:.2f} m{motion}), {s['nodes']} nodes, {s['iterations']} iterations, {timing}; "
+        f"wrote {target}"
     )
     return 0 if result.success else 1
 

@@ -85,11 +85,24 @@ class Plan:
     def rotation_error_deg(self) -> float:
         return float(rotation_error_deg(self.final_pose, self.goal_pose))
 
+    def cost(self) -> dict[str, Any]:
+        """What the plan costs to execute: `pushes`; `finger_path_m`, the distance the finger travels along its
+        lines while pushing (control periods x dt x speed, summed); with an arm `arm_motion_s`, the duration of
+        every push's approach, push and retreat trajectories, summed [s] (None without an arm)."""
+        dt = self.problem.planner.dt
+        arm = [p for p in self.pushes if p.push.joints is not None]
+        return {
+            "pushes": len(self.pushes),
+            "finger_path_m": sum(p.periods * dt * p.push.speed for p in self.pushes),
+            "arm_motion_s": sum(p.push.joints.duration(p.periods) for p in arm) if arm else None,
+        }
+
     def to_dict(self) -> dict[str, Any]:
         dt = self.problem.planner.dt
         return {
             "schema": SCHEMA,
             "success": self.success,
+            "cost": self.cost(),
             "goal_distance": self.goal_distance,
             "translation_error_m": self.translation_error_m,
             "rotation_error_deg": self.rotation_error_deg,

@@ -87,6 +87,10 @@ class PlannerConfig:
     """Most RRT iterations (candidate poses drawn)."""
     settle_time: float = 3.0
     """Longest simulated time allowed for the object to come to rest after a push [s]."""
+    improve: float = 60.0
+    """Most wall time spent improving (shortening) a solution once found [s], within the time limit; 0: none."""
+    improve_tries: int = 100
+    """Most candidate changes tried while improving (a count budget: the same seed, the same improved plan)."""
     robust: int = 0
     """K: score every candidate push also on K perturbed copies of the model (0: on the model alone)."""
     robust_mode: Literal["expected", "worst"] = "expected"
@@ -291,6 +295,9 @@ def validate_planner(cfg: PlannerConfig) -> None:
     _positive("planner.time_limit", cfg.time_limit, upper=1e7)
     _positive("planner.settle_time", cfg.settle_time, upper=60.0)
     _positive("planner.goal_bias", cfg.goal_bias, upper=1.0, allow_zero=True)
+    _positive("planner.improve", cfg.improve, upper=1e7, allow_zero=True)
+    if not isinstance(cfg.improve_tries, int) or isinstance(cfg.improve_tries, bool) or cfg.improve_tries < 0:
+        raise InvalidSetting("planner.improve_tries", f"must be a non-negative integer, got {cfg.improve_tries!r}")
     if cfg.sampling not in ("stable", "uniform"):
         raise InvalidSetting("planner.sampling", f"must be stable or uniform, got {cfg.sampling!r}")
 

@@ -56,6 +56,13 @@ class ArmMotion:
         rows = self.line[max(0, periods - self.back) : periods + 1, 1:][::-1]
         return np.column_stack([self.line[: len(rows), 0], rows])
 
+    def duration(self, periods: int) -> float:
+        """How long the arm moves for the push stopped after `periods`: approach, push and retreat [s]."""
+        retreat = self.retreat(periods)
+        return float(
+            self.approach[-1, 0] - self.approach[0, 0] + self.line[periods, 0] - self.line[0, 0] + retreat[-1, 0]
+        )
+
     def to_dict(self, periods: int) -> dict[str, Any]:
         """The trajectories a robot runs for the push stopped after `periods`: approach, push, retreat."""
         return {

@@ -1,0 +1,233 @@
+"""Path improvement: a plan that reaches the goal made shorter, within a budget, still exactly replayable.
+
+Two kinds of change are tried on the plan, each judged by re-simulating the pushes
+exactly as `replay` runs them (open loop, from the settled start):
+
+- **shortcut**: from the object where push i left it, one edge of the local push planner
+  (best of N pushes, chained) towards where a later push j left it, or towards the goal;
+  the pushes after j then run from wherever the edge left the object;
+- **drop**: push k left out, the pushes after it run from where push k - 1 left the object.
+
+A change is kept only if the plan still ends within the goal tolerance and is shorter:
+fewer pushes. It stops after `improve_tries` tries, after PATIENCE x n tries in a row that
+changed nothing (n: the plan's pushes), or after `improve` seconds. Change a draws from
+its own generator, seeded by (the problem's seed, a), so the same plan, seed and
+`improve_tries` give the same improved plan, byte for byte (stopped by `improve`, the
+result depends on the clock, as the search's does under its time limit).
+
+The improved pushes are grafted onto the plan's tree: the pushes before the first
+change keep their nodes, every later push gets a node of its own, so that `path` is
+still the plan's route through `tree`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from pushplan import pushes as push_ops
+from pushplan.local_planner import LocalPushPlanner, Outcome
+from pushplan.plan import Plan, PlannedPush
+from pushplan.poses import Pose, rho_to, rotation_error_deg, translation_error
+from pushplan.problem import PlannerConfig
+from pushplan.world import World
+
+AGREE_M, AGREE_DEG = 1e-6, 1e-4
+"""A plan replays as planned within these (`Replay.agrees`); one that does not is left as it is."""
+STREAM = 17
+"""Change a of an improvement draws from `default_rng([seed, STREAM, a])`: a stream of its own."""
+NEAR_M = 0.005
+"""A shortcut towards an intermediate pose has got there within this [m] ..."""
+NEAR_DEG = 2.5
+"""... and this [deg]."""
+GOAL_SHARE = 0.5
+"""Share of the shortcuts aimed at the goal (the rest at a later pose of the plan)."""
+DROP_SHARE = 0.25
+"""Share of the changes that drop one push instead of shortcutting."""
+PATIENCE = 2
+"""A plan of n pushes is taken as short as it gets after PATIENCE x n tries in a row (at least 5) change nothing."""
+
+
+@dataclasses.dataclass
+class Route:
+    """The plan being improved: its pushes, and the simulator state before each push and after the last."""
+
+    pushes: list[PlannedPush]
+    states: list[np.ndarray]
+    """`len(pushes) + 1` states: `states[k]` is the settled state after push k (`states[0]`: the start)."""
+
+
+def within(pose: Pose, goal: Pose, meters: float, degrees: float) -> bool:
+    return bool(translation_error(pose, goal) <= meters and rotation_error_deg(pose, goal) <= degrees)
+
+
+def improve(plan: Plan, *, workers: int = 1, budget_s: float | None = None) -> Plan:
+    """`plan` shortened by up to `improve_tries` candidate changes within `budget_s` [s] (default `improve`).
+
+    A plan that does not reach the goal, or with improvement off (`improve` or
+    `improve_tries` 0), is returned as it is. `stats` gains `improve_s` (time spent),
+    `improve_tries` (changes tried) and `pushes_before_improve`; `sim_steps` and
+    `pushes_simulated` include the improvement's.
+    """
+    cfg = plan.problem.planner
+    clock = time.perf_counter()
+    budget = cfg.improve if budget_s is None else min(budget_s, cfg.improve)
+    stats = {**plan.stats, "improve_s": 0.0, "improve_tries": 0, "pushes_before_improve": len(plan.pushes)}
+    if not plan.success or len(plan.pushes) < 2 or cfg.improve_tries == 0 or budget <= 0:
+        return dataclasses.replace(plan, stats=stats)
+    world = World(plan.problem.scene)
+    world.place_at_rest(plan.problem.start, cfg.settle_time)
+    start = world.snapshot()
+    steps = world.sim_steps
+    after = run(world, start, plan.pushes, cfg)
+    if after is None or not within(after[-1][1], plan.final_pose, AGREE_M, AGREE_DEG):
+        return dataclasses.replace(plan, stats=stats)  # it does not replay as it is: nothing to build on
+    route = Route(list(plan.pushes), [start] + [state for state, _ in after])
+    done = lambda pose: within(pose, plan.goal_pose, cfg.goal_tolerance_m, cfg.goal_tolerance_deg)  # noqa: E731
+    first_change = len(route.pushes)
+    # The candidates run on Worlds of their own: `world` re-simulates, and counts only that.
+    local = LocalPushPlanner(
+        World(plan.problem.scene), cfg, np.random.default_rng([plan.problem.seed, STREAM]), workers
+    )
+    tries = idle = 0
+    try:
+        while tries < cfg.improve_tries and len(route.pushes) > 1 and time.perf_counter() - clock < budget:
+            if idle >= max(5, PATIENCE * len(route.pushes)):
+                break
+            rng = np.random.default_rng([plan.problem.seed, STREAM, tries])
+            tries += 1
+            idle += 1
+            changed = _try_change(world, local, route, rng, plan.goal_pose, done, cfg)
+            if changed is not None:
+                route, at = changed
+                first_change, idle = min(first_change, at), 0
+    finally:
+        local.close()
+    stats["improve_s"] = time.perf_counter() - clock
+    stats["improve_tries"] = tries
+    stats["sim_steps"] = stats.get("sim_steps", 0) + local.sim_steps + world.sim_steps - steps
+    stats["pushes_simulated"] = stats.get("pushes_simulated", 0) + local.pushes_simulated
+    return _grafted(plan, route.pushes, first_change, stats)
+
+
+def run(world: World, state: np.ndarray, pushes: list[PlannedPush], cfg: PlannerConfig) -> list | None:
+    """The pushes executed open loop from `state`, as `replay` does: (state, pose) after each, or None if one fails.
+
+    A push fails when its finger would start inside the object or the object does not come to rest.
+    """
+    world.restore(state)
+    after = []
+    for planned in pushes:
+        if not push_ops.execute(world, planned.push, planned.periods, cfg.dt, cfg.settle_time):
+            return None
+        after.append((world.snapshot(), world.object_pose()))
+    return after
+
+
+def _try_change(
+    world: World,
+    local: LocalPushPlanner,
+    route: Route,
+    rng: np.random.Generator,
+    goal: Pose,
+    done: Callable[[Pose], bool],
+    cfg: PlannerConfig,
+) -> tuple[Route, int] | None:
+    """One candidate change drawn from `rng`: the shorter route and the index of its first changed push, or None."""
+    n = len(route.pushes)
+    if rng.random() < DROP_SHARE:
+        k = int(rng.integers(n))  # push k left out
+        return _rerouted(world, route, k, [], route.pushes[k + 1 :], done, cfg)
+    to_goal = rng.random() < GOAL_SHARE
+    if to_goal:
+        i, j = int(rng.integers(n - 1)), n  # from the pose after push i, the goal
+    else:
+        if n < 3:
+            return None
+        i = int(rng.integers(n - 2))
+        j = int(rng.integers(i + 2, n))  # from the pose after push i, the pose after push j < n
+    local.rng = rng
+    target = goal if to_goal else route.pushes[j - 1].pose
+    reached = done if to_goal else (lambda pose: within(pose, target, NEAR_M, NEAR_DEG))
+    edge = _edge(local, world, route.states[i], target, reached, j - i - 1, cfg)
+    if edge is None:
+        return None
+    return _rerouted(world, route, i, edge, route.pushes[j:], done, cfg)
+
+
+def _edge(
+    local: LocalPushPlanner,
+    world: World,
+    state: np.ndarray,
+    target: Pose,
+    reached: Callable[[Pose], bool],
+    most: int,
+    cfg: PlannerConfig,
+) -> list[Outcome] | None:
+    """At most `most` best-of-N pushes from `state` towards `target`, until `reached`; None if it does not get there."""
+    world.restore(state)
+    pose = world.object_pose()
+    zeta = rho_to(target, world.diameter)(pose)
+    chain: list[Outcome] = []
+    failures = 0
+    while len(chain) < most and failures < cfg.max_failures:
+        best = local.select_action(state, pose, target)
+        if best is None or best.rho >= zeta:
+            failures += 1
+            continue
+        chain.append(best)
+        state, pose, zeta = best.state, best.pose, best.rho
+        if reached(pose):
+            return chain
+    return None
+
+
+def _rerouted(
+    world: World,
+    route: Route,
+    i: int,
+    edge: list[Outcome],
+    rest: list[PlannedPush],
+    done: Callable[[Pose], bool],
+    cfg: PlannerConfig,
+) -> tuple[Route, int] | None:
+    """The route's first `i` pushes, then `edge`, then `rest` re-simulated from there, if that ends at the goal."""
+    state = edge[-1].state if edge else route.states[i]
+    after = run(world, state, rest, cfg)
+    if after is None or not done(world.object_pose()):
+        return None
+    node = -1  # a new node, numbered when grafted
+    pushes = route.pushes[:i] + [PlannedPush(o.push, o.periods, o.pose, world.resting_face(o.pose), node) for o in edge]
+    pushes += [
+        dataclasses.replace(p, pose=pose, face=world.resting_face(pose))
+        for p, (_, pose) in zip(rest, after, strict=True)
+    ]
+    states = route.states[: i + 1] + [o.state for o in edge] + [s for s, _ in after]
+    return Route(pushes, states), i
+
+
+def _grafted(plan: Plan, pushes: list[PlannedPush], first_change: int, stats: dict) -> Plan:
+    """The plan with `pushes`: those before the last edge boundary at or before `first_change` keep their nodes."""
+    old = plan.pushes
+    keep = min(first_change, len(pushes))
+    while 0 < keep < len(old) and old[keep - 1].node == old[keep].node:
+        keep -= 1  # a push in the middle of an edge: its node is the edge's end, which changed
+    if keep == len(old) == len(pushes):
+        return dataclasses.replace(plan, stats=stats)
+    tree = {key: list(values) for key, values in plan.tree.items()}
+    path = list(plan.path[: 1 + len({p.node for p in old[:keep]})])
+    grafted = list(pushes[:keep])
+    found = stats.get("wall_time_s", 0.0) + stats["improve_s"]
+    for p in pushes[keep:]:
+        node = len(tree["poses"])
+        tree["poses"].append(p.pose.tolist())
+        tree["parents"].append(path[-1])
+        tree["iterations"].append(stats.get("iterations", 0))
+        tree["time_s"].append(found)
+        path.append(node)
+        grafted.append(dataclasses.replace(p, node=node))
+    stats["nodes"] = stats.get("nodes", 0) + len(pushes) - keep
+    return dataclasses.replace(plan, pushes=grafted, tree=tree, path=path, stats=stats)

@@ -1,0 +1,117 @@
+"""The paper's closed loop inside a push, and path improvement: shorter plans that still replay exactly."""
+
+import dataclasses
+import itertools
+
+import numpy as np
+import pytest
+
+from conftest import easy_problem, without_timings
+from pushplan import Placement, Plan, Problem, SceneConfig, replay
+from pushplan import pushes as push_ops
+from pushplan.baselines import plan_with
+from pushplan.improve import improve
+from pushplan.local_planner import RHO_FALL, RHO_RISE, simulate_action
+from pushplan.poses import rho_to
+from pushplan.problem import PlannerConfig
+from pushplan.world import World
+
+
+def test_a_push_is_cut_at_the_first_control_period_where_rho_rises_once_it_has_fallen():
+    """A box pushed through its centre towards a pose 4 cm on: rho falls, then rises as the box overshoots.
+
+    SIMULATE ACTION must keep exactly the control periods before that first rise (Algorithm 4).
+    """
+    cfg = PlannerConfig()
+    world = World(SceneConfig(object="box"))
+    start = world.place_at_rest(Placement(0.0, 0.0, 0.0, "-z"), cfg.settle_time)
+    state = world.snapshot()
+    target = start.copy()
+    target[1] += 0.04
+    line = push_ops.push_through(np.array([0.0, -0.05, 0.03]), np.array([0.0, 0.05, 0.03]), 0.1, cfg.push_speed)
+    push = push_ops.approach_inplace(world, line)
+    world.restore(state)
+    outcome = simulate_action(world, cfg, state, push, target)
+    assert outcome is not None
+
+    # The same push open loop, rho read every control period: where does it first rise after falling?
+    distance = rho_to(target, world.diameter)
+    world.restore(state)
+    assert push_ops.begin(world, push)
+    initial = best = distance(start)
+    cut = None
+    for period in range(push.periods(cfg.dt)):
+        push_ops.advance(world, push, period, cfg.dt)
+        zeta = distance(world.object_pose())
+        if best < initial - RHO_FALL and zeta > best + RHO_RISE:
+            cut = period  # periods 0 .. period - 1 improved
+            break
+        best = min(best, zeta)
+    assert cut is not None and cut < push.periods(cfg.dt) - 1, "the line must run past the target for this test"
+    assert outcome.periods == cut
+    # Cut there, the box settles nearer the target than where the whole line would leave it.
+    whole = World(world.scene)
+    whole.place_at_rest(Placement(0.0, 0.0, 0.0, "-z"), cfg.settle_time)
+    push_ops.execute(whole, push, push.periods(cfg.dt), cfg.dt, cfg.settle_time)
+    assert outcome.rho < distance(whole.object_pose())
+
+
+def _flip(seed: int, **planner: object) -> Problem:
+    """The default problem (the paper's flip) with the finger."""
+    return Problem(planner=dataclasses.replace(PlannerConfig(), **planner), seed=seed)
+
+
+@pytest.fixture(scope="module")
+def flip_plans():
+    """The paper's planner's plan of the flip (seed 1: 39 pushes), and it improved with a count budget of 30 tries."""
+    problem = _flip(1, improve_tries=30)
+    paper = plan_with("two-level-paper", problem, workers=2)
+    return paper, improve(paper, workers=2)
+
+
+def test_improvement_shortens_a_plan_that_still_reaches_the_goal_and_replays_exactly(flip_plans):
+    paper, better = flip_plans
+    assert paper.success and better.success
+    assert len(better.pushes) < len(paper.pushes)
+    assert better.stats["pushes_before_improve"] == len(paper.pushes) and better.stats["improve_tries"] == 30
+    again = replay(Plan.from_dict(better.to_dict()))
+    assert again.agrees
+    assert all(np.array_equal(a, p.pose) for a, p in zip(again.poses, better.pushes, strict=True))
+    # The improved pushes are grafted onto the tree: the path is still the plan's route through it.
+    tree, path = better.tree, better.path
+    assert path[0] == 0 and all(tree["parents"][b] == a for a, b in itertools.pairwise(path))
+    assert [p.node for p in better.pushes][-1] == path[-1] and len(tree["poses"]) == better.stats["nodes"]
+    assert np.allclose(tree["poses"][path[-1]], better.final_pose)
+
+
+def test_the_same_seed_and_count_budget_give_the_same_improved_plan(flip_plans):
+    paper, better = flip_plans
+    serial = improve(paper, workers=1)
+    assert without_timings(serial.to_dict()) == without_timings(better.to_dict())
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_improvement_never_lengthens_a_plan_nor_loses_the_goal(seed):
+    for name in ("two-level-paper", "greedy"):
+        found = plan_with(name, easy_problem(seed, improve=0.0), workers=1)
+        better = improve(dataclasses.replace(found, problem=easy_problem(seed, improve_tries=10)), workers=1)
+        assert found.success and better.success
+        assert len(better.pushes) <= len(found.pushes)
+        assert replay(better).agrees
+
+
+def test_improvement_is_off_at_zero_and_the_paper_planner_never_improves():
+    off = plan_with("two-level", easy_problem(2, improve=0.0), workers=1)
+    paper = plan_with("two-level-paper", easy_problem(2), workers=1)
+    assert off.stats["improve_tries"] == 0 and off.stats["improve_s"] == 0.0
+    assert "improve_s" not in paper.stats and paper.stats["first_solution_s"] == paper.stats["wall_time_s"]
+    assert [p.push.to_dict() for p in off.pushes] == [p.push.to_dict() for p in paper.pushes]
+
+
+def test_plan_cost_is_the_finger_travel_along_its_lines(easy_plan):
+    cost = easy_plan.to_dict()["cost"]
+    cfg = easy_plan.problem.planner
+    assert cost["pushes"] == len(easy_plan.pushes) and cost["arm_motion_s"] is None
+    travelled = sum(np.linalg.norm(p.push.velocity) * p.periods * cfg.dt for p in easy_plan.pushes)
+    assert cost["finger_path_m"] == pytest.approx(travelled)
+    assert {"first_solution_s", "improve_s"} <= set(easy_plan.stats)
