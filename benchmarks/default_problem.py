@@ -1,10 +1,13 @@
 """Plan the default problem (the paper's flip) for several seeds and print the figures.
 
     python benchmarks/default_problem.py [--robot finger|katana] [--seeds 10] [--time-limit 300] [--pushes 8]
+        [--planner two-level|two-level-paper|...]
 
-Prints, per seed, success, wall time, pushes, nodes and simulated steps per second;
-then success rate, median and max wall time, median pushes and median steps/s, and the
-share of the planner's worker time spent in physics, and with the arm in IK and in OMPL.
+Prints, per seed, success, time to the first solution and in all, pushes (and before
+improvement), finger path, arm motion, nodes and simulated steps per second; then
+success rate, median and max times, median pushes, finger path and arm motion, median
+steps/s, and the share of the planner's worker time spent in physics, and with the arm
+in IK and in OMPL. `--planner two-level-paper` is the same search without improvement.
 """
 
 from __future__ import annotations
@@ -15,7 +18,8 @@ from typing import Literal
 
 import tyro
 
-from pushplan import PlannerConfig, Problem, SceneConfig, plan, replay
+from pushplan import PlannerConfig, Problem, SceneConfig, replay
+from pushplan.baselines import plan_with
 
 
 def main(
@@ -25,6 +29,7 @@ def main(
     pushes: int = PlannerConfig.pushes,
     first_seed: int = 0,
     workers: int | None = None,
+    planner: str = "two-level",
 ) -> None:
     """Args:
     robot: The pusher.
@@ -33,22 +38,28 @@ def main(
     pushes: N, pushes tried per local iteration.
     first_seed: The first seed.
     workers: Workers simulating candidates (default: all cores).
+    planner: Which planner (`two-level-paper`: the paper's, no improvement).
     """
     rows = []
     shares = {"physics": [], "ik": [], "ompl": []}
     for seed in range(first_seed, first_seed + seeds):
         cfg = dataclasses.replace(PlannerConfig(), time_limit=time_limit, pushes=pushes)
-        result = plan(Problem(scene=SceneConfig(robot=robot), planner=cfg, seed=seed), workers=workers)
-        s = result.stats
+        problem = Problem(scene=SceneConfig(robot=robot), planner=cfg, seed=seed)
+        result = plan_with(planner, problem, workers=workers)
+        s, cost = result.stats, result.cost()
         agrees = replay(result).agrees
-        rows.append((result.success, s["wall_time_s"], len(result.pushes), s["nodes"], s["sim_steps_per_s"]))
+        first = s["first_solution_s"] if s["first_solution_s"] is not None else s["wall_time_s"]
+        rows.append((result.success, s["wall_time_s"], len(result.pushes), first, cost))
         thread_time = s["wall_time_s"] * s["workers"]
         for part, values in shares.items():
             values.append(s[f"{part}_s"] / thread_time)
         replayed = "exact" if agrees else "DIFFERS"
         print(
-            f"seed {seed:3d}: {'solved' if result.success else 'FAILED'} in {s['wall_time_s']:6.1f} s, "
-            f"{len(result.pushes):3d} pushes, {s['nodes']:4d} nodes, {s['sim_steps_per_s']:7.0f} steps/s, "
+            f"seed {seed:3d}: {'solved' if result.success else 'FAILED'} first in {first:6.1f} s, "
+            f"in all {s['wall_time_s']:6.1f} s, {len(result.pushes):3d} pushes "
+            f"({s.get('pushes_before_improve', len(result.pushes))} before improvement), finger "
+            f"{cost['finger_path_m']:.2f} m{_motion(cost)}, {s['nodes']:4d} nodes, "
+            f"{s['sim_steps_per_s']:7.0f} steps/s, "
             f"{result.translation_error_m * 100:.1f} cm / {result.rotation_error_deg:.1f} deg, replay {replayed}; "
             f"physics {shares['physics'][-1]:.0%}, IK {shares['ik'][-1]:.0%}, OMPL {shares['ompl'][-1]:.0%}",
             flush=True,
@@ -56,11 +67,19 @@ def main(
     solved = [r for r in rows if r[0]]
     times = [r[1] for r in rows]
     print(f"success: {len(solved)}/{len(rows)}")
-    print(f"wall time: median {statistics.median(times):.1f} s, max {max(times):.1f} s")
+    firsts = [r[3] for r in rows]
+    print(f"time to the first solution: median {statistics.median(firsts):.1f} s, max {max(firsts):.1f} s")
+    print(f"wall time in all: median {statistics.median(times):.1f} s, max {max(times):.1f} s")
     print(f"pushes in plan: median {statistics.median(r[2] for r in rows):.0f}")
-    print(f"simulated steps/s: median {statistics.median(r[4] for r in rows):.0f}")
+    print(f"finger path: median {statistics.median(r[4]['finger_path_m'] for r in rows):.2f} m")
+    if rows[0][4]["arm_motion_s"] is not None:
+        print(f"arm motion: median {statistics.median(r[4]['arm_motion_s'] for r in rows):.1f} s")
     parts = ", ".join(f"{part} {statistics.median(v):.0%}" for part, v in shares.items())
     print(f"share of the planner's worker time (wall x workers), median: {parts}, the rest Python planner code")
+
+
+def _motion(cost: dict) -> str:
+    return "" if cost["arm_motion_s"] is None else f", arm {cost['arm_motion_s']:.1f} s"
 
 
 if __name__ == "__main__":

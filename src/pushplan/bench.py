@@ -132,6 +132,8 @@ def run_one(key: str, planner: str, problem_name: str, repeat: int, problem: Pro
         "seed": problem.seed,
         "success": result.success,
         "wall_time_s": s["wall_time_s"],
+        "first_solution_s": s["first_solution_s"],
+        "improve_s": s.get("improve_s", 0.0),
         "sim_steps": s["sim_steps"],
         "nodes": s["nodes"],
         "pushes_simulated": s["pushes_simulated"],
@@ -141,6 +143,12 @@ def run_one(key: str, planner: str, problem_name: str, repeat: int, problem: Pro
         "stop_reason": s["stop_reason"],
         "replay_agrees": replay(result).agrees,
     }
+
+
+def solution_time(row: dict[str, Any]) -> float:
+    """Time to the first solution [s] (rows written before improvement: the run's wall time)."""
+    first = row.get("first_solution_s")
+    return row["wall_time_s"] if first is None else first
 
 
 def solved(row: dict[str, Any], time_limit: float) -> bool:
@@ -164,7 +172,7 @@ def summary(rows: list[dict[str, Any]], cfg: BenchConfig) -> list[dict[str, Any]
         if not runs:
             continue
         won = [r for r in mine if solved(r, cfg.time_limit)]
-        times = [r["wall_time_s"] for r in won]
+        times = [solution_time(r) for r in won]
         lines.append(
             {
                 "planner": planner,
@@ -186,7 +194,7 @@ def summary(rows: list[dict[str, Any]], cfg: BenchConfig) -> list[dict[str, Any]
 
 def head_to_head(rows: list[dict[str, Any]], ours: str, other: str, time_limit: float) -> dict[str, Any] | None:
     """Median time of `ours` and `other` over the (problem, repeat) runs both solved, and their ratio."""
-    times = {(r["planner"], r["problem"], r["repeat"]): r["wall_time_s"] for r in rows if solved(r, time_limit)}
+    times = {(r["planner"], r["problem"], r["repeat"]): solution_time(r) for r in rows if solved(r, time_limit)}
     both = [(t, times[(other, p, k)]) for (name, p, k), t in times.items() if name == ours and (other, p, k) in times]
     if not both:
         return None
@@ -259,7 +267,7 @@ def plot_solved_vs_time(rows: list[dict[str, Any]], cfg: BenchConfig, path: Path
         mine = [r for r in rows if r["planner"] == planner]
         if not mine:
             continue
-        times = np.sort([r["wall_time_s"] for r in mine if solved(r, cfg.time_limit)])
+        times = np.sort([solution_time(r) for r in mine if solved(r, cfg.time_limit)])
         t = np.concatenate([[0.0], times, [cfg.time_limit]])
         fraction = np.concatenate([[0], np.arange(1, len(times) + 1), [len(times)]]) / len(mine)
         ax.step(t, fraction, where="post", label=planner)

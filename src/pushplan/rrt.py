@@ -181,7 +181,7 @@ class TwoLevelRRT:
             "settle_cap_hits": local.settle_cap_hits,
             "stop_reason": stop_reason,
             "workers": self.workers,
-            "planner": "two-level",
+            "planner": "two-level-paper",
             **{f"{k}_s": v for k, v in local.times().items()},
         }
         tree = {
@@ -207,5 +207,8 @@ def default_workers() -> int:
 
 
 def plan(problem: Problem, progress: Callable[[Progress], None] | None = None, workers: int | None = None) -> Plan:
-    """Plan pushes for `problem` with the two-level RRT, `workers` simulating candidates (default: all cores)."""
+    """Plan pushes for `problem` with the paper's two-level RRT as published (`two-level-paper`: no improvement).
+
+    `workers` simulate candidates (default: all cores); `pushplan.plan` is the default planner, which improves it.
+    """
     return TwoLevelRRT(problem, progress, workers).plan()
