@@ -87,7 +87,6 @@ def improve(plan: Plan, *, workers: int = 1, budget_s: float | None = None) -> P
         return dataclasses.replace(plan, stats=stats)  # it does not replay as it is: nothing to build on
     route = Route(list(plan.pushes), [start] + [state for state, _ in after])
     done = lambda pose: within(pose, plan.goal_pose, cfg.goal_tolerance_m, cfg.goal_tolerance_deg)  # noqa: E731
-    first_change = len(route.pushes)
     # The candidates run on Worlds of their own: `world` re-simulates, and counts only that.
     local = LocalPushPlanner(
         World(plan.problem.scene), cfg, np.random.default_rng([plan.problem.seed, STREAM]), workers
@@ -102,15 +101,16 @@ def improve(plan: Plan, *, workers: int = 1, budget_s: float | None = None) -> P
             idle += 1
             changed = _try_change(world, local, route, rng, plan.goal_pose, done, cfg)
             if changed is not None:
-                route, at = changed
-                first_change, idle = min(first_change, at), 0
+                route, idle = changed, 0
+    except KeyboardInterrupt:
+        pass  # Ctrl-C: the plan as far as it has been improved (every kept change is whole)
     finally:
         local.close()
     stats["improve_s"] = time.perf_counter() - clock
     stats["improve_tries"] = tries
     stats["sim_steps"] = stats.get("sim_steps", 0) + local.sim_steps + world.sim_steps - steps
     stats["pushes_simulated"] = stats.get("pushes_simulated", 0) + local.pushes_simulated
-    return _grafted(plan, route.pushes, first_change, stats)
+    return _grafted(plan, route.pushes, stats)
 
 
 def run(world: World, state: np.ndarray, pushes: list[PlannedPush], cfg: PlannerConfig) -> list | None:
@@ -135,8 +135,8 @@ def _try_change(
     goal: Pose,
     done: Callable[[Pose], bool],
     cfg: PlannerConfig,
-) -> tuple[Route, int] | None:
-    """One candidate change drawn from `rng`: the shorter route and the index of its first changed push, or None."""
+) -> Route | None:
+    """One candidate change drawn from `rng`: the shorter route, or None."""
     n = len(route.pushes)
     if rng.random() < DROP_SHARE:
         k = int(rng.integers(n))  # push k left out
@@ -193,7 +193,7 @@ def _rerouted(
     rest: list[PlannedPush],
     done: Callable[[Pose], bool],
     cfg: PlannerConfig,
-) -> tuple[Route, int] | None:
+) -> Route | None:
     """The route's first `i` pushes, then `edge`, then `rest` re-simulated from there, if that ends at the goal."""
     state = edge[-1].state if edge else route.states[i]
     after = run(world, state, rest, cfg)
@@ -206,13 +206,15 @@ def _rerouted(
         for p, (_, pose) in zip(rest, after, strict=True)
     ]
     states = route.states[: i + 1] + [o.state for o in edge] + [s for s, _ in after]
-    return Route(pushes, states), i
+    return Route(pushes, states)
 
 
-def _grafted(plan: Plan, pushes: list[PlannedPush], first_change: int, stats: dict) -> Plan:
-    """The plan with `pushes`: those before the last edge boundary at or before `first_change` keep their nodes."""
+def _grafted(plan: Plan, pushes: list[PlannedPush], stats: dict) -> Plan:
+    """The plan with `pushes`: its own pushes before the first changed one keep their nodes, up to an edge's end."""
     old = plan.pushes
-    keep = min(first_change, len(pushes))
+    keep = next(
+        (k for k, (a, b) in enumerate(zip(old, pushes, strict=False)) if a is not b), min(len(old), len(pushes))
+    )
     while 0 < keep < len(old) and old[keep - 1].node == old[keep].node:
         keep -= 1  # a push in the middle of an edge: its node is the edge's end, which changed
     if keep == len(old) == len(pushes):
