@@ -101,7 +101,7 @@ def test_improvement_never_lengthens_a_plan_nor_loses_the_goal(seed):
 
 
 def test_improvement_is_off_at_zero_and_the_paper_planner_never_improves():
-    off = plan_with("two-level", easy_problem(2, improve=0.0), workers=1)
+    off = plan_with("two-level", easy_problem(2, improve=0.0, max_pushes_to_goal=5), workers=1)
     paper = plan_with("two-level-paper", easy_problem(2), workers=1)
     assert off.stats["improve_tries"] == 0 and off.stats["improve_s"] == 0.0
     assert "improve_s" not in paper.stats and paper.stats["first_solution_s"] == paper.stats["wall_time_s"]

@@ -38,7 +38,7 @@ from pushplan.plan import Plan, PlannedPush
 from pushplan.poses import Pose, rho_to
 from pushplan.problem import Problem
 from pushplan.pushes import PUSH_UNIFORMS, Push
-from pushplan.rrt import UNIFORM_HEIGHT, Progress, TwoLevelRRT, default_workers, within_tolerance
+from pushplan.rrt import UNIFORM_HEIGHT, Progress, TwoLevelRRT, default_workers, paper, within_tolerance
 from pushplan.world import World
 
 PlannerName = Literal["two-level", "two-level-paper", "single-level", "greedy", "ompl-rrt", "ompl-kpiece", "ompl-est"]
@@ -78,9 +78,10 @@ def plan_with(
     if problem.planner.robust and name in OMPL_PLANNERS:
         raise PushplanError(f"robust push scoring works with the planners that draw N pushes at a time, not {name}")
     if name in ("two-level", "two-level-paper"):
-        result = TwoLevelRRT(problem, progress=progress, workers=workers).plan()
+        result = TwoLevelRRT(problem if name == "two-level" else paper(problem), progress, workers).plan()
+        result.problem = problem
     elif name == "single-level":
-        single = dataclasses.replace(problem.planner, max_pushes_per_edge=1, max_failures=1)
+        single = dataclasses.replace(problem.planner, max_pushes_per_edge=1, max_failures=1, max_pushes_to_goal=1)
         result = TwoLevelRRT(dataclasses.replace(problem, planner=single), workers=workers).plan()
         result.problem = problem  # the plan keeps the problem as given; stats["planner"] says how it was made
     elif name == "greedy":

@@ -105,10 +105,11 @@ class LocalPushPlanner:
         target: Pose,
         done: Callable[[Pose], bool] | None = None,
         deadline: float | None = None,
+        most: int | None = None,
     ) -> list[Outcome]:
         """LOCAL PUSH PLANNER: pushes from (`state`, `pose`) towards `target`, in order.
 
-        Stops when rho < epsilon, at `max_pushes_per_edge`, after `max_failures`
+        Stops when rho < epsilon, at `most` pushes (default `max_pushes_per_edge`), after `max_failures`
         iterations with no improving push, as soon as `done(pose)` holds, or once the
         `time.perf_counter()` `deadline` has passed (between iterations: the chain so far).
         """
@@ -116,7 +117,7 @@ class LocalPushPlanner:
         zeta = rho_to(target, self.world.diameter)(pose)
         chain: list[Outcome] = []
         failures = 0
-        while len(chain) < cfg.max_pushes_per_edge and failures < cfg.max_failures:
+        while len(chain) < (cfg.max_pushes_per_edge if most is None else most) and failures < cfg.max_failures:
             if deadline is not None and chain and time.perf_counter() >= deadline:
                 break
             best = self.select_action(state, pose, target)

@@ -71,6 +71,9 @@ class PlannerConfig:
     """Most pushes chained into one tree edge (the paper: typically 2-5)."""
     max_failures: int = 2
     """Local-planner iterations with no improving push (in all, per edge) before it gives up."""
+    max_pushes_to_goal: int = 100
+    """Most pushes chained into an edge towards the goal: it runs on like greedy while rho falls (the paper's
+    planner, `two-level-paper`: `max_pushes_per_edge`, as towards any other target)."""
     goal_bias: float = 0.5
     """Probability that RANDOM STATE returns the goal."""
     sampling: Literal["stable", "uniform"] = "stable"
@@ -280,7 +283,7 @@ def validate_planner(cfg: PlannerConfig) -> None:
         raise InvalidSetting("planner.robust_mode", f"must be expected or worst, got {cfg.robust_mode!r}")
     for name, upper in (("robust_friction", 0.9), ("robust_mass", 0.9), ("robust_com", 0.05), ("robust_pose", 0.05)):
         _positive(f"planner.{name}", getattr(cfg, name), upper=upper, allow_zero=True)
-    for name in ("pushes", "max_pushes_per_edge", "max_failures", "max_nodes", "max_iterations"):
+    for name in ("pushes", "max_pushes_per_edge", "max_failures", "max_pushes_to_goal", "max_nodes", "max_iterations"):
         value = getattr(cfg, name)
         if not isinstance(value, int) or isinstance(value, bool) or value < 1:
             raise InvalidSetting(f"planner.{name}", f"must be a positive integer, got {value!r}")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import time
@@ -125,7 +126,12 @@ class TwoLevelRRT:
                     distance = np.where(np.array(goal_failures) < GOAL_PATIENCE, distance, np.inf)
                 near = int(np.argmin(distance))
                 chain = local.extend(
-                    states[near], poses[near], target, done=self.satisfied, deadline=clock + cfg.time_limit
+                    states[near],
+                    poses[near],
+                    target,
+                    done=self.satisfied,
+                    deadline=clock + cfg.time_limit,
+                    most=cfg.max_pushes_to_goal if to_goal else None,
                 )
                 if to_goal and not chain:
                     goal_failures[near] += 1
@@ -211,4 +217,10 @@ def plan(problem: Problem, progress: Callable[[Progress], None] | None = None, w
 
     `workers` simulate candidates (default: all cores); `pushplan.plan` is the default planner, which improves it.
     """
-    return TwoLevelRRT(problem, progress, workers).plan()
+    return TwoLevelRRT(paper(problem), progress, workers).plan()
+
+
+def paper(problem: Problem) -> Problem:
+    """`problem` with the paper's local planner: an edge towards the goal chains no more pushes than any other."""
+    cfg = dataclasses.replace(problem.planner, max_pushes_to_goal=problem.planner.max_pushes_per_edge)
+    return dataclasses.replace(problem, planner=cfg)
