@@ -79,7 +79,8 @@ class PlanCommand:
     """Workers simulating candidate pushes (this process and worker processes); 0: all cores.
     The plan does not depend on it."""
     planner: PlannerName = "two-level"
-    """Which planner: the paper's two-level RRT, or a baseline (see `pushplan bench`)."""
+    """Which planner: the two-level RRT, its plan then shortened (`two-level-paper`: the paper's as published), or a
+    baseline (see `pushplan bench`)."""
     seed: int = 0
     """Seed of every random draw."""
     view: bool = False

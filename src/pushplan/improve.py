@@ -167,7 +167,11 @@ def _edge(
     most: int,
     cfg: PlannerConfig,
 ) -> list[Outcome] | None:
-    """At most `most` best-of-N pushes from `state` towards `target`, until `reached`; None if it does not get there."""
+    """At most `most` best-of-N pushes from `state` towards `target`, until `reached`; None if it does not get there.
+
+    (Not `LocalPushPlanner.extend`: that stops once rho < epsilon, short of a goal tolerance, and keeps
+    a chain that does not get there.)
+    """
     world.restore(state)
     pose = world.object_pose()
     zeta = rho_to(target, world.diameter)(pose)
