@@ -91,6 +91,7 @@ def plan_with(
     result.stats["planner"] = name
     wall = result.stats["wall_time_s"]
     result.stats["first_solution_s"] = wall if result.success else None
+    result.stats["first_solution_sim_steps"] = result.stats["sim_steps"]
     if name != "two-level-paper":
         result = improve(result, workers=workers, budget_s=problem.planner.time_limit - wall)
         result.stats["wall_time_s"] = wall + result.stats["improve_s"]

@@ -134,6 +134,7 @@ def run_one(key: str, planner: str, problem_name: str, repeat: int, problem: Pro
         "wall_time_s": s["wall_time_s"],
         "first_solution_s": s["first_solution_s"],
         "improve_s": s.get("improve_s", 0.0),
+        "first_solution_sim_steps": s["first_solution_sim_steps"],
         "sim_steps": s["sim_steps"],
         "nodes": s["nodes"],
         "pushes_simulated": s["pushes_simulated"],
