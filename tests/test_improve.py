@@ -29,7 +29,7 @@ def test_a_push_is_cut_at_the_first_control_period_where_rho_rises_once_it_has_f
     target = start.copy()
     target[1] += 0.04
     line = push_ops.push_through(np.array([0.0, -0.05, 0.03]), np.array([0.0, 0.05, 0.03]), 0.1, cfg.push_speed)
-    push = push_ops.approach_inplace(world, line)
+    push = world.driver.realise(line, np.zeros(push_ops.PUSH_UNIFORMS), cfg.dt)  # the finger: started at the box
     world.restore(state)
     outcome = simulate_action(world, cfg, state, push, target)
     assert outcome is not None

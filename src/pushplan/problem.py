@@ -19,8 +19,8 @@ from typing import Any, Literal
 import tomli_w
 
 from pushplan.errors import InvalidSetting, PushplanError
+from pushplan.robots.registry import RobotName, robot_for
 from pushplan.scene.objects import DEFAULT_FACES, ObjectKind, make_object
-from pushplan.scene.robots import KATANA_MIN_REACH, KATANA_REACH, katana_base, katana_reaches
 
 
 @dataclass(frozen=True)
@@ -38,13 +38,28 @@ class SceneConfig:
     """Sliding friction coefficient between object and table."""
     finger_friction: float = 0.3
     """Sliding friction coefficient between finger and object."""
-    robot: Literal["finger", "katana"] = "finger"
+    robot: RobotName = "finger"
     """`finger`: a free-flying sphere of radius 0.015 m; `katana`: a 5-axis Katana arm with that sphere
-    on a rigid finger, standing at the table edge (it reaches only part of the workspace)."""
+    on a rigid finger, standing at the table edge (it reaches only part of the workspace); `panda`: a
+    7-joint Franka Panda with the same finger, standing there too; `mjcf`: an arm from `robot_file`."""
     workspace: tuple[float, float, float, float] = (-0.25, 0.25, -0.30, 0.30)
     """Where the object may be: x_min, x_max, y_min, y_max [m] on the table top (z = 0)."""
     timestep: float = 0.002
     """Physics time step [s]."""
+    robot_file: str | None = None
+    """`mjcf`: the arm's MJCF file (in a problem file: relative to it)."""
+    tip_site: str | None = None
+    """`mjcf`: the site in it at the centre of the finger's tip sphere."""
+    tip_radius: float | None = None
+    """`mjcf`: the radius of the tip sphere added at that site [m]; None: 0.015."""
+    base: tuple[float, float, float] | None = None
+    """`mjcf`: where the arm stands on the table top, x [m], y [m], yaw_deg (0: facing +x)."""
+    joints: tuple[str, ...] | None = None
+    """`mjcf`: the joints the planner moves, base to tip; None: every hinge joint from the base to the tip site."""
+    home: tuple[float, ...] | None = None
+    """`mjcf`: where the arm waits [rad], one angle per joint; None: the file's keyframe `home`, else zeros."""
+    joint_speeds: tuple[float, ...] | None = None
+    """`mjcf`: the joints' speed limits [rad/s]; None: 2.0 each."""
 
     @property
     def diameter(self) -> float:
@@ -188,6 +203,11 @@ class Problem:
     @classmethod
     def from_file_dict(cls, data: dict[str, Any], path: str | Path) -> Problem:
         """`from_dict(data)` validated, a bad setting named with the file it came from."""
+        scene = data.get("scene")
+        robot_file = scene.get("robot_file") if isinstance(scene, dict) else None
+        if isinstance(robot_file, str) and not Path(robot_file).is_absolute():
+            # A robot file is named relative to the problem file: where it is, whatever the working folder.
+            data = {**data, "scene": {**scene, "robot_file": str((Path(path).parent / robot_file).resolve())}}
         try:
             return cls.from_dict(data, str(path)).validated()
         except InvalidSetting as err:
@@ -263,8 +283,6 @@ def validate_scene(scene: SceneConfig) -> None:
     _positive("scene.friction", scene.friction, upper=5.0, allow_zero=True)
     _positive("scene.finger_friction", scene.finger_friction, upper=5.0, allow_zero=True)
     _positive("scene.timestep", scene.timestep, upper=0.01)
-    if scene.robot not in ("finger", "katana"):
-        raise InvalidSetting("scene.robot", f"must be finger or katana, got {scene.robot!r}")
     ws = scene.workspace
     if (
         not isinstance(ws, (tuple, list))
@@ -274,6 +292,7 @@ def validate_scene(scene: SceneConfig) -> None:
         raise InvalidSetting("scene.workspace", f"must be 4 finite numbers x_min, x_max, y_min, y_max, got {ws}")
     if not (ws[0] < ws[1] and ws[2] < ws[3]) or max(abs(v) for v in ws) > 2.0:
         raise InvalidSetting("scene.workspace", f"must have x_min < x_max and y_min < y_max within 2 m, got {list(ws)}")
+    robot_for(scene)  # an unknown robot, or one that cannot be made, says why
 
 
 def validate_planner(cfg: PlannerConfig) -> None:
@@ -321,12 +340,11 @@ def _check_placement(name: str, place: Placement, scene: SceneConfig, faces: lis
         raise InvalidSetting(
             name, f"position ({place.x}, {place.y}) is off the workspace x [{x0}, {x1}], y [{y0}, {y1}] on the table"
         )
-    if scene.robot == "katana" and not katana_reaches(scene, place.x, place.y):
-        bx, by, _ = katana_base(scene)
+    robot = robot_for(scene)
+    if not robot.reaches(place.x, place.y):
         raise InvalidSetting(
             name,
-            f"position ({place.x}, {place.y}) is out of the katana arm's reach: it must be {KATANA_MIN_REACH} "
-            f"to {KATANA_REACH} m from its base at ({bx:.2f}, {by:.2f})",
+            f"position ({place.x}, {place.y}) is out of the {robot.name} arm's reach: it must be {robot.reach_text()}",
         )
     if place.face is not None and place.face not in faces:
         raise InvalidSetting(
