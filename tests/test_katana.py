@@ -223,3 +223,10 @@ def test_a_katana_push_anchored_to_a_moved_object_is_realised_along_the_moved_li
     np.testing.assert_allclose(push.start[:2] - first.push.start[:2], observed[:2] - planned[:2], atol=2e-3)
     assert run_planned(world, push, first.periods, cfg.dt, cfg.settle_time)
     assert np.linalg.norm(world.object_pose()[:2] - observed[:2]) > 0.01  # the moved line still reaches the object
+
+
+def test_a_katana_plan_costs_the_time_its_joint_trajectories_take(katana_plan):
+    data = katana_plan.to_dict()
+    rows = [push["joints"][part] for push in data["pushes"] for part in ("approach", "push", "retreat")]
+    assert data["cost"]["arm_motion_s"] == pytest.approx(sum(r[-1][0] - r[0][0] for r in rows))
+    assert data["cost"]["arm_motion_s"] > sum(p["duration_s"] for p in data["pushes"])  # approach and retreat too
