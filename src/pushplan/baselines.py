@@ -34,11 +34,11 @@ from pushplan._ompl import bounds, quiet
 from pushplan.errors import PushplanError
 from pushplan.improve import improve
 from pushplan.local_planner import LocalPushPlanner, moved_pose
-from pushplan.plan import Plan, PlannedPush
+from pushplan.plan import Plan, PlannedPush, obstacle_prediction
 from pushplan.poses import Pose, rho_to
 from pushplan.problem import Problem
 from pushplan.pushes import PUSH_UNIFORMS, Push
-from pushplan.rrt import UNIFORM_HEIGHT, Progress, TwoLevelRRT, default_workers, paper, within_tolerance
+from pushplan.rrt import UNIFORM_HEIGHT, Progress, TwoLevelRRT, aimed_at, default_workers, paper, within_tolerance
 from pushplan.world import World
 
 PlannerName = Literal["two-level", "two-level-paper", "single-level", "greedy", "ompl-rrt", "ompl-kpiece", "ompl-est"]
@@ -102,17 +102,17 @@ def greedy(problem: Problem, workers: int = 1) -> Plan:
     """Best of N pushes towards the goal, again and again, while rho falls; no tree, no backtracking."""
     cfg = problem.planner
     clock = time.perf_counter()
-    world = World(problem.scene)
+    world = World(problem.scene, problem.symmetry)
     goal = world.placement_pose(problem.goal)
     start = world.place_at_rest(problem.start, cfg.settle_time)
     local = LocalPushPlanner(world, cfg, np.random.default_rng(problem.seed), workers)
-    state, pose, zeta = world.snapshot(), start, rho_to(goal, world.diameter)(start)
+    state, pose = world.snapshot(), start
     chain: list[Link] = []
     failures = iterations = 0
     stop_reason = "max_iterations"
     try:
         while iterations < cfg.max_iterations:
-            if within_tolerance(pose, goal, cfg):
+            if within_tolerance(pose, goal, cfg, problem.symmetry):
                 stop_reason = "goal"
                 break
             if failures >= GREEDY_PATIENCE:
@@ -122,13 +122,16 @@ def greedy(problem: Problem, workers: int = 1) -> Plan:
                 stop_reason = "time_limit"
                 break
             iterations += 1
-            best = local.select_action(state, pose, goal)
+            target = aimed_at(goal, pose, cfg)
+            zeta = rho_to(target, world.diameter, world.symmetry)(pose.tolist())
+            best = local.select_action(state, pose, target)
             if best is None or best.rho >= zeta:
                 failures += 1
                 continue
             failures = 0
-            chain.append(Link(best.push, best.periods, best.pose, iterations, time.perf_counter() - clock))
-            state, pose, zeta = best.state, best.pose, best.rho
+            obstacles = obstacle_prediction(world, best.state)
+            chain.append(Link(best.push, best.periods, best.pose, iterations, time.perf_counter() - clock, obstacles))
+            state, pose = best.state, best.pose
     except KeyboardInterrupt:
         stop_reason = "interrupted"
     finally:
@@ -152,7 +155,7 @@ def ompl_control(problem: Problem, planner: str) -> Plan:
 
     cfg = problem.planner
     clock = time.perf_counter()
-    world = World(problem.scene)
+    world = World(problem.scene, problem.symmetry)
     goal = world.placement_pose(problem.goal)
     start = world.place_at_rest(problem.start, cfg.settle_time)
     steps, caps = world.sim_steps, world.settle_cap_hits  # the start's settling is not the planner's
@@ -184,7 +187,8 @@ def ompl_control(problem: Problem, planner: str) -> Plan:
                 return
             push, periods, pose, settled = outcome
             _write(result, pose)
-            link = Link(push, periods, pose, counts["propagations"], time.perf_counter() - clock)
+            obstacles = obstacle_prediction(world, settled)
+            link = Link(push, periods, pose, counts["propagations"], time.perf_counter() - clock, obstacles)
             known[_key(_read(result))] = (settled, link)
 
         setup.setStatePropagator(propagate)
@@ -254,6 +258,8 @@ class Link:
     pose: Pose
     iteration: int
     time_s: float
+    obstacles: np.ndarray | None = None
+    """The movable obstacles' settled poses after the push, `(m, 7)`; None when there are none."""
 
 
 def chain_plan(
@@ -267,8 +273,11 @@ def chain_plan(
     stats: dict[str, Any],
 ) -> Plan:
     """The Plan of one chain of pushes from `start`; its tree is the chain (`stats["nodes"]`: what was grown)."""
-    planned = [PlannedPush(k.push, k.periods, k.pose, world.resting_face(k.pose), i + 1) for i, k in enumerate(chain)]
-    success = within_tolerance(chain[-1].pose if chain else start, goal, problem.planner)
+    planned = [
+        PlannedPush(k.push, k.periods, k.pose, world.resting_face(k.pose), i + 1, k.obstacles)
+        for i, k in enumerate(chain)
+    ]
+    success = within_tolerance(chain[-1].pose if chain else start, goal, problem.planner, problem.symmetry)
     tree = {
         "poses": [start.tolist()] + [k.pose.tolist() for k in chain],
         "parents": list(range(-1, len(chain))),
@@ -289,7 +298,7 @@ def _tolerance_goal(ob: Any, si: Any, goal: Pose, problem: Problem) -> Any:
 
     Sampleable (it samples the goal pose itself), so that the planners' goal bias works.
     """
-    distance = rho_to(goal, problem.scene.diameter)
+    distance = rho_to(goal, problem.scene.diameter, problem.symmetry)
 
     class ToleranceGoal(ob.GoalSampleableRegion):
         def __init__(self) -> None:
@@ -306,7 +315,7 @@ def _tolerance_goal(ob: Any, si: Any, goal: Pose, problem: Problem) -> Any:
             pose = _read(state)
             if not np.all(np.isfinite(pose)):
                 return float("inf")
-            return 0.0 if within_tolerance(pose, goal, problem.planner) else max(distance(pose), 1e-9)
+            return 0.0 if within_tolerance(pose, goal, problem.planner, problem.symmetry) else max(distance(pose), 1e-9)
 
     return ToleranceGoal()
 

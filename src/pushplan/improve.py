@@ -30,9 +30,10 @@ import numpy as np
 
 from pushplan import pushes as push_ops
 from pushplan.local_planner import LocalPushPlanner, Outcome
-from pushplan.plan import Plan, PlannedPush
+from pushplan.plan import Plan, PlannedPush, obstacle_prediction
 from pushplan.poses import Pose, rho_to, rotation_error_deg, translation_error
 from pushplan.problem import PlannerConfig
+from pushplan.rrt import aimed_at, within_tolerance
 from pushplan.world import World
 
 AGREE_M, AGREE_DEG = 1e-6, 1e-4
@@ -86,7 +87,7 @@ def improve(plan: Plan, *, workers: int = 1, budget_s: float | None = None) -> P
     if after is None or not within(after[-1][1], plan.final_pose, AGREE_M, AGREE_DEG):
         return dataclasses.replace(plan, stats=stats)  # it does not replay as it is: nothing to build on
     route = Route(list(plan.pushes), [start] + [state for state, _ in after])
-    done = lambda pose: within(pose, plan.goal_pose, cfg.goal_tolerance_m, cfg.goal_tolerance_deg)  # noqa: E731
+    done = lambda pose: within_tolerance(pose, plan.goal_pose, cfg, world.symmetry)  # noqa: E731
     # The candidates run on Worlds of their own: `world` re-simulates, and counts only that.
     local = LocalPushPlanner(
         World(plan.problem.scene), cfg, np.random.default_rng([plan.problem.seed, STREAM]), workers
@@ -116,12 +117,15 @@ def improve(plan: Plan, *, workers: int = 1, budget_s: float | None = None) -> P
 def run(world: World, state: np.ndarray, pushes: list[PlannedPush], cfg: PlannerConfig) -> list | None:
     """The pushes executed open loop from `state`, as `replay` does: (state, pose) after each, or None if one fails.
 
-    A push fails when its finger would start inside the object or the object does not come to rest.
+    A push fails when its finger would start inside the object, the object does not come to rest, or a
+    movable obstacle leaves its bounds (as no node of a search may).
     """
     world.restore(state)
     after = []
     for planned in pushes:
         if not push_ops.execute(world, planned.push, planned.periods, cfg.dt, cfg.settle_time):
+            return None
+        if not world.obstacles_in_bounds():
             return None
         after.append((world.snapshot(), world.object_pose()))
     return after
@@ -167,23 +171,25 @@ def _edge(
     most: int,
     cfg: PlannerConfig,
 ) -> list[Outcome] | None:
-    """At most `most` best-of-N pushes from `state` towards `target`, until `reached`; None if it does not get there.
+    """At most `most` best-of-N pushes from `state` towards `target` (aimed as the planners aim at the goal:
+    `rrt.aimed_at`), until `reached`; None if it does not get there.
 
     (Not `LocalPushPlanner.extend`: that stops once rho < epsilon, short of a goal tolerance, and keeps
     a chain that does not get there.)
     """
     world.restore(state)
     pose = world.object_pose()
-    zeta = rho_to(target, world.diameter)(pose)
     chain: list[Outcome] = []
     failures = 0
     while len(chain) < most and failures < cfg.max_failures:
-        best = local.select_action(state, pose, target)
+        aim = aimed_at(target, pose, cfg)
+        zeta = rho_to(aim, world.diameter, world.symmetry)(pose.tolist())
+        best = local.select_action(state, pose, aim)
         if best is None or best.rho >= zeta:
             failures += 1
             continue
         chain.append(best)
-        state, pose, zeta = best.state, best.pose, best.rho
+        state, pose = best.state, best.pose
         if reached(pose):
             return chain
     return None
@@ -204,10 +210,13 @@ def _rerouted(
     if after is None or not done(world.object_pose()):
         return None
     node = -1  # a new node, numbered when grafted
-    pushes = route.pushes[:i] + [PlannedPush(o.push, o.periods, o.pose, world.resting_face(o.pose), node) for o in edge]
+    pushes = route.pushes[:i] + [
+        PlannedPush(o.push, o.periods, o.pose, world.resting_face(o.pose), node, obstacle_prediction(world, o.state))
+        for o in edge
+    ]
     pushes += [
-        dataclasses.replace(p, pose=pose, face=world.resting_face(pose))
-        for p, (_, pose) in zip(rest, after, strict=True)
+        dataclasses.replace(p, pose=pose, face=world.resting_face(pose), obstacles=obstacle_prediction(world, state))
+        for p, (state, pose) in zip(rest, after, strict=True)
     ]
     states = route.states[: i + 1] + [o.state for o in edge] + [s for s, _ in after]
     return Route(pushes, states)

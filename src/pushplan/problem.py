@@ -19,21 +19,35 @@ from typing import Any, Literal
 import tomli_w
 
 from pushplan.errors import InvalidSetting, PushplanError
+from pushplan.poses import SYMMETRIES, Symmetry
 from pushplan.robots.registry import RobotName, robot_for
-from pushplan.scene.objects import DEFAULT_FACES, ObjectKind, make_object
+from pushplan.scene.kinds import make_object
+from pushplan.scene.objects import DEFAULT_FACES, ObjectKind, ObjectShape
+from pushplan.scene.obstacles import Obstacle, validate_obstacles
 
 
 @dataclass(frozen=True)
 class SceneConfig:
-    """The table, the object and the robot."""
+    """The table, the object, the robot and the obstacles."""
 
     object: ObjectKind = "polyflap"
-    """Which object is pushed."""
+    """Which object is pushed (mesh: see `mesh`)."""
     size: tuple[float, float, float] | None = None
     """Full extents [m]: polyflap (flange length, width, thickness); box (x, y, z);
     cylinder (diameter, diameter, height). None: the object's default."""
     mass: float | None = None
-    """Object mass [kg]; None: the object's default."""
+    """Object mass [kg]; None: the object's default (a mesh: density times its volume)."""
+    mesh: str | None = None
+    """A mesh object's OBJ or STL file (in a problem file: relative to that file)."""
+    scale: float | None = None
+    """A mesh object's scale: file units times this are metres; None: 1."""
+    density: float | None = None
+    """A mesh object's density [kg/m^3], if no mass is given; None: 500."""
+    com: tuple[float, float, float] | None = None
+    """A mesh object's centre of mass in its file's frame, scaled [m]; None: that of a uniform solid."""
+    rolling_friction: float | None = None
+    """Rolling and torsional friction of object-table contacts [m] (MuJoCo's condim 6: the resisting torque
+    is this times the normal force); None: 0.002 for objects that roll (a cylinder, a mesh), none for others."""
     friction: float = 0.5
     """Sliding friction coefficient between object and table."""
     finger_friction: float = 0.3
@@ -60,6 +74,8 @@ class SceneConfig:
     """`mjcf`: where the arm waits [rad], one angle per joint; None: the file's keyframe `home`, else zeros."""
     joint_speeds: tuple[float, ...] | None = None
     """`mjcf`: the joints' speed limits [rad/s]; None: 2.0 each."""
+    obstacles: tuple[Obstacle, ...] = ()
+    """Walls, fixtures and movable objects on the table (`[[obstacle]]` tables in a problem file)."""
 
     @property
     def diameter(self) -> float:
@@ -91,6 +107,10 @@ class PlannerConfig:
     planner, `two-level-paper`: `max_pushes_per_edge`, as towards any other target)."""
     goal_bias: float = 0.5
     """Probability that RANDOM STATE returns the goal."""
+    goal_backoff: int = 0
+    """After this many goal-directed extensions in a row that bring no node closer to the goal, the goal
+    bias halves (again after as many more, down to an eighth); a node closer to the goal restores it.
+    0: the goal bias stays as it is."""
     sampling: Literal["stable", "uniform"] = "stable"
     """RANDOM STATE: `stable` resting poses on the table, or the paper's `uniform` SE(3)."""
     goal_tolerance_m: float = 0.02
@@ -99,8 +119,8 @@ class PlannerConfig:
     """... and this rotation [deg]."""
     time_limit: float = 300.0
     """Wall-clock budget [s]."""
-    max_nodes: int = 1000
-    """Most nodes in the tree."""
+    max_nodes: int = 20_000
+    """Most nodes in the tree (a trap grows a tree of 1000 within a minute: the time limit is the budget that binds)."""
     max_iterations: int = 100_000
     """Most RRT iterations (candidate poses drawn)."""
     settle_time: float = 3.0
@@ -130,8 +150,14 @@ class Placement:
     x: float
     y: float
     yaw_deg: float = 0.0
-    face: str | None = None
-    """The face on the table (`a` or `b` for the polyflap); None: the object's first stable face."""
+    face: str | int | tuple[float, float, float] | None = None
+    """The face on the table: its name (`a` or `b` for the polyflap), its index in the object's list
+    (`pushplan faces`), or the body-frame direction that faces the table (`[0, 0, -1]`: the nearest
+    face's); None: the object's first stable face."""
+    symmetry: Symmetry | None = None
+    """Goal only: which turns of the object count as the same pose (see `poses.Symmetry`): `none`,
+    `axis` (spin about the object's own z axis), `yaw` (turn about the vertical), `box` (half-turns
+    about its axes); None: the object's own (a cylinder: `axis`; the others: `none`)."""
 
 
 DEFAULT_START = (0.0, -0.14)
@@ -162,13 +188,22 @@ class Problem:
             if getattr(self, name) is None:
                 object.__setattr__(self, name, Placement(*xy, 0.0, face))
 
+    @property
+    def symmetry(self) -> str:
+        """The symmetry of the goal: the goal's, else the object's own."""
+        return self.goal.symmetry or make_object(self.scene).symmetry
+
     def validated(self) -> Problem:
         """Check every field; return self, or raise PushplanError naming the bad one."""
         validate_scene(self.scene)
         validate_planner(self.planner)
-        shape = make_object(self.scene.object, self.scene.size, self.scene.mass)
+        shape = make_object(self.scene)
         for name, place in (("start", self.start), ("goal", self.goal)):
-            _check_placement(name, place, self.scene, [f.name for f in shape.faces])
+            _check_placement(name, place, self.scene, shape)
+        if self.start.symmetry is not None:
+            raise InvalidSetting("start.symmetry", "is the goal's: set it in [goal]")
+        if self.goal.symmetry is not None and self.goal.symmetry not in SYMMETRIES:
+            raise InvalidSetting("goal.symmetry", f"must be one of {', '.join(SYMMETRIES)}, got {self.goal.symmetry!r}")
         if not isinstance(self.seed, int) or isinstance(self.seed, bool) or self.seed < 0:
             raise InvalidSetting("seed", f"must be a non-negative integer, got {self.seed!r}")
         return self
@@ -178,15 +213,24 @@ class Problem:
         return dict_digest(self.to_dict())
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain nested dict (the TOML and plan.json form); None fields are left out."""
-        return _drop_none(dataclasses.asdict(self))
+        """Plain nested dict (the TOML and plan.json form); None fields are left out.
+
+        The obstacles are the top-level list `obstacle` (TOML's `[[obstacle]]`), absent when there are none.
+        """
+        data = _drop_none(dataclasses.asdict(self))
+        obstacles = data["scene"].pop("obstacles")
+        if obstacles:
+            data["obstacle"] = [_drop_none(o) for o in obstacles]
+        return data
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], source: str = "problem") -> Problem:
         """Build from the nested dict form, naming unknown keys and wrong types."""
         if not isinstance(data, dict):
             raise PushplanError(f"{source}: expected a table of settings")
-        _check_keys(data, {"scene", "start", "goal", "planner", "seed"}, source)
+        _check_keys(data, {"scene", "start", "goal", "planner", "seed", "obstacle"}, source)
+        if isinstance(data.get("scene"), dict) and "obstacles" in data["scene"]:
+            raise PushplanError(f"{source}: [scene]: write obstacles as [[obstacle]] tables, not scene.obstacles")
         kwargs: dict[str, Any] = {}
         for key, kind in (
             ("scene", SceneConfig),
@@ -198,16 +242,24 @@ class Problem:
                 kwargs[key] = _build(kind, data[key], f"{source}: [{key}]")
         if "seed" in data:
             kwargs["seed"] = data["seed"]
+        if "obstacle" in data:
+            tables = data["obstacle"]
+            if not isinstance(tables, list):
+                raise PushplanError(f"{source}: obstacle must be an array of tables ([[obstacle]]), got {tables!r}")
+            obstacles = tuple(_build(Obstacle, t, f"{source}: [[obstacle]] {i}") for i, t in enumerate(tables, start=1))
+            kwargs["scene"] = dataclasses.replace(kwargs.get("scene", SceneConfig()), obstacles=obstacles)
         return cls(**kwargs)
 
     @classmethod
     def from_file_dict(cls, data: dict[str, Any], path: str | Path) -> Problem:
         """`from_dict(data)` validated, a bad setting named with the file it came from."""
-        scene = data.get("scene")
-        robot_file = scene.get("robot_file") if isinstance(scene, dict) else None
-        if isinstance(robot_file, str) and not Path(robot_file).is_absolute():
-            # A robot file is named relative to the problem file: where it is, whatever the working folder.
-            data = {**data, "scene": {**scene, "robot_file": str((Path(path).parent / robot_file).resolve())}}
+        scene = data.get("scene") if isinstance(data, dict) else None
+        # A robot or mesh file is named relative to the problem file: where it is, whatever the working folder.
+        for key in ("robot_file", "mesh"):
+            named = scene.get(key) if isinstance(scene, dict) else None
+            if isinstance(named, str):
+                scene = {**scene, key: str((Path(path).parent / Path(named).expanduser()).resolve())}
+                data = {**data, "scene": scene}
         try:
             return cls.from_dict(data, str(path)).validated()
         except InvalidSetting as err:
@@ -274,12 +326,14 @@ def parse_placement(text: str, name: str) -> Placement:
 
 
 def validate_scene(scene: SceneConfig) -> None:
-    tries = (("scene.object", None, None), ("scene.size", scene.size, None), ("scene.mass", None, scene.mass))
-    for key, size, mass in tries:
-        try:
-            make_object(scene.object, size, mass)
-        except PushplanError as err:
-            raise InvalidSetting(key, f"is refused: {err}") from None
+    try:
+        make_object(scene)
+    except InvalidSetting:
+        raise
+    except PushplanError as err:
+        raise InvalidSetting("scene.object", f"is refused: {err}") from None
+    if scene.rolling_friction is not None:
+        _positive("scene.rolling_friction", scene.rolling_friction, upper=0.1, allow_zero=True)
     _positive("scene.friction", scene.friction, upper=5.0, allow_zero=True)
     _positive("scene.finger_friction", scene.finger_friction, upper=5.0, allow_zero=True)
     _positive("scene.timestep", scene.timestep, upper=0.01)
@@ -292,6 +346,7 @@ def validate_scene(scene: SceneConfig) -> None:
         raise InvalidSetting("scene.workspace", f"must be 4 finite numbers x_min, x_max, y_min, y_max, got {ws}")
     if not (ws[0] < ws[1] and ws[2] < ws[3]) or max(abs(v) for v in ws) > 2.0:
         raise InvalidSetting("scene.workspace", f"must have x_min < x_max and y_min < y_max within 2 m, got {list(ws)}")
+    validate_obstacles(scene)
     robot_for(scene)  # an unknown robot, or one that cannot be made, says why
 
 
@@ -320,6 +375,9 @@ def validate_planner(cfg: PlannerConfig) -> None:
     _positive("planner.improve", cfg.improve, upper=1e7, allow_zero=True)
     if not isinstance(cfg.improve_tries, int) or isinstance(cfg.improve_tries, bool) or cfg.improve_tries < 0:
         raise InvalidSetting("planner.improve_tries", f"must be a non-negative integer, got {cfg.improve_tries!r}")
+    backoff = cfg.goal_backoff
+    if not isinstance(backoff, int) or isinstance(backoff, bool) or backoff < 0:
+        raise InvalidSetting("planner.goal_backoff", f"must be a non-negative integer (0: off), got {backoff!r}")
     if cfg.sampling not in ("stable", "uniform"):
         raise InvalidSetting("planner.sampling", f"must be stable or uniform, got {cfg.sampling!r}")
 
@@ -331,7 +389,7 @@ def _positive(name: str, value: Any, upper: float, allow_zero: bool = False) -> 
         raise InvalidSetting(name, f"must be a number {within}, got {value!r}")
 
 
-def _check_placement(name: str, place: Placement, scene: SceneConfig, faces: list[str]) -> None:
+def _check_placement(name: str, place: Placement, scene: SceneConfig, shape: ObjectShape) -> None:
     values = (place.x, place.y, place.yaw_deg)
     if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in values):
         raise InvalidSetting(name, f"must have finite numbers x, y, yaw_deg, got {list(values)}")
@@ -346,10 +404,11 @@ def _check_placement(name: str, place: Placement, scene: SceneConfig, faces: lis
             name,
             f"position ({place.x}, {place.y}) is out of the {robot.name} arm's reach: it must be {robot.reach_text()}",
         )
-    if place.face is not None and place.face not in faces:
-        raise InvalidSetting(
-            f"{name}.face", f"{place.face!r} is not a face of the {scene.object}; faces: {', '.join(faces)}"
-        )
+    if place.face is not None:
+        try:
+            shape.face_name(place.face)
+        except PushplanError as err:
+            raise InvalidSetting(f"{name}.face", str(err)) from None
 
 
 def _check_keys(data: dict, allowed: set[str], where: str) -> None:

@@ -132,7 +132,8 @@ def push_at_inplace(
     u[4:6] the points on them); the line through them, extended by `distance` [m] beyond
     each (`push_through`), is the push the robot makes of it (`Driver.realise`): the
     free finger starts it where it meets the object, an arm `distance` before the first
-    point, as joint motion; None when the robot cannot make it.
+    point, as joint motion; None when the robot cannot make it
+    (the finger: a line that starts it inside the object or an obstacle, or misses the object).
     This is the whole push action space: the planners of `pushplan.baselines` search
     the same one through it. `free`: `free_surfaces(world, pose)`, if known.
     """
