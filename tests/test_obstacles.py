@@ -14,7 +14,7 @@ from pushplan import Obstacle, Placement, PlannerConfig, Problem, PushplanError,
 from pushplan import pushes as push_ops
 from pushplan.baselines import plan_with
 from pushplan.local_planner import simulate_action
-from pushplan.rrt import TwoLevelRRT
+from pushplan.rrt import TwoLevelRRT, paper
 
 CUBE = (0.06, 0.06, 0.06)
 WALL = Obstacle("wall", size=(0.30, 0.02, 0.08), x=0.0, y=0.10)
@@ -242,6 +242,7 @@ def test_the_goal_bias_backs_off_while_goal_directed_extensions_bring_the_tree_n
         return original(self, rng, goal_bias)
 
     monkeypatch.setattr(TwoLevelRRT, "random_state", spy)
-    assert TwoLevelRRT(problem, workers=1).plan().success
+    # The paper's local planner (`rrt.paper`): the backoff seen along the search that this seed's numbers describe.
+    assert TwoLevelRRT(paper(problem), workers=1).plan().success
     assert seen[0] == 0.5 and set(seen) == {0.5, 0.25, 0.125, 0.0625}  # halved, down to an eighth
     assert 0.5 in seen[seen.index(0.0625) :]  # and restored once a node came closer
