@@ -9,6 +9,7 @@ The two-level RRT of Zito et al. (IROS 2012) on MuJoCo. Build a `Problem`, `plan
     True
 """
 
+from pushplan.baselines import plan
 from pushplan.errors import PushplanError
 from pushplan.execution import ExecutionConfig, execute_live
 from pushplan.live import Observation, RobotFailure, RobotIO, SimulatedRobot
@@ -17,7 +18,7 @@ from pushplan.plan import Plan, PlannedPush, Replay, replay
 from pushplan.poses import Pose, rho
 from pushplan.problem import Placement, PlannerConfig, Problem, SceneConfig
 from pushplan.pushes import Push
-from pushplan.rrt import TwoLevelRRT, plan
+from pushplan.rrt import TwoLevelRRT
 from pushplan.scene.obstacles import Obstacle
 from pushplan.world import World
 

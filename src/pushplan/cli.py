@@ -42,7 +42,7 @@ from pushplan.problem import (
     read_problem_file,
 )
 from pushplan.robots.registry import RobotName
-from pushplan.rrt import Progress, TwoLevelRRT, default_workers
+from pushplan.rrt import Progress, default_workers
 from pushplan.scene.kinds import make_object
 from pushplan.viz.render import CameraConfig
 from pushplan.world import World, resting_face
@@ -84,7 +84,8 @@ class PlanCommand:
     """Workers simulating candidate pushes (this process and worker processes); 0: all cores.
     The plan does not depend on it."""
     planner: PlannerName = "two-level"
-    """Which planner: the paper's two-level RRT, or a baseline (see `pushplan bench`)."""
+    """Which planner: the two-level RRT, its plan then shortened (`two-level-paper`: the paper's as published), or a
+    baseline (see `pushplan bench`)."""
     seed: int = 0
     """Seed of every random draw."""
     view: bool = False
@@ -137,14 +138,9 @@ def plan(args: list[str]) -> int:
         raise PushplanError(f"--workers must be 0 (all cores) or more, got {command.workers}")
     target = _writable(command.out) / "plan.json"
     workers = command.workers or None
-    if command.view and command.planner != "two-level":
+    if command.view and not command.planner.startswith("two-level"):
         raise PushplanError(f"--view watches the two-level planner; view a {command.planner} plan with `pushplan view`")
-    if command.planner != "two-level":
-        with console.status(f"planning with {command.planner} ..."):
-            result = plan_with(command.planner, prob, workers=workers)
-        return _report_plan(result, target)
-
-    with console.status("planning ...") as status:
+    with console.status(f"planning with {command.planner} ...") as status:
 
         def show(p: Progress) -> None:
             status.update(
@@ -158,7 +154,7 @@ def plan(args: list[str]) -> int:
 
             watch = LiveView(prob)
         progress = show if watch is None else lambda p: (show(p), watch.progress(p))
-        result = TwoLevelRRT(prob, progress=progress, workers=workers).plan()
+        result = plan_with(command.planner, prob, workers=workers, progress=progress)
     code = _report_plan(result, target)
     if watch is not None:
         watch.serve(result)
@@ -176,9 +172,14 @@ def _report_plan(result: Plan, target: Path) -> int:
             f"did not reach the goal ({s['stop_reason']}): {distance}, tolerance "
             f"{cfg.goal_tolerance_m * 100:g} cm and {cfg.goal_tolerance_deg:g} deg"
         )
+    cost = result.cost()
+    motion = f", arm motion {cost['arm_motion_s']:.1f} s" if cost["arm_motion_s"] is not None else ""
+    first = s.get("first_solution_s")
+    timing = f"{s['wall_time_s']:.1f} s" if first is None else f"first solution {first:.1f} s, {s['wall_time_s']:.1f} s"
     print(
-        f"{word} (rho {result.goal_distance:.4f}); {len(result.pushes)} pushes, {s['nodes']} nodes, "
-        f"{s['iterations']} iterations, {s['wall_time_s']:.1f} s; wrote {target}"
+        f"{word} (rho {result.goal_distance:.4f}); {len(result.pushes)} pushes (finger path "
+        f"{cost['finger_path_m']:.2f} m{motion}), {s['nodes']} nodes, {s['iterations']} iterations, {timing}; "
+        f"wrote {target}"
     )
     return 0 if result.success else 1
 

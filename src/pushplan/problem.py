@@ -102,6 +102,9 @@ class PlannerConfig:
     """Most pushes chained into one tree edge (the paper: typically 2-5)."""
     max_failures: int = 2
     """Local-planner iterations with no improving push (in all, per edge) before it gives up."""
+    max_pushes_to_goal: int = 100
+    """Most pushes chained into an edge towards the goal: it runs on like greedy while rho falls (the paper's
+    planner, `two-level-paper`: `max_pushes_per_edge`, as towards any other target)."""
     goal_bias: float = 0.5
     """Probability that RANDOM STATE returns the goal."""
     goal_backoff: int = 0
@@ -122,6 +125,10 @@ class PlannerConfig:
     """Most RRT iterations (candidate poses drawn)."""
     settle_time: float = 3.0
     """Longest simulated time allowed for the object to come to rest after a push [s]."""
+    improve: float = 60.0
+    """Most wall time spent improving (shortening) a solution once found [s], within the time limit; 0: none."""
+    improve_tries: int = 100
+    """Most candidate changes tried while improving (a count budget: the same seed, the same improved plan)."""
     robust: int = 0
     """K: score every candidate push also on K perturbed copies of the model (0: on the model alone)."""
     robust_mode: Literal["expected", "worst"] = "expected"
@@ -350,7 +357,7 @@ def validate_planner(cfg: PlannerConfig) -> None:
         raise InvalidSetting("planner.robust_mode", f"must be expected or worst, got {cfg.robust_mode!r}")
     for name, upper in (("robust_friction", 0.9), ("robust_mass", 0.9), ("robust_com", 0.05), ("robust_pose", 0.05)):
         _positive(f"planner.{name}", getattr(cfg, name), upper=upper, allow_zero=True)
-    for name in ("pushes", "max_pushes_per_edge", "max_failures", "max_nodes", "max_iterations"):
+    for name in ("pushes", "max_pushes_per_edge", "max_failures", "max_pushes_to_goal", "max_nodes", "max_iterations"):
         value = getattr(cfg, name)
         if not isinstance(value, int) or isinstance(value, bool) or value < 1:
             raise InvalidSetting(f"planner.{name}", f"must be a positive integer, got {value!r}")
@@ -365,6 +372,9 @@ def validate_planner(cfg: PlannerConfig) -> None:
     _positive("planner.time_limit", cfg.time_limit, upper=1e7)
     _positive("planner.settle_time", cfg.settle_time, upper=60.0)
     _positive("planner.goal_bias", cfg.goal_bias, upper=1.0, allow_zero=True)
+    _positive("planner.improve", cfg.improve, upper=1e7, allow_zero=True)
+    if not isinstance(cfg.improve_tries, int) or isinstance(cfg.improve_tries, bool) or cfg.improve_tries < 0:
+        raise InvalidSetting("planner.improve_tries", f"must be a non-negative integer, got {cfg.improve_tries!r}")
     backoff = cfg.goal_backoff
     if not isinstance(backoff, int) or isinstance(backoff, bool) or backoff < 0:
         raise InvalidSetting("planner.goal_backoff", f"must be a non-negative integer (0: off), got {backoff!r}")
