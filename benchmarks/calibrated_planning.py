@@ -1,0 +1,124 @@
+"""Planning on the calibrated model, executing on the world it was calibrated on.
+
+    python benchmarks/calibrated_planning.py [--problems 10] [--draws 20] [--pushes 10]
+        [--max-evaluations 300] [--time-limit 120] [--closed-loop] [--workers 1] [--only NAME ...]
+
+Problems of the benchmark suite (`--problems` of them, spread over its sorted list as in
+benchmarks/robustness.py), planned with `two-level-paper` (as the README's robustness
+figures). Each is planned once on the nominal model; then, for each draw (friction
++-30%, mass +-20%, centre of mass within 1 cm, start within 5 mm and 5 mrad; seed 0 and
+the draw's index, as `execute` draws its trials), `--pushes` random finger pushes are
+recorded on the drawn world (as benchmarks/calibration.py records them), calibration
+fits the model to them, the problem is planned again on the calibrated model (its
+friction, finger friction and mass: a problem has no key for the centre of mass), and
+both plans are executed on fresh copies of that same world, open loop (and with
+`--closed-loop` also closed loop). Prints, per problem and in all, the success rates
+before and after calibration (and the closed loop's replans per execution).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import statistics
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import tyro
+
+from calibration import recorded
+from pushplan import Plan, Problem
+from pushplan.baselines import plan_with
+from pushplan.calibrate import calibrate
+from pushplan.execution import ExecutionConfig, execute_live
+from pushplan.live import SimulatedRobot
+from pushplan.perturbation import drawn_world
+from robustness import PERTURBATION, SUITE, suite_problems
+
+PLANNER = "two-level-paper"
+
+
+def executed(planned: Plan, trial: int, closed_loop: bool) -> dict:
+    """`planned` executed on draw `trial`'s world (seed 0), open or closed loop."""
+    world, _ = drawn_world(planned.problem, PERTURBATION, 0, trial)
+    robot = SimulatedRobot(world, planned.problem.planner.settle_time)
+    cfg = ExecutionConfig(trials=1, seed=0, closed_loop=closed_loop, workers=1)
+    return execute_live(planned, robot, cfg, trial=trial)
+
+
+def outcomes(planned: Plan, trial: int, closed_loop: bool) -> list:
+    """[open-loop success] or [open-loop success, closed-loop success, closed-loop replans]."""
+    row = [executed(planned, trial, False)["success"]]
+    if closed_loop:
+        closed = executed(planned, trial, True)
+        row += [closed["success"], closed["replans"]]
+    return row
+
+
+def one_problem(path: Path, draws: int, pushes: int, max_evaluations: int, time_limit: float, closed_loop: bool):
+    """Per draw: (calibrated factors, outcomes of the nominal plan, outcomes of the calibrated plan)."""
+    loaded = Problem.load(path)
+    problem = dataclasses.replace(loaded, planner=dataclasses.replace(loaded.planner, time_limit=time_limit))
+    nominal = plan_with(PLANNER, problem, workers=1)
+    rows = []
+    for trial in range(draws):
+        records, factors = recorded(problem, trial, pushes)
+        fit = calibrate(problem, records, max_evaluations=max_evaluations)
+        scene = dataclasses.replace(
+            problem.scene, friction=fit["friction"], finger_friction=fit["finger_friction"], mass=fit["mass_kg"]
+        )
+        calibrated = plan_with(PLANNER, dataclasses.replace(problem, scene=scene), workers=1)
+        true = (factors["friction"], factors["finger_friction"], factors["mass"])
+        found = tuple(fit["factors"][k] for k in ("friction", "finger_friction", "mass"))
+        before = outcomes(nominal, trial, closed_loop)
+        after = outcomes(calibrated, trial, closed_loop) if calibrated.success else [False] * len(before)
+        rows.append((true, found, nominal.success, calibrated.success, before, after))
+        print(
+            f"{path.stem} draw {trial}: true x"
+            + "/x".join(f"{v:.2f}" for v in true)
+            + " fitted x"
+            + "/x".join(f"{v:.2f}" for v in found)
+            + f"; planned {nominal.success}/{calibrated.success}; before {before}, after {after}",
+            flush=True,
+        )
+    return path.stem, rows
+
+
+def main(
+    problems: int = 10,
+    draws: int = 20,
+    pushes: int = 10,
+    max_evaluations: int = 300,
+    time_limit: float = 120.0,
+    closed_loop: bool = False,
+    workers: int = 1,
+    only: list[str] | None = None,
+) -> None:
+    """Args:
+    problems: How many problems of the suite.
+    draws: Perturbed worlds per problem (each calibrated and planned for).
+    pushes: Random pushes recorded on each world for its calibration.
+    max_evaluations: The most simulations of the record per fit.
+    time_limit: Planning budget [s], nominal and calibrated.
+    closed_loop: Also execute closed loop (success, replans).
+    workers: Problems run at once, in worker processes.
+    only: These problems of the suite (file names without .toml) instead of `--problems`.
+    """
+    paths = [SUITE / f"{name}.toml" for name in only] if only else suite_problems(problems)
+    jobs = [(p, draws, pushes, max_evaluations, time_limit, closed_loop) for p in paths]
+    table = []
+    with ProcessPoolExecutor(workers) as pool:
+        for stem, rows in pool.map(one_problem, *zip(*jobs, strict=True)):
+            table += [(stem, before, after) for *_, before, after in rows]
+    columns = ["open-loop success"] + (["closed-loop success", "replans/execution"] if closed_loop else [])
+    print("problem | " + " | ".join(f"{c} before / after" for c in columns))
+    for stem in [p.stem for p in paths] + ["all"]:
+        mine = [r for r in table if stem in ("all", r[0])]
+        cells = []
+        for i, name in enumerate(columns):
+            b, a = (statistics.mean(float(r[k][i]) for r in mine) for k in (1, 2))
+            cells.append(f"{b:.2f} / {a:.2f}" if name.startswith("replans") else f"{b:.0%} / {a:.0%}")
+        print(f"{stem} | " + " | ".join(cells))
+
+
+if __name__ == "__main__":
+    tyro.cli(main)
