@@ -1,6 +1,6 @@
 """Calibration's recovery of a perturbed world's parameters from 10 and from 30 recorded pushes.
 
-    python benchmarks/calibration.py [--draws 10] [--max-evaluations 300] [--workers 1]
+    python benchmarks/calibration.py [--draws 10] [--max-evaluations 300] [--workers 1] [--first 0]
 
 For each draw (friction +-30%, mass +-20%, centre of mass within 1 cm, as `execute`
 draws them, seed 0), random pushes of the finger (SAMPLE RANDOM ACTIONS on the model,
@@ -10,7 +10,8 @@ the object is put back at the start when it goes 12 cm from it or off a resting 
 then fits the first 10 and all 30 of them. Prints, per draw and record size, the error
 of each fitted parameter and the outcome error per push (median cm / deg) on the model
 before and after calibration. `--workers` fits that many draws at once, in processes
-(the rows are printed in draw order whatever the number).
+(the rows are printed in draw order whatever the number); `--first` starts at a later
+draw, to split a run.
 """
 
 from __future__ import annotations
@@ -74,11 +75,11 @@ def draw_rows(trial: int, max_evaluations: int) -> list[str]:
     return rows
 
 
-def main(draws: int = 10, max_evaluations: int = 300, workers: int = 1) -> None:
-    """Print the table for `draws` draws, each fit with at most `max_evaluations` simulations of its record."""
+def main(draws: int = 10, max_evaluations: int = 300, workers: int = 1, first: int = 0) -> None:
+    """Print the table for draws `first` to `first + draws - 1`, each fit with at most `max_evaluations` simulations."""
     print("draw pushes | friction err | finger friction err | mass err | CoM err [mm] | before cm/deg | after cm/deg")
     with ProcessPoolExecutor(workers) as pool:
-        for rows in pool.map(draw_rows, range(draws), [max_evaluations] * draws):
+        for rows in pool.map(draw_rows, range(first, first + draws), [max_evaluations] * draws):
             print("\n".join(rows), flush=True)
 
 
