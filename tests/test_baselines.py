@@ -14,6 +14,7 @@ import pytest
 from pushplan import Placement, PlannerConfig, Problem, replay
 from pushplan.baselines import PLANNERS, plan_with
 from pushplan.cli import main
+from pushplan.planner_base import TerminationCondition
 from pushplan.poses import rho, rotation_error_deg, translation_error
 
 
@@ -24,14 +25,51 @@ def slide(seed: int = 3, dy: float = 0.04) -> Problem:
 
 
 @pytest.mark.parametrize("name", PLANNERS)
-def test_every_planner_solves_a_short_slide_and_its_plan_replays_exactly(name):
-    result = plan_with(name, slide(), budget=60)
-    assert result.success and result.stats["planner"] == name
+def test_every_registered_planner_solves_a_short_slide_through_one_interface_and_its_plan_replays_exactly(name):
+    problem = slide()
+    result = PLANNERS[name](problem, workers=1).solve(TerminationCondition(time_limit=60))
+    assert result.success and result.stats["stop_reason"] == "goal"
     assert translation_error(result.final_pose, result.goal_pose) <= 0.03
     assert rotation_error_deg(result.final_pose, result.goal_pose) <= 15.0
     assert result.pushes and result.stats["sim_steps"] > 0
+    assert len(result.tree["poses"]) == result.stats["nodes"] or not PLANNERS[name].draws_n  # OMPL: its own tree
     again = replay(result)
     assert all(np.array_equal(a, p.pose) for a, p in zip(again.poses, result.pushes, strict=True))
+
+
+@pytest.mark.parametrize("name", ["two-level", "greedy"])
+@pytest.mark.parametrize(
+    ("limits", "reason"),
+    [
+        ({"max_iterations": 2}, "max_iterations"),
+        ({"max_nodes": 1}, "max_nodes"),
+        ({"time_limit": 0.0}, "time_limit"),
+    ],
+)
+def test_a_planner_stops_where_its_termination_condition_says(name, limits, reason):
+    result = PLANNERS[name](slide(dy=0.15), workers=1).solve(TerminationCondition(**limits))
+    assert not result.success and result.stats["stop_reason"] == reason
+    assert result.stats["iterations"] == {"max_iterations": 2, "max_nodes": 0, "time_limit": 0}[reason]
+
+
+def test_a_planner_stops_at_the_goal_or_when_interrupted():
+    stop = TerminationCondition(max_iterations=50)
+    result = PLANNERS["two-level"](slide(dy=0.15), progress=lambda p: p.iteration == 3 and stop.interrupt()).solve(stop)
+    assert result.stats["stop_reason"] == "interrupted" and result.stats["iterations"] == 3
+    # At the goal already: no iteration runs.
+    at_goal = dataclasses.replace(slide(), start=slide().goal)
+    result = PLANNERS["two-level"](at_goal).solve(TerminationCondition(max_iterations=50))
+    assert result.success and result.stats["stop_reason"] == "goal" and result.stats["iterations"] == 0
+
+
+def test_the_termination_condition_names_the_first_condition_that_holds():
+    stop = TerminationCondition(time_limit=3600, max_iterations=10, max_nodes=5)
+    assert stop.reason(9, 4) is None
+    assert stop.reason(9, 4, reached=True) == "goal"
+    assert stop.reason(10, 5) == "max_iterations" and stop.reason(9, 5) == "max_nodes"
+    assert TerminationCondition(time_limit=0.0).reason(0) == "time_limit"
+    stop.interrupt()
+    assert stop.reason(0, 0) == "interrupted" and stop.reason(0, 0, reached=True) == "goal"
 
 
 def test_an_ompl_planner_gives_the_same_plan_for_the_same_seed_and_another_for_another():

@@ -22,10 +22,9 @@ problem's seed.
 from __future__ import annotations
 
 import dataclasses
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Literal, get_args
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 
@@ -35,15 +34,13 @@ from pushplan.errors import PushplanError
 from pushplan.improve import improve
 from pushplan.local_planner import LocalPushPlanner, moved_pose
 from pushplan.plan import Plan, PlannedPush, obstacle_prediction
+from pushplan.planner_base import Planner, TerminationCondition, Tree
 from pushplan.poses import Pose, rho_to
 from pushplan.problem import Problem
 from pushplan.pushes import PUSH_UNIFORMS, Push
 from pushplan.rrt import UNIFORM_HEIGHT, Progress, TwoLevelRRT, aimed_at, default_workers, paper, within_tolerance
 from pushplan.world import World
 
-PlannerName = Literal["two-level", "two-level-paper", "single-level", "greedy", "ompl-rrt", "ompl-kpiece", "ompl-est"]
-PLANNERS: tuple[str, ...] = get_args(PlannerName)
-OMPL_PLANNERS = {"ompl-rrt": "RRT", "ompl-kpiece": "KPIECE1", "ompl-est": "EST"}
 GREEDY_PATIENCE = 20
 """Rounds of N pushes in a row with none lowering rho after which greedy is at a local minimum."""
 
@@ -72,159 +69,214 @@ def plan_with(
     workers = default_workers() if workers is None else workers
     if name not in PLANNERS:
         raise PushplanError(f"unknown planner {name!r}; choose from {', '.join(PLANNERS)}")
+    kind = PLANNERS[name]
     if budget is not None:
         problem = dataclasses.replace(problem, planner=dataclasses.replace(problem.planner, time_limit=budget))
     problem = problem.validated()
-    if problem.planner.robust and name in OMPL_PLANNERS:
+    if problem.planner.robust and not kind.draws_n:
         raise PushplanError(f"robust push scoring works with the planners that draw N pushes at a time, not {name}")
-    if name in ("two-level", "two-level-paper"):
-        result = TwoLevelRRT(problem if name == "two-level" else paper(problem), progress, workers).plan()
-        result.problem = problem
-    elif name == "single-level":
-        single = dataclasses.replace(problem.planner, max_pushes_per_edge=1, max_failures=1, max_pushes_to_goal=1)
-        result = TwoLevelRRT(dataclasses.replace(problem, planner=single), workers=workers).plan()
-        result.problem = problem  # the plan keeps the problem as given; stats["planner"] says how it was made
-    elif name == "greedy":
-        result = greedy(problem, workers)
-    else:
-        result = ompl_control(problem, OMPL_PLANNERS[name])
+    planner = kind(problem, progress=progress, workers=workers)
+    result = planner.solve(TerminationCondition.of(problem.planner))
+    result.problem = problem  # the plan keeps the problem as given; stats["planner"] says how it was made
     result.stats["planner"] = name
     wall = result.stats["wall_time_s"]
     result.stats["first_solution_s"] = wall if result.success else None
     result.stats["first_solution_sim_steps"] = result.stats["sim_steps"]
-    if name != "two-level-paper":
+    if kind.improves:
         result = improve(result, workers=workers, budget_s=problem.planner.time_limit - wall)
         result.stats["wall_time_s"] = wall + result.stats["improve_s"]
     return result
 
 
-def greedy(problem: Problem, workers: int = 1) -> Plan:
-    """Best of N pushes towards the goal, again and again, while rho falls; no tree, no backtracking."""
-    cfg = problem.planner
-    clock = time.perf_counter()
-    world = World(problem.scene, problem.symmetry)
-    goal = world.placement_pose(problem.goal)
-    start = world.place_at_rest(problem.start, cfg.settle_time)
-    local = LocalPushPlanner(world, cfg, np.random.default_rng(problem.seed), workers)
-    state, pose = world.snapshot(), start
-    chain: list[Link] = []
-    failures = iterations = 0
-    stop_reason = "max_iterations"
-    try:
-        while iterations < cfg.max_iterations:
-            if within_tolerance(pose, goal, cfg, problem.symmetry):
-                stop_reason = "goal"
-                break
-            if failures >= GREEDY_PATIENCE:
-                stop_reason = "local_minimum"
-                break
-            if time.perf_counter() - clock >= cfg.time_limit:
-                stop_reason = "time_limit"
-                break
-            iterations += 1
-            target = aimed_at(goal, pose, cfg)
-            zeta = rho_to(target, world.diameter, world.symmetry)(pose.tolist())
-            best = local.select_action(state, pose, target)
-            if best is None or best.rho >= zeta:
-                failures += 1
-                continue
-            failures = 0
-            obstacles = obstacle_prediction(world, best.state)
-            chain.append(Link(best.push, best.periods, best.pose, iterations, time.perf_counter() - clock, obstacles))
-            state, pose = best.state, best.pose
-    except KeyboardInterrupt:
-        stop_reason = "interrupted"
-    finally:
-        local.close()
-    stats = {
-        "iterations": iterations,
-        "pushes_simulated": local.pushes_simulated,
-        "sim_steps": local.sim_steps,
-        "settle_cap_hits": local.settle_cap_hits,
-        "nodes": len(chain) + 1,
-        "workers": workers,
-    }
-    return chain_plan(problem, world, start, goal, chain, stop_reason, time.perf_counter() - clock, stats)
+class PaperRRT(TwoLevelRRT):
+    """`two-level-paper`: the two-level RRT with the paper's local planner, as published (no improvement)."""
+
+    improves = False
+
+    def __init__(self, problem: Problem, progress: Callable[[Progress], None] | None = None, workers: int = 1) -> None:
+        super().__init__(paper(problem), progress, workers)
 
 
-def ompl_control(problem: Problem, planner: str) -> Plan:
-    """Plan with OMPL's control-based planner `planner` (RRT, KPIECE1 or EST) over whole pushes."""
-    from ompl import base as ob
-    from ompl import control as oc
-    from ompl import util as ou
+class SingleLevelRRT(TwoLevelRRT):
+    """`single-level`: the same RRT with one best-of-N push per edge (no local search)."""
 
-    cfg = problem.planner
-    clock = time.perf_counter()
-    world = World(problem.scene, problem.symmetry)
-    goal = world.placement_pose(problem.goal)
-    start = world.place_at_rest(problem.start, cfg.settle_time)
-    steps, caps = world.sim_steps, world.settle_cap_hits  # the start's settling is not the planner's
-    with quiet(ou):
-        # OMPL draws from one process-wide seed (0 is not allowed): set it again before each plan's
-        # planner and samplers are made (OMPL logs, here unheard, that reseeding is unusual).
-        ou.RNG.setSeed(problem.seed % (2**31 - 1) + 1)
-        x0, x1, y0, y1 = problem.scene.workspace
+    reports_progress = False
 
-        space = ob.SE3StateSpace()
-        space.setBounds(bounds(ob, [x0, y0, 0.0], [x1, y1, UNIFORM_HEIGHT]))
-        controls = oc.RealVectorControlSpace(space, PUSH_UNIFORMS)
-        controls.setBounds(bounds(ob, [0.0] * PUSH_UNIFORMS, [1.0] * PUSH_UNIFORMS))
-        setup = oc.SimpleSetup(controls)
-        si = setup.getSpaceInformation()
-        si.setPropagationStepSize(1.0)
-        si.setMinMaxControlDuration(1, 1)  # one control = one whole push
+    def __init__(self, problem: Problem, progress: Callable[[Progress], None] | None = None, workers: int = 1) -> None:
+        single = dataclasses.replace(problem.planner, max_pushes_per_edge=1, max_failures=1, max_pushes_to_goal=1)
+        super().__init__(dataclasses.replace(problem, planner=single), workers=workers)
 
-        # The simulator state at every pose the tree holds, and the push that led there, by pose.
-        known: dict[tuple[float, ...], tuple[np.ndarray, Link | None]] = {_key(start): (world.snapshot(), None)}
-        counts = {"propagations": 0}
 
-        def propagate(state: Any, control: Any, duration: float, result: Any) -> None:
-            counts["propagations"] += 1
-            snapshot = known[_key(_read(state))][0]
-            outcome = whole_push(world, problem, snapshot, np.array([control[i] for i in range(PUSH_UNIFORMS)]))
-            if outcome is None:
-                _write(result, np.full(7, np.nan))  # invalid: the validity check rejects it
-                return
-            push, periods, pose, settled = outcome
-            _write(result, pose)
-            obstacles = obstacle_prediction(world, settled)
-            link = Link(push, periods, pose, counts["propagations"], time.perf_counter() - clock, obstacles)
-            known[_key(_read(result))] = (settled, link)
+class Greedy:
+    """`greedy`: best of N pushes towards the goal, again and again, while rho falls; no tree, no backtracking."""
 
-        setup.setStatePropagator(propagate)
-        setup.setStateValidityChecker(lambda state: bool(np.all(np.isfinite(_read(state)))))
-        first = space.allocState()
-        _write(first, start)
-        setup.setStartState(first)
-        target = _tolerance_goal(ob, si, goal, problem)  # OMPL keeps a raw pointer: hold the Python object
-        setup.setGoal(target)
-        search = getattr(oc, planner)(si)
-        if hasattr(search, "setGoalBias"):
-            search.setGoalBias(cfg.goal_bias)  # RRT: the two-level RRT's goal bias (the bindings expose no other)
-        setup.setPlanner(search)
+    improves: ClassVar[bool] = True
+    draws_n: ClassVar[bool] = True
+    reports_progress: ClassVar[bool] = False
+
+    def __init__(self, problem: Problem, progress: Callable[[Progress], None] | None = None, workers: int = 1) -> None:
+        self.problem, self.workers = problem, workers
+
+    def solve(self, termination: TerminationCondition) -> Plan:
+        problem, workers = self.problem, self.workers
+        cfg = problem.planner
+        world = World(problem.scene, problem.symmetry)
+        goal = world.placement_pose(problem.goal)
+        start = world.place_at_rest(problem.start, cfg.settle_time)
+        local = LocalPushPlanner(world, cfg, np.random.default_rng(problem.seed), workers)
+        state, pose = world.snapshot(), start
+        chain: list[Link] = []
+        failures = iterations = 0
         try:
-            status = str(setup.solve(max(cfg.time_limit - (time.perf_counter() - clock), 1e-3)))
-            if setup.haveExactSolutionPath():
-                stop_reason = "goal"
-            elif status in ("Approximate solution", "Timeout"):
-                stop_reason = "time_limit"
-            else:
-                stop_reason = status.lower().replace(" ", "_")  # OMPL's own verdict, e.g. invalid_start
+            while True:
+                reached = within_tolerance(pose, goal, cfg, problem.symmetry)
+                stop_reason = termination.reason(iterations, len(chain) + 1, reached)
+                if stop_reason is None and failures >= GREEDY_PATIENCE:
+                    stop_reason = "local_minimum"
+                if stop_reason is not None:
+                    break
+                iterations += 1
+                target = aimed_at(goal, pose, cfg)
+                zeta = rho_to(target, world.diameter, world.symmetry)(pose.tolist())
+                best = local.select_action(state, pose, target)
+                if best is None or best.rho >= zeta:
+                    failures += 1
+                    continue
+                failures = 0
+                obstacles = obstacle_prediction(world, best.state)
+                chain.append(Link(best.push, best.periods, best.pose, iterations, termination.elapsed(), obstacles))
+                state, pose = best.state, best.pose
         except KeyboardInterrupt:
             stop_reason = "interrupted"
-        chain: list[Link] = []
-        if setup.haveSolutionPath():
-            path = setup.getSolutionPath()
-            chain = [known[_key(_read(path.getState(i)))][1] for i in range(1, path.getStateCount())]
-    stats = {
-        "iterations": counts["propagations"],
-        "pushes_simulated": counts["propagations"],
-        "sim_steps": world.sim_steps - steps,
-        "settle_cap_hits": world.settle_cap_hits - caps,
-        "nodes": len(known),
-        "workers": 1,
-    }
-    return chain_plan(problem, world, start, goal, chain, stop_reason, time.perf_counter() - clock, stats)
+        finally:
+            local.close()
+        stats = {
+            "iterations": iterations,
+            "pushes_simulated": local.pushes_simulated,
+            "sim_steps": local.sim_steps,
+            "settle_cap_hits": local.settle_cap_hits,
+            "nodes": len(chain) + 1,
+            "workers": workers,
+        }
+        return chain_plan(problem, world, start, goal, chain, stop_reason, termination.elapsed(), stats)
+
+
+class OmplControl:
+    """`ompl-*`: OMPL's control-based planner `algorithm` (RRT, KPIECE1 or EST) over whole pushes.
+
+    OMPL's own loop polls its clock: it stops on the goal or the time left of `termination`.
+    """
+
+    algorithm: ClassVar[str]
+    improves: ClassVar[bool] = True
+    draws_n: ClassVar[bool] = False
+    reports_progress: ClassVar[bool] = False
+
+    def __init__(self, problem: Problem, progress: Callable[[Progress], None] | None = None, workers: int = 1) -> None:
+        self.problem = problem
+
+    def solve(self, termination: TerminationCondition) -> Plan:
+        from ompl import base as ob
+        from ompl import control as oc
+        from ompl import util as ou
+
+        problem = self.problem
+        cfg = problem.planner
+        world = World(problem.scene, problem.symmetry)
+        goal = world.placement_pose(problem.goal)
+        start = world.place_at_rest(problem.start, cfg.settle_time)
+        steps, caps = world.sim_steps, world.settle_cap_hits  # the start's settling is not the planner's
+        with quiet(ou):
+            # OMPL draws from one process-wide seed (0 is not allowed): set it again before each plan's
+            # planner and samplers are made (OMPL logs, here unheard, that reseeding is unusual).
+            ou.RNG.setSeed(problem.seed % (2**31 - 1) + 1)
+            x0, x1, y0, y1 = problem.scene.workspace
+
+            space = ob.SE3StateSpace()
+            space.setBounds(bounds(ob, [x0, y0, 0.0], [x1, y1, UNIFORM_HEIGHT]))
+            controls = oc.RealVectorControlSpace(space, PUSH_UNIFORMS)
+            controls.setBounds(bounds(ob, [0.0] * PUSH_UNIFORMS, [1.0] * PUSH_UNIFORMS))
+            setup = oc.SimpleSetup(controls)
+            si = setup.getSpaceInformation()
+            si.setPropagationStepSize(1.0)
+            si.setMinMaxControlDuration(1, 1)  # one control = one whole push
+
+            # The simulator state at every pose the tree holds, and the push that led there, by pose.
+            known: dict[tuple[float, ...], tuple[np.ndarray, Link | None]] = {_key(start): (world.snapshot(), None)}
+            counts = {"propagations": 0}
+
+            def propagate(state: Any, control: Any, duration: float, result: Any) -> None:
+                counts["propagations"] += 1
+                snapshot = known[_key(_read(state))][0]
+                outcome = whole_push(world, problem, snapshot, np.array([control[i] for i in range(PUSH_UNIFORMS)]))
+                if outcome is None:
+                    _write(result, np.full(7, np.nan))  # invalid: the validity check rejects it
+                    return
+                push, periods, pose, settled = outcome
+                _write(result, pose)
+                obstacles = obstacle_prediction(world, settled)
+                link = Link(push, periods, pose, counts["propagations"], termination.elapsed(), obstacles)
+                known[_key(_read(result))] = (settled, link)
+
+            setup.setStatePropagator(propagate)
+            setup.setStateValidityChecker(lambda state: bool(np.all(np.isfinite(_read(state)))))
+            first = space.allocState()
+            _write(first, start)
+            setup.setStartState(first)
+            target = _tolerance_goal(ob, si, goal, problem)  # OMPL keeps a raw pointer: hold the Python object
+            setup.setGoal(target)
+            search = getattr(oc, self.algorithm)(si)
+            if hasattr(search, "setGoalBias"):
+                search.setGoalBias(cfg.goal_bias)  # RRT: the two-level RRT's goal bias (the bindings expose no other)
+            setup.setPlanner(search)
+            try:
+                status = str(setup.solve(max(termination.time_limit - termination.elapsed(), 1e-3)))
+                if setup.haveExactSolutionPath():
+                    stop_reason = "goal"
+                elif status in ("Approximate solution", "Timeout"):
+                    stop_reason = "time_limit"
+                else:
+                    stop_reason = status.lower().replace(" ", "_")  # OMPL's own verdict, e.g. invalid_start
+            except KeyboardInterrupt:
+                stop_reason = "interrupted"
+            chain: list[Link] = []
+            if setup.haveSolutionPath():
+                path = setup.getSolutionPath()
+                chain = [known[_key(_read(path.getState(i)))][1] for i in range(1, path.getStateCount())]
+        stats = {
+            "iterations": counts["propagations"],
+            "pushes_simulated": counts["propagations"],
+            "sim_steps": world.sim_steps - steps,
+            "settle_cap_hits": world.settle_cap_hits - caps,
+            "nodes": len(known),
+            "workers": 1,
+        }
+        return chain_plan(problem, world, start, goal, chain, stop_reason, termination.elapsed(), stats)
+
+
+class OmplRRT(OmplControl):
+    algorithm = "RRT"
+
+
+class OmplKPIECE(OmplControl):
+    algorithm = "KPIECE1"
+
+
+class OmplEST(OmplControl):
+    algorithm = "EST"
+
+
+PLANNERS: dict[str, type[Planner]] = {
+    "two-level": TwoLevelRRT,
+    "two-level-paper": PaperRRT,
+    "single-level": SingleLevelRRT,
+    "greedy": Greedy,
+    "ompl-rrt": OmplRRT,
+    "ompl-kpiece": OmplKPIECE,
+    "ompl-est": OmplEST,
+}
+"""Every planner by name: one class with the `Planner` interface each."""
+PlannerName = Literal[tuple(PLANNERS)]  # type: ignore[valid-type]
 
 
 def whole_push(
@@ -278,19 +330,17 @@ def chain_plan(
         for i, k in enumerate(chain)
     ]
     success = within_tolerance(chain[-1].pose if chain else start, goal, problem.planner, problem.symmetry)
-    tree = {
-        "poses": [start.tolist()] + [k.pose.tolist() for k in chain],
-        "parents": list(range(-1, len(chain))),
-        "iterations": [0] + [k.iteration for k in chain],
-        "time_s": [0.0] + [k.time_s for k in chain],
-    }
+    tree = Tree()
+    tree.add(start, -1, 0, 0.0)
+    for k in chain:
+        tree.add(k.pose, len(tree) - 1, k.iteration, k.time_s)
     stats = {
         "wall_time_s": wall,
         "sim_steps_per_s": stats["sim_steps"] / wall if wall > 0 else 0.0,
         "stop_reason": "goal" if success else stop_reason,
         **stats,
     }
-    return Plan(problem, start, goal, planned, success, tree, list(range(len(chain) + 1)), stats)
+    return Plan(problem, start, goal, planned, success, tree.to_dict(), list(range(len(chain) + 1)), stats)
 
 
 def _tolerance_goal(ob: Any, si: Any, goal: Pose, problem: Problem) -> Any:

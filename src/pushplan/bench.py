@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from pushplan.baselines import OMPL_PLANNERS, PLANNERS, plan_with
+from pushplan.baselines import PLANNERS, plan_with
 from pushplan.errors import PushplanError
 from pushplan.experiments import Executor, Job, failed, run_trials
 from pushplan.plan import replay, write_json_atomic
@@ -50,7 +50,7 @@ OMPL_STATUS = (
 class BenchConfig:
     """A benchmark: every planner on every problem of the suite, `repeats` times."""
 
-    planners: tuple[str, ...] = PLANNERS
+    planners: tuple[str, ...] = tuple(PLANNERS)
     suite: Path = DEFAULT_SUITE
     repeats: int = 3
     time_limit: float = 300.0
@@ -82,9 +82,9 @@ class BenchConfig:
             problem = Problem.load(f)
             planner = dataclasses.replace(problem.planner, time_limit=self.time_limit)
             problems[f.stem] = dataclasses.replace(problem, planner=planner).validated()
-            ompl = [p for p in self.planners if p in OMPL_PLANNERS]
-            if problem.planner.robust and ompl:
-                raise PushplanError(f"{f}: robust push scoring (planner.robust) does not apply to {', '.join(ompl)}")
+            other = [p for p in self.planners if not PLANNERS[p].draws_n]
+            if problem.planner.robust and other:
+                raise PushplanError(f"{f}: robust push scoring (planner.robust) does not apply to {', '.join(other)}")
         return problems
 
 

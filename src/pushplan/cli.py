@@ -138,7 +138,7 @@ def plan(args: list[str]) -> int:
         raise PushplanError(f"--workers must be 0 (all cores) or more, got {command.workers}")
     target = _writable(command.out) / "plan.json"
     workers = command.workers or None
-    if command.view and not command.planner.startswith("two-level"):
+    if command.view and not PLANNERS[command.planner].reports_progress:
         raise PushplanError(f"--view watches the two-level planner; view a {command.planner} plan with `pushplan view`")
     with console.status(f"planning with {command.planner} ...") as status:
 

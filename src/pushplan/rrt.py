@@ -5,15 +5,16 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
 from pushplan.errors import PushplanError
 from pushplan.local_planner import LocalPushPlanner, Outcome
 from pushplan.plan import Plan, PlannedPush, obstacle_prediction
+from pushplan.planner_base import TerminationCondition, Tree
 from pushplan.poses import Pose, as_pose, quat_mul, random_poses, rho, rotation_error_deg, translation_error, yaw_quat
 from pushplan.problem import PlannerConfig, Problem
 from pushplan.world import World
@@ -100,13 +101,20 @@ class TwoLevelRRT:
             if world.in_reach(pose[0], pose[1]) and not world.overlaps_static(pose):
                 return pose
 
+    improves: ClassVar[bool] = True
+    draws_n: ClassVar[bool] = True
+    reports_progress: ClassVar[bool] = True
+
     def plan(self) -> Plan:
-        """BUILD RRT until the goal is reached or a limit is hit; the best plan found so far.
+        """BUILD RRT until the goal is reached or the planner settings' budget is spent (see `solve`)."""
+        return self.solve(TerminationCondition.of(self.problem.planner))
+
+    def solve(self, termination: TerminationCondition) -> Plan:
+        """BUILD RRT until `termination` says stop; the best plan found so far.
 
         Ctrl-C stops the search and returns the best plan so far, marked as interrupted.
         """
         problem, cfg, world = self.problem, self.problem.planner, self.world
-        clock = time.perf_counter()
         rng = np.random.default_rng(problem.seed)
         world.place_object(world.placement_pose(problem.start) if self.start_pose is None else self.start_pose)
         if self.start_configuration is not None:
@@ -115,44 +123,34 @@ class TwoLevelRRT:
         start = world.object_pose()
         local = LocalPushPlanner(world, cfg, rng, self.workers)
 
-        poses = [start]
+        tree = Tree()
+        tree.add(start, -1, 0, 0.0)
         states = [world.snapshot()]
-        parents = [-1]
         edges: list[list[Outcome]] = [[]]
-        iterations_at = [0]
-        time_at = [0.0]
         distances = [float(self.distance(start, self.goal))]
         goal_failures = [0]
         best = 0
-        stop_reason = "goal" if self.satisfied(start) else "max_iterations"
+        reached = self.satisfied(start)
         iteration = stalls = 0
         try:
-            while stop_reason != "goal" and iteration < cfg.max_iterations:
-                if len(poses) >= cfg.max_nodes:
-                    stop_reason = "max_nodes"
-                    break
-                if time.perf_counter() - clock >= cfg.time_limit:
-                    stop_reason = "time_limit"
-                    break
+            while (stop_reason := termination.reason(iteration, len(tree), reached)) is None:
                 iteration += 1
                 bias = cfg.goal_bias
                 if cfg.goal_backoff:
                     bias *= 0.5 ** min(3, stalls // cfg.goal_backoff)
                 target = self.random_state(rng, bias)
-                distance = self.distance(np.array(poses), target)
                 to_goal = target is self.goal
-                if to_goal and min(goal_failures) < GOAL_PATIENCE:
-                    # The nearest node may be a dead end for the goal (no push there brings the object
-                    # closer): after GOAL_PATIENCE failures the goal is sought from the next nearest.
-                    distance = np.where(np.array(goal_failures) < GOAL_PATIENCE, distance, np.inf)
-                near = int(np.argmin(distance))
-                target = aimed_at(target, poses[near], cfg)
+                # The nearest node may be a dead end for the goal (no push there brings the object
+                # closer): after GOAL_PATIENCE failures the goal is sought from the next nearest.
+                patient = to_goal and min(goal_failures) < GOAL_PATIENCE
+                near = tree.nearest(target, self.distance, np.array(goal_failures) < GOAL_PATIENCE if patient else None)
+                target = aimed_at(target, tree.poses[near], cfg)
                 chain = local.extend(
                     states[near],
-                    poses[near],
+                    tree.poses[near],
                     target,
                     done=self.satisfied,
-                    deadline=clock + cfg.time_limit,
+                    deadline=termination.deadline,
                     most=cfg.max_pushes_to_goal if to_goal else None,
                 )
                 if to_goal and not chain:
@@ -160,31 +158,27 @@ class TwoLevelRRT:
                 closest = distances[best]
                 if chain:
                     goal_failures.append(0)
-                    # extend() stops at the first push that reaches the goal: only the last can.
-                    reached = self.satisfied(chain[-1].pose)
-                    poses.append(chain[-1].pose)
+                    node = tree.add(chain[-1].pose, near, iteration, termination.elapsed())
                     states.append(chain[-1].state)
-                    parents.append(near)
                     edges.append(chain)
-                    iterations_at.append(iteration)
-                    time_at.append(time.perf_counter() - clock)
                     distances.append(float(self.distance(chain[-1].pose, self.goal)))
                     if distances[-1] < distances[best]:
-                        best = len(poses) - 1
-                    if reached:
-                        best, stop_reason = len(poses) - 1, "goal"
+                        best = node
+                    # extend() stops at the first push that reaches the goal: only the last can.
+                    if self.satisfied(chain[-1].pose):
+                        best, reached = node, True
                 # Goal-directed extensions that stop bringing the tree closer back the goal bias off.
                 stalls = 0 if distances[best] < closest else stalls + to_goal
                 if self.progress is not None:
-                    b = poses[best]
+                    b = tree.poses[best]
                     self.progress(
                         Progress(
                             iteration,
-                            len(poses),
+                            len(tree),
                             float(rho(b, self.goal, world.diameter, world.symmetry)),
                             float(translation_error(b, self.goal)),
                             float(rotation_error_deg(b, self.goal, world.symmetry)),
-                            time.perf_counter() - clock,
+                            termination.elapsed(),
                             chain[-1].pose if chain else None,
                             near if chain else -1,
                         )
@@ -194,10 +188,7 @@ class TwoLevelRRT:
         finally:
             local.close()
 
-        path = [best]
-        while parents[path[-1]] != -1:
-            path.append(parents[path[-1]])
-        path.reverse()
+        path = tree.path_to(best)
         planned = [
             PlannedPush(
                 o.push, o.periods, o.pose, world.resting_face(o.pose), node, obstacle_prediction(world, o.state)
@@ -205,12 +196,12 @@ class TwoLevelRRT:
             for node in path[1:]
             for o in edges[node]
         ]
-        wall = time.perf_counter() - clock
+        wall = termination.elapsed()
         stats = {
             "wall_time_s": wall,
             "sim_steps": local.sim_steps,
             "sim_steps_per_s": local.sim_steps / wall if wall > 0 else 0.0,
-            "nodes": len(poses),
+            "nodes": len(tree),
             "iterations": iteration,
             "pushes_simulated": local.pushes_simulated,
             "settle_cap_hits": local.settle_cap_hits,
@@ -219,13 +210,7 @@ class TwoLevelRRT:
             "planner": "two-level",
             **{f"{k}_s": v for k, v in local.times().items()},
         }
-        tree = {
-            "poses": [p.tolist() for p in poses],
-            "parents": parents,
-            "iterations": iterations_at,
-            "time_s": time_at,
-        }
-        return Plan(problem, start, self.goal, planned, stop_reason == "goal", tree, path, stats)
+        return Plan(problem, start, self.goal, planned, stop_reason == "goal", tree.to_dict(), path, stats)
 
 
 def free_rotation(cfg: PlannerConfig) -> bool:
