@@ -72,6 +72,7 @@ def test_a_box_problem_with_no_faces_plans(tmp_path):
 
 def test_plan_help_shows_every_setting_with_its_real_default(tmp_path):
     from pushplan import PlannerConfig, SceneConfig
+    from pushplan.problem import shipped_problems
 
     shown = run("plan", "--help").stdout
     for config, table in ((PlannerConfig, "planner"), (SceneConfig, "scene")):
@@ -86,6 +87,9 @@ def test_plan_help_shows_every_setting_with_its_real_default(tmp_path):
     (tmp_path / "few.toml").write_text("[planner]\npushes = 4\n")
     assert "(default: 4)" in run("plan", "--problem", str(tmp_path / "few.toml"), "--help").stdout
     assert "(default: box)" in run("plan", "--problem", "box", "--help", cwd=tmp_path).stdout
+    # --problem names every problem that ships with pushplan.
+    problem_help = re.sub(r"[│\s]+", " ", shown).split("--problem", 1)[1].split("--start", 1)[0]
+    assert all(re.search(rf"\b{name}\b", problem_help) for name in shipped_problems()), problem_help
 
 
 def test_ctrl_c_writes_the_best_plan_so_far(tmp_path):

@@ -59,13 +59,13 @@ class PlanCommand:
     With no options: the paper's flip problem (polyflap on flange a, goal 28 cm away on flange b),
     pushed by the Katana arm. With --problem FILE: that problem (its robot: finger unless it says
     otherwise); every flag given overrides the file's value, every flag left out keeps it (the
-    defaults shown are the file's). Short forms: --pushes, --time-limit, --max-nodes, --robust
-    (--planner.*), --robot (--scene.robot).
+    defaults shown are the file's). Short forms: --pushes, --time-limit, --max-nodes and --robust
+    of --planner.*, --robot of --scene.robot.
     Exit 0 when the goal is reached, 1 when the budget ran out (the best plan is still written), 2: bad input.
     """
 
     problem: Annotated[Path | None, tyro.conf.arg(help_behavior_hint="(default: the paper's flip problem)")] = None
-    """TOML problem file, or the name of one shipped with pushplan: default, box, cylinder, mjcf_panda."""
+    """TOML problem file, or the name of one shipped with pushplan: default, box, cylinder, clutter, mjcf_panda."""
     start: Annotated[
         str | None, tyro.conf.arg(metavar="X,Y,YAW_DEG[,FACE]", help_behavior_hint="(default: the problem's)")
     ] = None

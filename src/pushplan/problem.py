@@ -240,7 +240,7 @@ class Problem:
 
 
 SHIPPED = resources.files("pushplan") / "problems"
-"""Problem files that ship with the package (package data): `default.toml`, `box.toml`, `cylinder.toml`."""
+"""Problem files that ship with the package (package data), named by `shipped_problems`."""
 
 
 def shipped_problems() -> list[str]:
