@@ -260,6 +260,16 @@ def test_simulate_says_when_the_push_never_touches_the_object():
     assert hit.returncode == 0 and "the box moved 16." in hit.stdout and not re.search(r"\de-\d", hit.stdout)
 
 
+def test_simulate_pushes_a_problems_object_with_the_finger_whatever_robot_the_problem_names(capsys):
+    from pushplan.cli import main
+
+    outcomes = []
+    for name in ("default", "mjcf_panda"):  # the same object and start: the finger's push, the arm's keys set aside
+        assert main(["simulate", "--problem", name, "--push=-0.2,-0.14,0.03:0.1,-0.14,0.03", "--json"]) == 0
+        outcomes.append(json.loads(capsys.readouterr().out))
+    assert outcomes[0] == outcomes[1] and outcomes[0]["touched"]
+
+
 def test_replay_renders_frames_and_a_video(easy_file, tmp_path):
     assert run("plan", "--problem", str(easy_file), "--out", str(tmp_path)).returncode == 0
     result = run(

@@ -41,6 +41,7 @@ from pushplan.problem import (
     problem_path,
     read_problem_file,
 )
+from pushplan.robots.registry import KEYS as ROBOT_KEYS
 from pushplan.robots.registry import RobotName
 from pushplan.rrt import Progress, TwoLevelRRT, default_workers
 from pushplan.scene.objects import make_object
@@ -315,7 +316,8 @@ def simulate(
     """
     if problem is not None:
         loaded = Problem.load(problem)
-        scene = dataclasses.replace(loaded.scene, robot="finger")
+        arm_keys = {key: None for keys in ROBOT_KEYS.values() for key in keys}  # e.g. mjcf's robot_file
+        scene = dataclasses.replace(loaded.scene, robot="finger", **arm_keys)
         prob = dataclasses.replace(loaded, scene=scene, planner=dataclasses.replace(loaded.planner, push_speed=speed))
         prob = prob.validated()
     else:
