@@ -220,6 +220,13 @@ def _missing_file(path):
     return {"robot_file": str(path.parent / "missing.xml")}
 
 
+def _not_xml(path):
+    """A file cut short: the error says where MuJoCo stopped reading it."""
+    broken = path.parent / "broken.xml"
+    broken.write_text("<mujoco><worldbody><body")
+    return {"robot_file": str(broken)}
+
+
 def _no_hinges(path):
     """An arm of one slide joint: nothing the planner can turn."""
     xml = path.parent / "slider.xml"
@@ -247,6 +254,7 @@ def _raised(path):
     ("change", "message"),
     [
         (_missing_file, "robot_file not found"),
+        (_not_xml, "Line number=1"),  # where: its first line alone is "XML parse error 6:"
         (_no_site, "no such site"),
         (_no_hinges, "no hinge joints"),
         (_too_high, "cannot reach the table"),

@@ -92,7 +92,7 @@ def mjcf_arm(scene: Any) -> Arm:
     try:
         spec = mujoco.MjSpec.from_file(str(path))
     except Exception as err:
-        raise PushplanError(f"scene.robot_file {path} is not a MuJoCo model: {_first_line(err)}") from None
+        raise PushplanError(f"scene.robot_file {path} is not a MuJoCo model: {_one_line(err)}") from None
     # Meshes and textures are found beside the file, wherever the scene is built from.
     spec.meshdir = str((path.parent / spec.meshdir).resolve())
     spec.texturedir = str((path.parent / spec.texturedir).resolve())
@@ -130,7 +130,7 @@ def arm_from_spec(
     try:
         model = spec.compile()
     except Exception as err:
-        raise PushplanError(f"{source} does not compile: {_first_line(err)}") from None
+        raise PushplanError(f"{source} does not compile: {_one_line(err)}") from None
     site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, tip_site)
     if site < 0:
         sites = ", ".join(model.site(i).name for i in range(model.nsite)) or "none"
@@ -311,5 +311,6 @@ def _numbers(value: Any, n: int, name: str) -> list[float]:
     return [float(v) for v in value]
 
 
-def _first_line(err: Exception) -> str:
-    return (str(err).strip().splitlines() or [type(err).__name__])[0]
+def _one_line(err: Exception) -> str:
+    """MuJoCo's message on one line: its first line alone can be a bare heading ("XML parse error 6:")."""
+    return " ".join(line.strip() for line in str(err).splitlines() if line.strip()) or type(err).__name__
