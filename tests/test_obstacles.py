@@ -90,7 +90,7 @@ def test_bad_obstacles_are_one_error_line_exit_2_and_no_plan(case, tmp_path):
     assert result.returncode == 2
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("pushplan: error: ") and message in lines[0], result.stderr
-    assert not (out / "plan.json").exists()
+    assert not out.exists()  # nothing written, not even the output folder
 
 
 # --- physics -------------------------------------------------------------------------------

@@ -129,10 +129,15 @@ def plan(args: list[str]) -> int:
     prob = _validated(command.problem_of(tables), _typed_flags(args), command.problem)
     if command.workers < 0:
         raise PushplanError(f"--workers must be 0 (all cores) or more, got {command.workers}")
-    target = _writable(command.out) / "plan.json"
-    workers = command.workers or None
     if command.view and command.planner != "two-level":
         raise PushplanError(f"--view watches the two-level planner; view a {command.planner} plan with `pushplan view`")
+    with _output_folder(command.out) as out:
+        return _plan(command, prob, out / "plan.json")
+
+
+def _plan(command: PlanCommand, prob: Problem, target: Path) -> int:
+    """Plan `prob` with `command`'s planner and workers, write `target`; with --view, then serve the plan."""
+    workers = command.workers or None
     if command.planner != "two-level":
         with console.status(f"planning with {command.planner} ..."):
             result = plan_with(command.planner, prob, workers=workers)
@@ -570,6 +575,21 @@ def _writable(folder: Path) -> Path:
     except OSError as err:
         raise PushplanError(f"cannot write to output folder {folder}: {err.strerror or err}") from None
     return folder
+
+
+@contextlib.contextmanager
+def _output_folder(folder: Path) -> Iterator[Path]:
+    """`_writable(folder)` for the command's output; a folder made here is removed again, while still empty, when
+    the command fails (bad input found only once the model is built: an obstacle over the start, a busy --view)."""
+    made = not folder.exists()
+    _writable(folder)
+    try:
+        yield folder
+    except PushplanError:
+        if made:
+            with contextlib.suppress(OSError):  # not empty: something was written, keep it
+                folder.rmdir()
+        raise
 
 
 def _flag_value(args: list[str], flag: str) -> str | None:
