@@ -307,7 +307,7 @@ def validate_scene(scene: SceneConfig) -> None:
         raise InvalidSetting("scene.workspace", f"must be 4 finite numbers x_min, x_max, y_min, y_max, got {ws}")
     if not (ws[0] < ws[1] and ws[2] < ws[3]) or max(abs(v) for v in ws) > 2.0:
         raise InvalidSetting("scene.workspace", f"must have x_min < x_max and y_min < y_max within 2 m, got {list(ws)}")
-    validate_obstacles(scene)
+    validate_obstacles(scene.obstacles, scene.workspace)
     robot_for(scene)  # an unknown robot, or one that cannot be made, says why
 
 

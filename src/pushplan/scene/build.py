@@ -69,7 +69,8 @@ def build_model(scene: SceneConfig, shape: ObjectShape, robot: Robot) -> mujoco.
         )
 
     robot.add_to(spec)
-    add_obstacles(spec, scene)  # last: the object's and the robot's addresses stay as they are without them
+    # Last: the object's and the robot's addresses stay as they are without them.
+    add_obstacles(spec, scene.obstacles, scene.friction)
     return spec.compile()
 
 

@@ -16,16 +16,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Literal, get_args
+from typing import Literal, get_args
 
 import mujoco
 import numpy as np
 
 from pushplan.errors import PushplanError
 from pushplan.robots.base import OBJECT_AFFINITY, OBJECT_BITS
-
-if TYPE_CHECKING:
-    from pushplan.problem import SceneConfig
 
 ObstacleKind = Literal["box", "cylinder", "wall"]
 KINDS: tuple[str, ...] = get_args(ObstacleKind)
@@ -88,13 +85,13 @@ class Obstacle:
         return [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
 
 
-def validate_obstacles(scene: SceneConfig) -> None:
-    """Check every obstacle of `scene`; raise PushplanError naming the first bad one and its field."""
-    x0, x1, y0, y1 = scene.workspace
+def validate_obstacles(obstacles: tuple[Obstacle, ...], workspace: tuple[float, float, float, float]) -> None:
+    """Check a scene's obstacles against its workspace; raise PushplanError naming the first bad one and its field."""
+    x0, x1, y0, y1 = workspace
     margin = TABLE_BEYOND_WORKSPACE
-    if not isinstance(scene.obstacles, tuple):
-        raise PushplanError(f"scene.obstacles must be a tuple of Obstacle, got {type(scene.obstacles).__name__}")
-    for i, ob in enumerate(scene.obstacles, start=1):
+    if not isinstance(obstacles, tuple):
+        raise PushplanError(f"scene.obstacles must be a tuple of Obstacle, got {type(obstacles).__name__}")
+    for i, ob in enumerate(obstacles, start=1):
         name = f"obstacle {i}"
         if not isinstance(ob, Obstacle):
             raise PushplanError(f"{name} must be an Obstacle, got {ob!r}")
@@ -139,17 +136,17 @@ def validate_obstacles(scene: SceneConfig) -> None:
             )
 
 
-def add_obstacles(spec: mujoco.MjSpec, scene: SceneConfig) -> None:
-    """Add the scene's obstacles to `spec`: fixtures as world geoms, movable ones as free bodies.
+def add_obstacles(spec: mujoco.MjSpec, obstacles: tuple[Obstacle, ...], friction: float) -> None:
+    """Add a scene's obstacles to `spec`: fixtures as world geoms, movable ones as free bodies.
 
     Obstacle `i` (from 0) is the geom (and, if movable, the body and free joint) `obstacle{i}`.
     Its geom has contact priority over the others, so that its own friction is the one of
     every contact it makes; it collides with the object, the robot, the table and the other
     obstacles.
     """
-    for i, ob in enumerate(scene.obstacles):
+    for i, ob in enumerate(obstacles):
         sx, sy, sz = ob.extents
-        friction = scene.friction if ob.friction is None else ob.friction
+        own = friction if ob.friction is None else ob.friction
         if ob.kind == "cylinder":
             kind, size = mujoco.mjtGeom.mjGEOM_CYLINDER, [sx / 2, sz / 2, 0.0]
             volume = math.pi * (sx / 2) ** 2 * sz
@@ -168,7 +165,7 @@ def add_obstacles(spec: mujoco.MjSpec, scene: SceneConfig) -> None:
             name=f"obstacle{i}",
             type=kind,
             size=size,
-            friction=[friction, 0.0, 0.0],
+            friction=[own, 0.0, 0.0],
             priority=1,
             contype=OBJECT_BITS,
             conaffinity=OBJECT_AFFINITY,
