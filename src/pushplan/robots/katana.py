@@ -33,7 +33,7 @@ from pushplan.robots.base import (
     yaw_quat,
 )
 
-# The Katana (shared/FACTS.md).
+# The Katana 300: link lengths of the paper's set-up; joint ranges, speeds and link masses of its URDF.
 KATANA_L0 = 0.2015
 """Base height: table top to J2's axis [m]."""
 KATANA_L1 = 0.190
