@@ -49,10 +49,11 @@ class Obstacle:
     """Full extents [m]: box and wall (x, y, z) before the yaw; cylinder (diameter, diameter, height).
     None: DEFAULT_SIZES of the kind."""
     x: float = 0.0
-    """Centre of its footprint on the table [m] ..."""
+    """Centre of its footprint on the table, x [m] ..."""
     y: float = 0.0
+    """... and y [m]."""
     yaw_deg: float = 0.0
-    """... and its turn about the vertical [deg]. It stands on the table (its bottom at z = 0)."""
+    """Its turn about the vertical [deg]. It stands on the table (its bottom at z = 0)."""
     movable: bool = False
     """False: fixed to the table; True: a free body the object and the finger can push."""
     mass: float = 0.2
