@@ -47,7 +47,7 @@ class Obstacle:
     """`box`, `cylinder`, or `wall` (a box with a wall's default size, always fixed)."""
     size: tuple[float, float, float] | None = None
     """Full extents [m]: box and wall (x, y, z) before the yaw; cylinder (diameter, diameter, height).
-    None: DEFAULT_SIZES of the kind."""
+    None: the kind's default: box 0.06 m cube, cylinder 0.05 m across and 0.10 m tall, wall 0.30 x 0.02 x 0.08 m."""
     x: float = 0.0
     """Centre of its footprint on the table, x [m] ..."""
     y: float = 0.0
