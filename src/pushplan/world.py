@@ -23,7 +23,8 @@ from pushplan.problem import Placement, SceneConfig
 from pushplan.robots.base import TIP_GEOM, Driver, Robot
 from pushplan.robots.registry import robot_for
 from pushplan.scene.build import build_model
-from pushplan.scene.objects import ObjectShape, make_object
+from pushplan.scene.kinds import make_object
+from pushplan.scene.objects import ObjectShape
 
 STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 REST_SPEED = 2e-3
@@ -45,9 +46,11 @@ class World:
     the World steps the simulation, the driver moves the robot.
     """
 
-    def __init__(self, scene: SceneConfig) -> None:
+    def __init__(self, scene: SceneConfig, symmetry: str | None = None) -> None:
+        """`symmetry`: the turns that rho and the rotation error ignore (`poses.Symmetry`); None: the object's own."""
         self.scene = scene
-        self.shape: ObjectShape = make_object(scene.object, scene.size, scene.mass)
+        self.shape: ObjectShape = make_object(scene)
+        self.symmetry = symmetry or self.shape.symmetry
         self.robot: Robot = robot_for(scene)
         self.model = build_model(scene, self.shape, self.robot)
         self.data = mujoco.MjData(self.model)
@@ -297,7 +300,8 @@ class World:
 
     def placement_pose(self, place: Placement) -> Pose:
         """The resting pose of a placement: the face's stable orientation turned by yaw."""
-        face = place.face or next(iter(self.rest))  # the first stable face
+        # The first stable face, if none is named.
+        face = next(iter(self.rest)) if place.face is None else self.shape.face_name(place.face)
         if face not in self.rest:
             stable = ", ".join(self.rest)
             raise PushplanError(f"the {self.shape.kind} does not rest stably on face {face!r}; stable faces: {stable}")
