@@ -9,20 +9,25 @@ The two-level RRT of Zito et al. (IROS 2012) on MuJoCo. Build a `Problem`, `plan
     True
 """
 
+from pushplan.baselines import plan
 from pushplan.errors import PushplanError
+from pushplan.execution import ExecutionConfig, execute_live
+from pushplan.live import Observation, RobotFailure, RobotIO, SimulatedRobot
 from pushplan.local_planner import LocalPushPlanner, Outcome
 from pushplan.plan import Plan, PlannedPush, Replay, replay
 from pushplan.poses import Pose, rho
 from pushplan.problem import Placement, PlannerConfig, Problem, SceneConfig
 from pushplan.pushes import Push
-from pushplan.rrt import TwoLevelRRT, plan
+from pushplan.rrt import TwoLevelRRT
 from pushplan.scene.obstacles import Obstacle
 from pushplan.world import World
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "ExecutionConfig",
     "LocalPushPlanner",
+    "Observation",
     "Obstacle",
     "Outcome",
     "Placement",
@@ -34,9 +39,13 @@ __all__ = [
     "Push",
     "PushplanError",
     "Replay",
+    "RobotFailure",
+    "RobotIO",
     "SceneConfig",
+    "SimulatedRobot",
     "TwoLevelRRT",
     "World",
+    "execute_live",
     "plan",
     "replay",
     "rho",

@@ -43,7 +43,7 @@ from pushplan.problem import (
 )
 from pushplan.robots.registry import KEYS as ROBOT_KEYS
 from pushplan.robots.registry import RobotName
-from pushplan.rrt import Progress, TwoLevelRRT, default_workers
+from pushplan.rrt import Progress, default_workers
 from pushplan.scene.kinds import make_object
 from pushplan.viz.render import CameraConfig
 from pushplan.world import World, resting_face
@@ -85,7 +85,8 @@ class PlanCommand:
     """Workers simulating candidate pushes (this process and worker processes); 0: all cores.
     The plan does not depend on it."""
     planner: PlannerName = "two-level"
-    """Which planner: the paper's two-level RRT, or a baseline (see `pushplan bench`)."""
+    """Which planner: the two-level RRT, its plan then shortened (`two-level-paper`: the paper's as published), or a
+    baseline (see `pushplan bench`)."""
     seed: int = 0
     """Seed of every random draw."""
     view: bool = False
@@ -136,7 +137,7 @@ def plan(args: list[str]) -> int:
     prob = _validated(command.problem_of(tables), _typed_flags(args), command.problem)
     if command.workers < 0:
         raise PushplanError(f"--workers must be 0 (all cores) or more, got {command.workers}")
-    if command.view and command.planner != "two-level":
+    if command.view and not command.planner.startswith("two-level"):
         raise PushplanError(f"--view watches the two-level planner; view a {command.planner} plan with `pushplan view`")
     with _output_folder(command.out) as out:
         return _plan(command, prob, out / "plan.json")
@@ -145,12 +146,7 @@ def plan(args: list[str]) -> int:
 def _plan(command: PlanCommand, prob: Problem, target: Path) -> int:
     """Plan `prob` with `command`'s planner and workers, write `target`; with --view, then serve the plan."""
     workers = command.workers or None
-    if command.planner != "two-level":
-        with console.status(f"planning with {command.planner} ..."):
-            result = plan_with(command.planner, prob, workers=workers)
-        return _report_plan(result, target)
-
-    with console.status("planning ...") as status:
+    with console.status(f"planning with {command.planner} ...") as status:
 
         def show(p: Progress) -> None:
             status.update(
@@ -164,7 +160,7 @@ def _plan(command: PlanCommand, prob: Problem, target: Path) -> int:
 
             watch = LiveView(prob)
         progress = show if watch is None else lambda p: (show(p), watch.progress(p))
-        result = TwoLevelRRT(prob, progress=progress, workers=workers).plan()
+        result = plan_with(command.planner, prob, workers=workers, progress=progress)
     code = _report_plan(result, target)
     if watch is not None:
         watch.serve(result)
@@ -182,9 +178,14 @@ def _report_plan(result: Plan, target: Path) -> int:
             f"did not reach the goal ({s['stop_reason']}): {distance}, tolerance "
             f"{cfg.goal_tolerance_m * 100:g} cm and {cfg.goal_tolerance_deg:g} deg"
         )
+    cost = result.cost()
+    motion = f", arm motion {cost['arm_motion_s']:.1f} s" if cost["arm_motion_s"] is not None else ""
+    first = s.get("first_solution_s")
+    timing = f"{s['wall_time_s']:.1f} s" if first is None else f"first solution {first:.1f} s, {s['wall_time_s']:.1f} s"
     print(
-        f"{word} (rho {result.goal_distance:.4f}); {len(result.pushes)} pushes, {s['nodes']} nodes, "
-        f"{s['iterations']} iterations, {s['wall_time_s']:.1f} s; wrote {target}"
+        f"{word} (rho {result.goal_distance:.4f}); {len(result.pushes)} pushes (finger path "
+        f"{cost['finger_path_m']:.2f} m{motion}), {s['nodes']} nodes, {s['iterations']} iterations, {timing}; "
+        f"wrote {target}"
     )
     return 0 if result.success else 1
 
@@ -514,7 +515,7 @@ def plots(folder: Annotated[Path, tyro.conf.Positional]) -> int:
 def execute(
     plan: Annotated[Path, tyro.conf.Positional],
     perturb: Annotated[str, tyro.conf.arg(metavar="friction=F,mass=M,com=C,pose=P")] = "",
-    trials: int = ExecutionConfig.trials,
+    trials: Annotated[int | None, tyro.conf.arg(help_behavior_hint="(default: 20; 1 through a robot)")] = None,
     seed: int = ExecutionConfig.seed,
     closed_loop: bool = False,
     replan_time: float = ExecutionConfig.replan_time,
@@ -523,8 +524,11 @@ def execute(
         Path | None,
         tyro.conf.arg(help_behavior_hint="(default: execution-open.json or execution-closed.json beside the plan)"),
     ] = None,
+    robot_address: Annotated[str | None, tyro.conf.arg(metavar="HOST:PORT")] = None,
+    robot_timeout: float = ExecutionConfig.robot_timeout,
+    record: Path | None = None,
 ) -> int:
-    """Execute a plan on perturbed "real" worlds and report how often it still reaches the goal.
+    """Execute a plan on perturbed "real" worlds, or through a robot, and report how often it reaches the goal.
 
     Exit 0 when every trial reached the goal, 1 otherwise.
 
@@ -532,14 +536,18 @@ def execute(
         plan: A plan.json written by `pushplan plan`.
         perturb: Ranges: friction and mass scaled by factors within 1 +- F and 1 +- M, centre of mass
             moved up to C [m], start moved up to P [m] and turned up to P [rad]. Empty: the model itself.
-        trials: How many perturbed worlds.
+        trials: How many perturbed worlds (through a robot: how many executions, one after the other).
         seed: Seed of the perturbations.
         closed_loop: Observe the object before and after every push; push it where it is, replan when it drifted.
         replan_time: Budget of one replanning [s].
         workers: Workers simulating candidate pushes when replanning; 0: all cores.
         out: The report (JSON) to write.
+        robot_address: Execute through the robot that serves the protocol there (`pushplan robot-sim`, or
+            yours; README "A real table"): one connection per trial, instead of simulated worlds.
+        robot_timeout: The most the robot may take to answer, beyond a push's own duration [s].
+        record: Write every push as a JSON line: pose before, push as performed, pose after, times.
     """
-    from pushplan.execution import execute_plan
+    from pushplan.execution import execute_plan, execute_remote
     from pushplan.perturbation import Perturbation
 
     loaded = Plan.load(plan)
@@ -550,13 +558,43 @@ def execute(
         raise PushplanError(f"--seed must be a non-negative integer, got {seed}")
     if not (replan_time > 0 and replan_time < 1e6):
         raise PushplanError(f"--replan-time must be a positive number of seconds, got {replan_time}")
-    cfg = ExecutionConfig(trials, seed, closed_loop, replan_time=replan_time, workers=workers or default_workers())
+    if trials is None:
+        trials = ExecutionConfig.trials if robot_address is None else 1
+    if not (robot_timeout > 0 and robot_timeout < 1e6):
+        raise PushplanError(f"--robot-timeout must be a positive number of seconds, got {robot_timeout}")
+    if robot_address is not None and perturb:
+        raise PushplanError("--perturb is for simulated worlds, not a robot at --robot-address (robot-sim --perturb)")
+    cfg = ExecutionConfig(
+        trials,
+        seed,
+        closed_loop,
+        replan_time=replan_time,
+        workers=workers or default_workers(),
+        robot_timeout=robot_timeout,
+    )
     loop = "closed" if closed_loop else "open"
     target = out if out is not None else plan.parent / f"execution-{loop}.json"
     _writable(target.parent)
-    with console.status(f"executing on {trials} perturbed worlds ..."):
-        report = execute_plan(loaded, perturbation, cfg)
+    if record is not None:
+        _writable(record.parent)
+    with contextlib.ExitStack() as stack:
+        rows = stack.enter_context(record.open("w", encoding="utf-8")) if record is not None else None
+
+        def write(row: dict) -> None:
+            if rows is not None:
+                rows.write(json.dumps(row) + "\n")
+                rows.flush()
+
+        if robot_address is None:
+            with console.status(f"executing on {trials} perturbed worlds ..."):
+                report = execute_plan(loaded, perturbation, cfg, record=write)
+        else:
+            with console.status(f"executing through the robot at {robot_address} ..."):
+                report = execute_remote(loaded, robot_address, cfg, record=write)
     write_json_atomic(target, report)
+    for trial in report["per_trial"]:
+        if trial["stopped"] is not None:
+            print(f"trial {trial['trial']} stopped after {trial['pushes_executed']} pushes: {trial['stopped']}")
     t, r = report["translation_error_m"], report["rotation_error_deg"]
     line = (
         f"{loop} loop: {report['success_rate']:.0%} of {trials} reached the goal; "
@@ -572,6 +610,115 @@ def execute(
     if not closed_loop and report["success_rate"] == 0.0:
         print("no trial reached the goal open loop: try --closed-loop, which observes the object and corrects")
     return 0 if report["success_rate"] == 1.0 else 1
+
+
+def robot_sim(
+    plan: Annotated[Path, tyro.conf.Positional],
+    port: int = 8765,
+    host: str = "127.0.0.1",
+    perturb: Annotated[str, tyro.conf.arg(metavar="friction=F,mass=M,com=C,pose=P")] = "",
+    seed: int = ExecutionConfig.seed,
+    connections: int = 0,
+) -> int:
+    """Be a "real table" for `execute --robot-address`: serve the robot protocol over a perturbed MuJoCo world.
+
+    Each connection is a fresh world, drawn as `execute` draws trial T's (T: the
+    client's hello, `execute`'s trial), with the same --perturb and --seed.
+
+    Args:
+        plan: A plan.json (its problem: the scene and the start), or a problem file (.toml).
+        port: The TCP port to listen on (0: any free one; the line printed says which).
+        host: The address to listen on.
+        perturb: Ranges, as `execute --perturb`.
+        seed: Seed of the perturbations, as `execute --seed`.
+        connections: Serve this many connections, then stop; 0: until interrupted.
+    """
+    from pushplan.live import SimulatedRobot
+    from pushplan.perturbation import Perturbation, drawn_world
+    from pushplan.protocol import serve
+
+    problem = Problem.load(plan) if plan.suffix == ".toml" else Plan.load(plan).problem
+    perturbation = Perturbation.parse(perturb)
+    if not (isinstance(seed, int) and seed >= 0):
+        raise PushplanError(f"--seed must be a non-negative integer, got {seed}")
+    if not 0 <= port < 65536 or connections < 0:
+        raise PushplanError(f"--port must be from 0 to 65535 and --connections 0 or more, got {port} and {connections}")
+    served = iter(range(1 << 62))
+
+    def session(hello: dict) -> tuple[SimulatedRobot, Any, dict]:
+        trial = hello.get("trial", next(served))
+        if not (isinstance(trial, int) and trial >= 0):
+            raise PushplanError(f"a hello's trial must be a non-negative integer, got {trial!r}")
+        world, factors = drawn_world(problem, perturbation, seed, trial)
+        print(f"robot-sim: trial {trial}", flush=True)
+        return (
+            SimulatedRobot(world, problem.planner.settle_time),
+            world.robot,
+            {
+                "robot": problem.scene.robot,
+                "trial": trial,
+                "factors": factors,
+            },
+        )
+
+    def ready(bound: int) -> None:
+        print(f"robot-sim: serving on {host}:{bound}", flush=True)
+
+    try:
+        serve(session, host=host, port=port, connections=connections or None, ready=ready)
+    except OSError as err:
+        raise PushplanError(f"cannot serve on {host}:{port}: {err.strerror or err}") from None
+    return 0
+
+
+def calibrate(
+    records: Annotated[Path, tyro.conf.Positional],
+    problem: Path,
+    out: Path,
+    max_evaluations: int = 300,
+) -> int:
+    """Fit the scene's friction, mass and centre of mass to recorded pushes; write the problem with the fitted values.
+
+    Args:
+        records: Pushes recorded by `execute --record` (JSON lines).
+        problem: The problem they were executed on: a plan.json, or a problem file (.toml).
+        out: The calibrated problem file (.toml) to write.
+        max_evaluations: Most simulations of the whole record the optimiser (Nelder-Mead) may run.
+    """
+    from pushplan.calibrate import calibrate as fit
+    from pushplan.calibrate import read_records
+
+    loaded = Problem.load(problem) if problem.suffix == ".toml" else Plan.load(problem).problem
+    if max_evaluations < 1:
+        raise PushplanError(f"--max-evaluations must be a positive integer, got {max_evaluations}")
+    if out.suffix != ".toml":
+        raise PushplanError(f"--out must be a .toml problem file, got {out}")
+    _writable(out.parent)
+    pushes, untouched = read_records(records, loaded)
+    if untouched:
+        print(f"not fitted: rows {', '.join(map(str, untouched))} of {records} never moved the object")
+    with console.status(f"fitting {len(pushes)} pushes ..."):
+        fitted = fit(loaded, pushes, max_evaluations=max_evaluations)
+    b, a = fitted["before"], fitted["after"]
+    print(
+        f"outcome error per push, median: {b['median_cm']:.2f} cm / {b['median_deg']:.2f} deg on the model, "
+        f"{a['median_cm']:.2f} cm / {a['median_deg']:.2f} deg calibrated ({fitted['evaluations']} simulations)"
+    )
+    f = fitted["factors"]
+    com = ", ".join(f"{v * 1000:+.1f}" for v in fitted["com_shift_m"])
+    print(
+        f"friction {fitted['friction']:.3f} (x{f['friction']:.3f}), finger friction {fitted['finger_friction']:.3f} "
+        f"(x{f['finger_friction']:.3f}), mass {fitted['mass_kg']:.4f} kg (x{f['mass']:.3f}), "
+        f"centre of mass shifted ({com}) mm (not a problem-file key: not written)"
+    )
+    scene = dataclasses.replace(
+        loaded.scene, friction=fitted["friction"], finger_friction=fitted["finger_friction"], mass=fitted["mass_kg"]
+    )
+    partial = out.with_name(out.name + ".part")
+    dataclasses.replace(loaded, scene=scene).save(partial)
+    partial.replace(out)
+    print(f"wrote {out}")
+    return 0
 
 
 def _counting(label: str, work: Callable[[Callable[[int, int], None]], T]) -> T:
@@ -808,6 +955,8 @@ COMMANDS: dict[str, Callable[..., int]] = {
     "simulate": simulate,
     "faces": faces,
     "execute": execute,
+    "robot-sim": robot_sim,
+    "calibrate": calibrate,
     "experiment": experiment,
     "bench": bench,
     "plots": plots,

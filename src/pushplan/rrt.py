@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import time
@@ -147,7 +148,12 @@ class TwoLevelRRT:
                 near = int(np.argmin(distance))
                 target = aimed_at(target, poses[near], cfg)
                 chain = local.extend(
-                    states[near], poses[near], target, done=self.satisfied, deadline=clock + cfg.time_limit
+                    states[near],
+                    poses[near],
+                    target,
+                    done=self.satisfied,
+                    deadline=clock + cfg.time_limit,
+                    most=cfg.max_pushes_to_goal if to_goal else None,
                 )
                 if to_goal and not chain:
                     goal_failures[near] += 1
@@ -247,5 +253,14 @@ def default_workers() -> int:
 
 
 def plan(problem: Problem, progress: Callable[[Progress], None] | None = None, workers: int | None = None) -> Plan:
-    """Plan pushes for `problem` with the two-level RRT, `workers` simulating candidates (default: all cores)."""
-    return TwoLevelRRT(problem, progress, workers).plan()
+    """Plan pushes for `problem` with the paper's two-level RRT as published (`two-level-paper`: no improvement).
+
+    `workers` simulate candidates (default: all cores); `pushplan.plan` is the default planner, which improves it.
+    """
+    return TwoLevelRRT(paper(problem), progress, workers).plan()
+
+
+def paper(problem: Problem) -> Problem:
+    """`problem` with the paper's local planner: an edge towards the goal chains no more pushes than any other."""
+    cfg = dataclasses.replace(problem.planner, max_pushes_to_goal=problem.planner.max_pushes_per_edge)
+    return dataclasses.replace(problem, planner=cfg)

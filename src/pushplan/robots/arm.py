@@ -115,6 +115,9 @@ class Arm:
             raise ValueError(f"an arm push of {periods} periods needs {periods + 1} rows in its push trajectory")
         return motion
 
+    def motion_time(self, motion: ArmMotion, periods: int) -> float:
+        return motion.duration(periods)
+
     def attach(self, world: Sim) -> ArmDriver:
         return ArmDriver(world, self)
 
@@ -134,6 +137,13 @@ class ArmMotion:
         """Back along the line from where the push stopped after `periods` control periods, `(r + 1, n + 1)`."""
         rows = self.line[max(0, periods - self.back) : periods + 1, 1:][::-1]
         return np.column_stack([self.line[: len(rows), 0], rows])
+
+    def duration(self, periods: int) -> float:
+        """How long the arm moves for the push stopped after `periods`: approach, push and retreat [s]."""
+        retreat = self.retreat(periods)
+        return float(
+            self.approach[-1, 0] - self.approach[0, 0] + self.line[periods, 0] - self.line[0, 0] + retreat[-1, 0]
+        )
 
     def to_dict(self, periods: int) -> dict[str, Any]:
         """The trajectories a robot runs for the push stopped after `periods`: approach, push, retreat."""

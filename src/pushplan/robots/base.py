@@ -104,6 +104,9 @@ class Robot(Protocol):
     def read_motion(self, data: dict[str, Any], periods: int) -> Any:
         """A push's motion from its plan.json entry, checked against the robot (ValueError if wrong)."""
 
+    def motion_time(self, motion: Any, periods: int) -> float | None:
+        """How long the robot's joints move for a push stopped after `periods` [s]; None for a robot without joints."""
+
     def attach(self, world: Sim) -> Driver:
         """The robot in `world` (whose model `add_to` built)."""
 

@@ -105,6 +105,9 @@ class Finger:
             raise ValueError("the robot is finger, so no push may carry arm joints")
         return None
 
+    def motion_time(self, motion: Any, periods: int) -> float | None:
+        return None
+
     def attach(self, world: Sim) -> FingerDriver:
         return FingerDriver(world)
 
