@@ -72,6 +72,7 @@ def test_a_box_problem_with_no_faces_plans(tmp_path):
 
 def test_plan_help_shows_every_setting_with_its_real_default(tmp_path):
     from pushplan import PlannerConfig, SceneConfig
+    from pushplan.problem import shipped_problems
 
     shown = run("plan", "--help").stdout
     for config, table in ((PlannerConfig, "planner"), (SceneConfig, "scene")):
@@ -86,6 +87,9 @@ def test_plan_help_shows_every_setting_with_its_real_default(tmp_path):
     (tmp_path / "few.toml").write_text("[planner]\npushes = 4\n")
     assert "(default: 4)" in run("plan", "--problem", str(tmp_path / "few.toml"), "--help").stdout
     assert "(default: box)" in run("plan", "--problem", "box", "--help", cwd=tmp_path).stdout
+    # --problem names every problem that ships with pushplan.
+    problem_help = re.sub(r"[│\s]+", " ", shown).split("--problem", 1)[1].split("--start", 1)[0]
+    assert all(re.search(rf"\b{name}\b", problem_help) for name in shipped_problems()), problem_help
 
 
 def test_ctrl_c_writes_the_best_plan_so_far(tmp_path):
@@ -254,6 +258,16 @@ def test_simulate_says_when_the_push_never_touches_the_object():
     assert missed.returncode == 0 and "never touched the box" in missed.stdout
     hit = run("simulate", "--object", "box", "--push=-0.2,0,0.03:0.1,0,0.03")
     assert hit.returncode == 0 and "the box moved 16." in hit.stdout and not re.search(r"\de-\d", hit.stdout)
+
+
+def test_simulate_pushes_a_problems_object_with_the_finger_whatever_robot_the_problem_names(capsys):
+    from pushplan.cli import main
+
+    outcomes = []
+    for name in ("default", "mjcf_panda"):  # the same object and start: the finger's push, the arm's keys set aside
+        assert main(["simulate", "--problem", name, "--push=-0.2,-0.14,0.03:0.1,-0.14,0.03", "--json"]) == 0
+        outcomes.append(json.loads(capsys.readouterr().out))
+    assert outcomes[0] == outcomes[1] and outcomes[0]["touched"]
 
 
 def test_replay_renders_frames_and_a_video(easy_file, tmp_path):
