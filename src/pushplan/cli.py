@@ -41,6 +41,7 @@ from pushplan.problem import (
     problem_path,
     read_problem_file,
 )
+from pushplan.robots.registry import KEYS as ROBOT_KEYS
 from pushplan.robots.registry import RobotName
 from pushplan.rrt import Progress, default_workers
 from pushplan.scene.kinds import make_object
@@ -59,13 +60,13 @@ class PlanCommand:
     With no options: the paper's flip problem (polyflap on flange a, goal 28 cm away on flange b),
     pushed by the Katana arm. With --problem FILE: that problem (its robot: finger unless it says
     otherwise); every flag given overrides the file's value, every flag left out keeps it (the
-    defaults shown are the file's). Short forms: --pushes, --time-limit, --max-nodes, --robust
-    (--planner.*), --robot (--scene.robot).
+    defaults shown are the file's). Short forms: --pushes, --time-limit, --max-nodes and --robust
+    of --planner.*, --robot of --scene.robot.
     Exit 0 when the goal is reached, 1 when the budget ran out (the best plan is still written), 2: bad input.
     """
 
     problem: Annotated[Path | None, tyro.conf.arg(help_behavior_hint="(default: the paper's flip problem)")] = None
-    """TOML problem file, or the name of one shipped with pushplan: default, box, cylinder, mjcf_panda."""
+    """TOML problem file, or the name of one shipped with pushplan: default, box, cylinder, clutter, mjcf_panda."""
     start: Annotated[
         str | None, tyro.conf.arg(metavar="X,Y,YAW_DEG[,FACE]", help_behavior_hint="(default: the problem's)")
     ] = None
@@ -136,10 +137,15 @@ def plan(args: list[str]) -> int:
     prob = _validated(command.problem_of(tables), _typed_flags(args), command.problem)
     if command.workers < 0:
         raise PushplanError(f"--workers must be 0 (all cores) or more, got {command.workers}")
-    target = _writable(command.out) / "plan.json"
-    workers = command.workers or None
-    if command.view and not command.planner.startswith("two-level"):
+    if command.view and not PLANNERS[command.planner].reports_progress:
         raise PushplanError(f"--view watches the two-level planner; view a {command.planner} plan with `pushplan view`")
+    with _output_folder(command.out) as out:
+        return _plan(command, prob, out / "plan.json")
+
+
+def _plan(command: PlanCommand, prob: Problem, target: Path) -> int:
+    """Plan `prob` with `command`'s planner and workers, write `target`; with --view, then serve the plan."""
+    workers = command.workers or None
     with console.status(f"planning with {command.planner} ...") as status:
 
         def show(p: Progress) -> None:
@@ -323,7 +329,8 @@ def simulate(
     """
     if problem is not None:
         loaded = Problem.load(problem)
-        scene = dataclasses.replace(loaded.scene, robot="finger")
+        arm_keys = {key: None for keys in ROBOT_KEYS.values() for key in keys}  # e.g. mjcf's robot_file
+        scene = dataclasses.replace(loaded.scene, robot="finger", **arm_keys)
         prob = dataclasses.replace(loaded, scene=scene, planner=dataclasses.replace(loaded.planner, push_speed=speed))
         prob = prob.validated()
     else:
@@ -749,6 +756,21 @@ def _writable(folder: Path) -> Path:
     except OSError as err:
         raise PushplanError(f"cannot write to output folder {folder}: {err.strerror or err}") from None
     return folder
+
+
+@contextlib.contextmanager
+def _output_folder(folder: Path) -> Iterator[Path]:
+    """`_writable(folder)` for the command's output; a folder made here is removed again, while still empty, when
+    the command fails (bad input found only once the model is built: an obstacle over the start, a busy --view)."""
+    made = not folder.exists()
+    _writable(folder)
+    try:
+        yield folder
+    except PushplanError:
+        if made:
+            with contextlib.suppress(OSError):  # not empty: something was written, keep it
+                folder.rmdir()
+        raise
 
 
 def _flag_value(args: list[str], flag: str) -> str | None:
