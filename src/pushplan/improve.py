@@ -79,7 +79,7 @@ def improve(plan: Plan, *, workers: int = 1, budget_s: float | None = None) -> P
     stats = {**plan.stats, "improve_s": 0.0, "improve_tries": 0, "pushes_before_improve": len(plan.pushes)}
     if not plan.success or len(plan.pushes) < 2 or cfg.improve_tries == 0 or budget <= 0:
         return dataclasses.replace(plan, stats=stats)
-    world = World(plan.problem.scene)
+    world = World(plan.problem.scene, plan.problem.symmetry)
     world.place_at_rest(plan.problem.start, cfg.settle_time)
     start = world.snapshot()
     steps = world.sim_steps
@@ -90,7 +90,10 @@ def improve(plan: Plan, *, workers: int = 1, budget_s: float | None = None) -> P
     done = lambda pose: within_tolerance(pose, plan.goal_pose, cfg, world.symmetry)  # noqa: E731
     # The candidates run on Worlds of their own: `world` re-simulates, and counts only that.
     local = LocalPushPlanner(
-        World(plan.problem.scene), cfg, np.random.default_rng([plan.problem.seed, STREAM]), workers
+        World(plan.problem.scene, plan.problem.symmetry),
+        cfg,
+        np.random.default_rng([plan.problem.seed, STREAM]),
+        workers,
     )
     tries = idle = 0
     try:
