@@ -38,7 +38,7 @@ from pushplan.planner_base import Planner, TerminationCondition, Tree
 from pushplan.poses import Pose, rho_to
 from pushplan.problem import Problem
 from pushplan.pushes import PUSH_UNIFORMS, Push
-from pushplan.rrt import UNIFORM_HEIGHT, Progress, TwoLevelRRT, aimed_at, default_workers, paper, within_tolerance
+from pushplan.rrt import UNIFORM_HEIGHT, Progress, TwoLevelRRT, default_workers, greedy_step, paper, within_tolerance
 from pushplan.world import World
 
 GREEDY_PATIENCE = 20
@@ -136,10 +136,8 @@ class Greedy:
                 if stop_reason is not None:
                     break
                 iterations += 1
-                target = aimed_at(goal, pose, cfg)
-                zeta = rho_to(target, world.diameter, world.symmetry)(pose.tolist())
-                best = local.select_action(state, pose, target)
-                if best is None or best.rho >= zeta:
+                best = greedy_step(local, world, state, pose, goal, cfg)
+                if best is None:
                     failures += 1
                     continue
                 failures = 0

@@ -31,9 +31,9 @@ import numpy as np
 from pushplan import pushes as push_ops
 from pushplan.local_planner import LocalPushPlanner, Outcome
 from pushplan.plan import Plan, PlannedPush, obstacle_prediction
-from pushplan.poses import Pose, rho_to, rotation_error_deg, translation_error
+from pushplan.poses import Pose, rotation_error_deg, translation_error
 from pushplan.problem import PlannerConfig
-from pushplan.rrt import aimed_at, within_tolerance
+from pushplan.rrt import greedy_step, within_tolerance
 from pushplan.world import World
 
 AGREE_M, AGREE_DEG = 1e-6, 1e-4
@@ -185,10 +185,8 @@ def _edge(
     chain: list[Outcome] = []
     failures = 0
     while len(chain) < most and failures < cfg.max_failures:
-        aim = aimed_at(target, pose, cfg)
-        zeta = rho_to(aim, world.diameter, world.symmetry)(pose.tolist())
-        best = local.select_action(state, pose, aim)
-        if best is None or best.rho >= zeta:
+        best = greedy_step(local, world, state, pose, target, cfg)
+        if best is None:
             failures += 1
             continue
         chain.append(best)

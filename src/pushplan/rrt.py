@@ -15,7 +15,17 @@ from pushplan.errors import PushplanError
 from pushplan.local_planner import LocalPushPlanner, Outcome
 from pushplan.plan import Plan, PlannedPush, obstacle_prediction
 from pushplan.planner_base import TerminationCondition, Tree
-from pushplan.poses import Pose, as_pose, quat_mul, random_poses, rho, rotation_error_deg, translation_error, yaw_quat
+from pushplan.poses import (
+    Pose,
+    as_pose,
+    quat_mul,
+    random_poses,
+    rho,
+    rho_to,
+    rotation_error_deg,
+    translation_error,
+    yaw_quat,
+)
 from pushplan.problem import PlannerConfig, Problem
 from pushplan.world import World
 
@@ -222,6 +232,17 @@ def aimed_at(target: Pose, pose: Pose, cfg: PlannerConfig) -> Pose:
     """What the local planner is asked for from `pose`: `target`, or where the goal leaves the orientation free,
     `target`'s position with `pose`'s orientation (the move alone, not a turn that nothing asks for)."""
     return np.concatenate([target[:3], pose[3:]]) if free_rotation(cfg) else target
+
+
+def greedy_step(
+    local: LocalPushPlanner, world: World, state: np.ndarray, pose: Pose, target: Pose, cfg: PlannerConfig
+) -> Outcome | None:
+    """The best of N pushes from `state` towards `target` (aimed as `aimed_at` aims), or None when none lowers
+    rho to it: one step of a greedy chain (the greedy baseline, and path improvement's shortcuts)."""
+    aim = aimed_at(target, pose, cfg)
+    zeta = rho_to(aim, world.diameter, world.symmetry)(pose.tolist())
+    best = local.select_action(state, pose, aim)
+    return None if best is None or best.rho >= zeta else best
 
 
 def within_tolerance(pose: Pose, goal: Pose, cfg: PlannerConfig, symmetry: str = "none") -> bool:
