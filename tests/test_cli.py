@@ -173,6 +173,9 @@ BAD_PROBLEMS = {
     "scalar workspace": "[scene]\nworkspace = 1.0\n",
     "tiny push distance": "[planner]\npush_distance = 0.01\n",
     "robust mode": "[planner]\nrobust_mode = 'lucky'\n",
+    "nan com offset": "[scene]\nobject = 'box'\ncom_offset = [nan, 0.0, 0.0]\n",
+    "com offset outside the box": "[scene]\nobject = 'box'\ncom_offset = [0.0, 0.051, 0.0]\n",
+    "two-number com offset": "[scene]\ncom_offset = [0.01, 0.0]\n",
 }
 
 
@@ -232,6 +235,10 @@ def test_bad_arguments_are_one_line_exit_2(args, tmp_path):
         (["plan", "--time-limit", "-5"], "--time-limit must be a number above 0"),
         (["plan", "--planner.time-limit", "-5"], "--planner.time-limit must be"),
         (["plan", "--start", "0,0,0,z"], "--start 'z' is not a face of the polyflap"),
+        (
+            ["plan", "--scene.com-offset", "0,0,0.2"],
+            "--scene.com-offset must be 3 finite numbers dx, dy, dz [m] inside",
+        ),
         (["plan", "--foo"], "unknown option --foo"),
         (["plan", "--pushes", "many"], "--pushes must be an integer, got 'many'"),
         (["simulate", "--push=-0.2,0,0.03:0.1,0,0.03", "--speed", "-0.1"], "--speed must be a number above 0"),
@@ -251,6 +258,42 @@ def test_a_bad_setting_in_a_problem_file_names_the_file(tmp_path):
     result = run("plan", "--problem", str(path))
     assert result.returncode == 2
     assert f"{path}: goal.face 'c' is not a face of the polyflap" in result.stderr
+
+
+def test_a_bad_com_offset_in_a_problem_file_names_the_file_and_the_key(tmp_path):
+    path = tmp_path / "heavy.toml"
+    path.write_text("[scene]\nobject = 'box'\ncom_offset = [0.06, 0.0, 0.0]\n")
+    result = run("plan", "--problem", str(path), "--out", str(tmp_path / "out"))
+    assert result.returncode == 2 and not (tmp_path / "out").exists()
+    assert_one_line_error(result)
+    assert f"{path}: scene.com_offset must be 3 finite numbers" in result.stderr
+    assert "bounding box x [-0.05, 0.05]" in result.stderr and "got [0.06, 0.0, 0.0]" in result.stderr
+
+
+def test_a_com_offset_round_trips_through_toml_the_flag_and_plan_json(tmp_path):
+    import dataclasses
+
+    from pushplan import Placement, Plan, PlannerConfig, Problem, SceneConfig
+
+    problem = Problem(
+        scene=SceneConfig(object="box", com_offset=(0.01, -0.02, 0.005)),
+        start=Placement(0.0, -0.05, 0.0),
+        goal=Placement(0.0, 0.0, 0.0),
+        planner=PlannerConfig(max_iterations=40, improve=0.0),
+        seed=1,
+    )
+    path = tmp_path / "box.toml"
+    problem.save(path)
+    assert "com_offset = [" in path.read_text() and Problem.load(path) == problem
+    assert "com_offset" not in Problem().to_dict()["scene"]  # left out: existing problems' files and digests stay
+    result = run("plan", "--problem", str(path), "--scene.com-offset", "0.02,0,0", "--out", str(tmp_path / "out"))
+    assert result.returncode in (0, 1), result.stderr
+    planned = Plan.load(tmp_path / "out" / "plan.json")
+    assert planned.problem == dataclasses.replace(
+        problem, scene=dataclasses.replace(problem.scene, com_offset=(0.02, 0, 0))
+    )
+    replayed = run("replay", str(tmp_path / "out" / "plan.json"))  # a fresh World, the centre of mass moved again
+    assert replayed.returncode == 0, replayed.stdout + replayed.stderr
 
 
 def test_simulate_says_when_the_push_never_touches_the_object():

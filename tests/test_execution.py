@@ -1,3 +1,4 @@
+import mujoco
 import numpy as np
 import pytest
 
@@ -65,7 +66,10 @@ def test_a_heavier_object_with_a_shifted_centre_of_mass_is_modelled():
     )
     body = world.model.body("object").id
     assert world.model.body_mass[body] == pytest.approx(1.5 * nominal.model.body_mass[body])
-    assert world.model.body_ipos[body][0] == pytest.approx(nominal.model.body_ipos[body][0] + 0.02)
+    # Where MuJoCo puts it: a box compiled as a "simple" body would keep it at the box's centre whatever body_ipos says.
+    mujoco.mj_forward(world.model, world.data)
+    mujoco.mj_forward(nominal.model, nominal.data)
+    assert world.data.xipos[body] - nominal.data.xipos[body] == pytest.approx([0.02, 0.0, 0.0])
 
 
 def test_perturbation_draws_stay_in_their_ranges():

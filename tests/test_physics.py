@@ -12,8 +12,8 @@ from pushplan.poses import rotation_error_deg
 MU = 0.5
 
 
-def push_box(size, height, offset=0.0, length=0.25):
-    world = World(SceneConfig(object="box", size=size, friction=MU))
+def push_box(size, height, offset=0.0, length=0.25, com_offset=None):
+    world = World(SceneConfig(object="box", size=size, friction=MU, com_offset=com_offset))
     before = world.place_at_rest(Placement(0.0, 0.0, 0.0, "-z"), 3.0)
     x0 = -size[0] / 2 - 0.05
     push = Push(np.array([x0, offset, height]), np.array([x0 + length, offset, height]), 0.1)
@@ -50,6 +50,56 @@ def test_off_centre_push_turns_the_way_its_moment_says(offset):
     yaw = 2 * np.arctan2(after[6], after[3])
     assert np.sign(yaw) == -np.sign(offset)
     assert abs(np.degrees(yaw)) > 5.0
+
+
+@pytest.mark.parametrize("dy", [0.03, -0.03])
+def test_a_push_through_the_centre_turns_a_box_whose_centre_of_mass_is_off_the_push_line(dy):
+    # Along +x through the box's centre, with its centre of mass at y = dy: the push's moment about it is +dy * F.
+    _, after, face = push_box((0.1, 0.1, 0.1), height=0.03, com_offset=(0.0, dy, 0.0))
+    yaw = 2 * np.arctan2(after[6], after[3])
+    assert face == "-z" and np.sign(yaw) == np.sign(dy) and abs(np.degrees(yaw)) > 5.0
+    before, after, _ = push_box((0.1, 0.1, 0.1), height=0.03, com_offset=(0.03, 0.0, 0.0))  # on the line: straight
+    assert abs(after[1] - before[1]) < 1e-3 and rotation_error_deg(before, after) < 0.5
+
+
+def test_a_centre_of_mass_moved_towards_the_leading_face_lowers_the_tipping_height():
+    # Sliding takes F = mu m g; it tips about the leading edge once F h > m g d, d from the centre of mass to that
+    # edge: h > d / mu, 0.08 m centred (d = 0.04), 0.04 m with the centre of mass 0.02 m forward, 0.12 m backward.
+    faces = [push_box((0.08, 0.08, 0.3), height=0.06, com_offset=(dx, 0.0, 0.0))[2] for dx in (0.0, 0.02, -0.02)]
+    assert faces == ["-z", "+x", "-z"]
+
+
+def test_moving_the_centre_of_mass_after_compiling_is_compiling_it_there():
+    import mujoco
+
+    from pushplan.scene.build import move_com_inplace
+
+    def model(simple: bool, inertial: tuple | None = None) -> mujoco.MjModel:
+        spec = mujoco.MjSpec()
+        body = spec.worldbody.add_body(name="object", pos=[0.0, 0.0, 0.3], quat=[0.9, 0.1, 0.3, 0.2])
+        body.simple = simple
+        body.add_freejoint()
+        body.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.05, 0.04, 0.03], density=600.0)
+        if inertial is not None:
+            body.explicitinertial = True
+            body.ipos, body.mass, body.inertia = inertial
+        return spec.compile()
+
+    shift = np.array([0.01, -0.02, 0.005])
+    moved = model(simple=False)
+    reference = model(True, (shift.tolist(), float(moved.body_mass[1]), moved.body_inertia[1].tolist()))
+    move_com_inplace(moved, shift)
+    seen = []
+    for m in (moved, reference):
+        data = mujoco.MjData(m)
+        data.qvel[:] = [0.1, -0.2, 0.3, 1.0, -2.0, 0.5]  # spinning: the accelerations feel the whole mass matrix
+        mujoco.mj_forward(m, data)
+        seen.append(np.concatenate([data.xipos[1], data.qacc]))
+    np.testing.assert_allclose(seen[0], seen[1], rtol=0, atol=1e-12)
+    with pytest.raises(ValueError, match="simple body"):  # a box compiled as MuJoCo's "simple" body cannot move it
+        move_com_inplace(model(simple=True), shift)
+    box = World(SceneConfig(object="box", com_offset=(0.01, -0.02, 0.005))).model
+    np.testing.assert_array_equal(box.body_ipos[box.body("object").id], [0.01, -0.02, 0.005])
 
 
 def test_a_push_anchored_to_the_moved_object_moves_it_as_planned():

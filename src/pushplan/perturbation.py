@@ -75,9 +75,14 @@ class Perturbation:
         }
 
 
+def movable_com(scene: SceneConfig) -> SceneConfig:
+    """`scene`, with a centre of mass that `World.perturb_inplace` can move (`com_offset` [0, 0, 0] if it has none)."""
+    return scene if scene.com_offset is not None else dataclasses.replace(scene, com_offset=(0.0, 0.0, 0.0))
+
+
 def real_world(scene: SceneConfig, factors: dict[str, Any]) -> World:
     """A World whose physics is perturbed by `factors` (from `Perturbation.draw`)."""
-    world = World(scene)
+    world = World(movable_com(scene))
     world.perturb_inplace(
         factors["friction"], factors["finger_friction"], factors["mass"], np.array(factors["com_shift"])
     )

@@ -45,6 +45,10 @@ class SceneConfig:
     """A mesh object's density [kg/m^3], if no mass is given; None: 500."""
     com: tuple[float, float, float] | None = None
     """A mesh object's centre of mass in its file's frame, scaled [m]; None: that of a uniform solid."""
+    com_offset: tuple[float, float, float] | None = None
+    """Where the centre of mass really is: dx, dy, dz [m] from the object's own (a uniform solid's, a mesh's `com`)
+    in the object's frame, inside its bounding box; the mass and the inertia about the centre of mass stay, and
+    poses stay those of the object's frame. None: [0, 0, 0]."""
     rolling_friction: float | None = None
     """Rolling and torsional friction of object-table contacts [m] (MuJoCo's condim 6: the resisting torque
     is this times the normal force); None: 0.002 for objects that roll (a cylinder, a mesh), none for others."""
@@ -145,7 +149,8 @@ class PlannerConfig:
 
 @dataclass(frozen=True)
 class Placement:
-    """An object at rest on the table: centre of mass at (x, y), turned by yaw, on a face."""
+    """An object at rest on the table: centre of mass at (x, y) (the object's own: `com_offset` leaves poses be), turned
+    by yaw, on a face."""
 
     x: float
     y: float
@@ -327,11 +332,13 @@ def parse_placement(text: str, name: str) -> Placement:
 
 def validate_scene(scene: SceneConfig) -> None:
     try:
-        make_object(scene)
+        shape = make_object(scene)
     except InvalidSetting:
         raise
     except PushplanError as err:
         raise InvalidSetting("scene.object", f"is refused: {err}") from None
+    if scene.com_offset is not None:
+        _check_com_offset(scene.com_offset, shape)
     if scene.rolling_friction is not None:
         _positive("scene.rolling_friction", scene.rolling_friction, upper=0.1, allow_zero=True)
     _positive("scene.friction", scene.friction, upper=5.0, allow_zero=True)
@@ -387,6 +394,20 @@ def _positive(name: str, value: Any, upper: float, allow_zero: bool = False) -> 
     if not ok or value < 0 or (value == 0 and not allow_zero) or value > upper:
         within = f"from 0 to {upper:g}" if allow_zero else f"above 0 and at most {upper:g}"
         raise InvalidSetting(name, f"must be a number {within}, got {value!r}")
+
+
+def _check_com_offset(offset: Any, shape: ObjectShape) -> None:
+    low, high = shape.hull.min(axis=0), shape.hull.max(axis=0)
+    box = ", ".join(f"{axis} [{lo:.4g}, {hi:.4g}]" for axis, lo, hi in zip("xyz", low, high, strict=True))
+    numbers = isinstance(offset, (tuple, list)) and len(offset) == 3
+    numbers = numbers and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in offset)
+    if not (numbers and all(math.isfinite(v) for v in offset) and all(low <= offset) and all(offset <= high)):
+        shown = list(offset) if isinstance(offset, (tuple, list)) else offset
+        raise InvalidSetting(
+            "scene.com_offset",
+            f"must be 3 finite numbers dx, dy, dz [m] inside the {shape.kind}'s bounding box {box} "
+            f"(its frame), got {shown!r}",
+        )
 
 
 def _check_placement(name: str, place: Placement, scene: SceneConfig, shape: ObjectShape) -> None:

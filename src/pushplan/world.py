@@ -22,7 +22,7 @@ from pushplan.poses import Pose, quat_between, quat_mul, rotate, transform_point
 from pushplan.problem import Placement, SceneConfig
 from pushplan.robots.base import TIP_GEOM, Driver, Robot
 from pushplan.robots.registry import robot_for
-from pushplan.scene.build import build_model
+from pushplan.scene.build import build_model, move_com_inplace
 from pushplan.scene.kinds import make_object
 from pushplan.scene.objects import ObjectShape
 
@@ -145,7 +145,7 @@ class World:
         model.body_mass[self._object_body] *= mass
         model.body_inertia[self._object_body] *= mass
         if com_shift is not None:
-            model.body_ipos[self._object_body] += np.asarray(com_shift, dtype=float)
+            move_com_inplace(model, com_shift)
 
     # --- stepping --------------------------------------------------------------------------
     def steps_for(self, duration: float) -> int:

@@ -58,6 +58,12 @@ def build_model(scene: SceneConfig, shape: ObjectShape, robot: Robot) -> mujoco.
         table.friction = [scene.friction, rolling, rolling]
 
     body = world.add_body(name="object", pos=[0.0, 0.0, 0.5])
+    if scene.com_offset is not None:
+        # MuJoCo's compiler makes a body whose centre of mass and principal axes are its frame's
+        # (a box, a cylinder) "simple": its mass matrix diagonal, its sparsity so compiled. A centre
+        # of mass that moves (`move_com_inplace`) needs the full one. Only then: the full one is the
+        # same physics to rounding, and plans on scenes without the key stay what they were.
+        body.simple = False
     body.add_freejoint(name="object")
     if shape.inertia is None:
         density = shape.mass / sum(_volume(g.type, g.size) for g in shape.geoms)
@@ -103,7 +109,34 @@ def build_model(scene: SceneConfig, shape: ObjectShape, robot: Robot) -> mujoco.
     robot.add_to(spec)
     # Last: the object's and the robot's addresses stay as they are without them.
     add_obstacles(spec, scene.obstacles, scene.friction)
-    return spec.compile()
+    model = spec.compile()
+    if scene.com_offset is not None:
+        move_com_inplace(model, scene.com_offset)
+    return model
+
+
+def move_com_inplace(model: mujoco.MjModel, shift: np.ndarray | tuple[float, float, float]) -> None:
+    """Move the object's centre of mass by `shift` `(3,)` [m] in its body frame; its mass and its inertia about
+    the centre of mass stay.
+
+    The one place that moves it: the scene's `com_offset` (`build_model`), perturbed worlds
+    and calibration come here. The model must have been built from a scene with a
+    `com_offset` (`[0, 0, 0]` will do), whose object MuJoCo does not compile as a simple body.
+    The compiled constants derived from the inertia at the reference pose (`dof_invweight0`,
+    the constraints' scale of softness) stay those of the centre of mass as compiled.
+    """
+    shift = np.asarray(shift, dtype=float)
+    if shift.shape != (3,):
+        raise ValueError(f"a centre-of-mass shift is (3,) [m], got shape {shift.shape}")
+    if not shift.any():
+        return  # the model as compiled, to the bit
+    body = model.body("object").id
+    if model.body_simple[body]:
+        raise ValueError("the object is compiled as a simple body: build its scene with a com_offset to move it")
+    model.body_ipos[body] += shift
+    model.body_sameframe[body] = (
+        0  # mjSAMEFRAME_NONE: the inertial frame is computed from ipos, not taken as the body's
+    )
 
 
 ROLLING_FRICTION = 0.002

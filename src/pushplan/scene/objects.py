@@ -1,7 +1,8 @@
 """Object shapes: their collision geoms, the surfaces pushes are drawn on, and the faces they rest on.
 
 Everything is in the object's body frame, whose origin is the centre of mass, so that
-an object's pose is the pose of its centre of mass.
+an object's pose is the pose of its centre of mass (a scene's `com_offset` moves the mass
+in the built model, not this frame).
 """
 
 from __future__ import annotations
