@@ -191,6 +191,31 @@ def test_calibration_on_records_of_the_model_itself_returns_the_nominal_paramete
     assert np.linalg.norm(fit["com_shift_m"]) < 0.003
 
 
+def test_calibrate_writes_a_perturbed_worlds_centre_of_mass_and_the_calibrated_file_plans(easy_plan, tmp_path):
+    from pushplan import Problem
+    from pushplan.cli import main
+
+    plan_file, record, out = tmp_path / "plan.json", tmp_path / "pushes.jsonl", tmp_path / "calibrated.toml"
+    easy_plan.save(plan_file)
+    with record.open("w") as rows:
+        done = execute_plan(
+            easy_plan,
+            Perturbation(com=0.02),
+            ExecutionConfig(trials=1, seed=3),
+            record=lambda row: rows.write(json.dumps(row) + "\n"),
+        )
+    # The polyflap lies on flange a: its body x and y are the table's plane, where the pushes see the centre of mass.
+    drawn = np.array(done["per_trial"][0]["factors"]["com_shift"])
+    assert np.linalg.norm(drawn[:2]) > 0.01
+    assert (
+        main(["calibrate", str(record), "--problem", str(plan_file), "--out", str(out), "--max-evaluations", "40"]) == 0
+    )
+    written = np.array(Problem.load(out).scene.com_offset)
+    assert np.linalg.norm(written[:2] - drawn[:2]) < 0.003  # 1.1 cm off at the nominal model
+    quick = ["--planner.max-iterations", "3", "--workers", "1", "--out", str(tmp_path / "p")]  # it loads and plans
+    assert main(["plan", "--problem", str(out), *quick]) in (0, 1) and (tmp_path / "p" / "plan.json").exists()
+
+
 def test_calibrate_refuses_a_record_with_a_bad_row_and_names_it(easy_plan, tmp_path):
     plan_file, record = tmp_path / "plan.json", tmp_path / "pushes.jsonl"
     easy_plan.save(plan_file)

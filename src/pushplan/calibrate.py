@@ -26,6 +26,7 @@ from scipy.optimize import minimize
 from pushplan import pushes as push_ops
 from pushplan.errors import PushplanError
 from pushplan.live import Observation, observation_of, push_of
+from pushplan.perturbation import movable_com
 from pushplan.poses import rotation_error_deg, translation_error
 from pushplan.problem import Problem
 from pushplan.pushes import Push
@@ -34,7 +35,9 @@ from pushplan.world import World
 PARAMETERS = ("friction", "finger_friction", "mass", "com_x", "com_y", "com_z")
 """What is fitted: friction and mass as factors of the model's, the centre of mass's shift in the body frame [m]."""
 COM_UNIT = 0.01
-"""The optimiser moves the centre of mass in centimetres (so all six numbers are of order 1)."""
+"""The optimiser moves the centre of mass in centimetres (so all six numbers are of order 1) ..."""
+COM_RANGE = 0.05
+"""... by at most this [m] along each axis, and never out of the object's bounding box."""
 TRANSLATION_UNIT = 0.01
 """A push's outcome error counts 1 cm ..."""
 ROTATION_UNIT = 5.0
@@ -95,7 +98,7 @@ class Fit:
     def __init__(self, problem: Problem, pushes: list[RecordedPush]) -> None:
         self.problem = problem
         self.pushes = pushes
-        self.world = World(problem.scene)
+        self.world = World(movable_com(problem.scene))
         model = self.world.model
         self.nominal = [model.geom_friction.copy(), model.body_mass.copy(), model.body_inertia.copy()]
         self.nominal.append(model.body_ipos.copy())
@@ -130,7 +133,11 @@ def calibrate(problem: Problem, pushes: list[RecordedPush], *, max_evaluations: 
     x0 = np.array([1.0, 1.0, 1.0, 0.0, 0.0, 0.0])
     before = fit.errors(x0)
     simplex = np.vstack([x0, x0 + np.diag([0.15, 0.15, 0.1, 0.5, 0.5, 0.5])])
-    bounds = [(0.1, 3.0)] * 3 + [(-5.0, 5.0)] * 3
+    # The fitted centre of mass is written as the scene's com_offset, which must lie in the bounding box.
+    offset = np.zeros(3) if problem.scene.com_offset is None else np.asarray(problem.scene.com_offset, dtype=float)
+    low = np.maximum(fit.world.shape.hull.min(axis=0) - offset, -COM_RANGE) / COM_UNIT
+    high = np.minimum(fit.world.shape.hull.max(axis=0) - offset, COM_RANGE) / COM_UNIT
+    bounds = [(0.1, 3.0)] * 3 + list(zip(low.tolist(), high.tolist(), strict=True))
     result = minimize(
         fit.cost,
         x0,
@@ -147,6 +154,7 @@ def calibrate(problem: Problem, pushes: list[RecordedPush], *, max_evaluations: 
     return {
         "factors": factors,
         "com_shift_m": [float(v) * COM_UNIT for v in x[3:]],
+        "com_offset": _inside(offset + x[3:] * COM_UNIT, fit.world.shape.hull),
         "friction": scene.friction * factors["friction"],
         "finger_friction": scene.finger_friction * factors["finger_friction"],
         "mass_kg": float(mass) * factors["mass"],
@@ -155,6 +163,12 @@ def calibrate(problem: Problem, pushes: list[RecordedPush], *, max_evaluations: 
         "before": _residual(before),
         "after": _residual(after),
     }
+
+
+def _inside(offset: np.ndarray, hull: np.ndarray) -> list[float]:
+    """`offset` [m] as the scene's com_offset: clipped into the bounding box of `hull` (the optimiser's bounds, to
+    rounding)."""
+    return np.clip(offset, hull.min(axis=0), hull.max(axis=0)).tolist()
 
 
 def _residual(errors: np.ndarray) -> dict[str, float]:

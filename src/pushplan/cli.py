@@ -705,14 +705,18 @@ def calibrate(
         f"{a['median_cm']:.2f} cm / {a['median_deg']:.2f} deg calibrated ({fitted['evaluations']} simulations)"
     )
     f = fitted["factors"]
-    com = ", ".join(f"{v * 1000:+.1f}" for v in fitted["com_shift_m"])
+    shift, offset = (", ".join(f"{v * 1000:+.1f}" for v in fitted[k]) for k in ("com_shift_m", "com_offset"))
     print(
         f"friction {fitted['friction']:.3f} (x{f['friction']:.3f}), finger friction {fitted['finger_friction']:.3f} "
         f"(x{f['finger_friction']:.3f}), mass {fitted['mass_kg']:.4f} kg (x{f['mass']:.3f}), "
-        f"centre of mass shifted ({com}) mm (not a problem-file key: not written)"
+        f"centre of mass shifted ({shift}) mm: com_offset ({offset}) mm"
     )
     scene = dataclasses.replace(
-        loaded.scene, friction=fitted["friction"], finger_friction=fitted["finger_friction"], mass=fitted["mass_kg"]
+        loaded.scene,
+        friction=fitted["friction"],
+        finger_friction=fitted["finger_friction"],
+        mass=fitted["mass_kg"],
+        com_offset=tuple(fitted["com_offset"]),
     )
     partial = out.with_name(out.name + ".part")
     dataclasses.replace(loaded, scene=scene).save(partial)
