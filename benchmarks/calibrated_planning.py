@@ -10,8 +10,8 @@ figures). Each is planned once on the nominal model; then, for each draw (fricti
 the draw's index, as `execute` draws its trials), `--pushes` random finger pushes are
 recorded on the drawn world (as benchmarks/calibration.py records them), calibration
 fits the model to them, the problem is planned again on the calibrated model (its
-friction, finger friction and mass: a problem has no key for the centre of mass), and
-both plans are executed on fresh copies of that same world, open loop (and with
+friction, finger friction, mass and centre of mass, `com_offset`), and both plans are
+executed on fresh copies of that same world (drawn from the nominal problem), open loop (and with
 `--closed-loop` also closed loop). Prints, per problem and in all, the success rates
 before and after calibration (and the closed loop's replans per execution).
 """
@@ -37,19 +37,23 @@ from robustness import PERTURBATION, SUITE, suite_problems
 PLANNER = "two-level-paper"
 
 
-def executed(planned: Plan, trial: int, closed_loop: bool) -> dict:
-    """`planned` executed on draw `trial`'s world (seed 0), open or closed loop."""
-    world, _ = drawn_world(planned.problem, PERTURBATION, 0, trial)
+def executed(planned: Plan, problem: Problem, trial: int, closed_loop: bool) -> dict:
+    """`planned` executed on draw `trial`'s world (seed 0) of the nominal `problem`, open or closed loop.
+
+    The world is drawn from `problem`, not from `planned.problem`: a calibrated plan's problem is
+    the calibrated model, and a world drawn from it would not be the one the records came from.
+    """
+    world, _ = drawn_world(problem, PERTURBATION, 0, trial)
     robot = SimulatedRobot(world, planned.problem.planner.settle_time)
     cfg = ExecutionConfig(trials=1, seed=0, closed_loop=closed_loop, workers=1)
     return execute_live(planned, robot, cfg, trial=trial)
 
 
-def outcomes(planned: Plan, trial: int, closed_loop: bool) -> list:
+def outcomes(planned: Plan, problem: Problem, trial: int, closed_loop: bool) -> list:
     """[open-loop success] or [open-loop success, closed-loop success, closed-loop replans]."""
-    row = [executed(planned, trial, False)["success"]]
+    row = [executed(planned, problem, trial, False)["success"]]
     if closed_loop:
-        closed = executed(planned, trial, True)
+        closed = executed(planned, problem, trial, True)
         row += [closed["success"], closed["replans"]]
     return row
 
@@ -64,13 +68,17 @@ def one_problem(path: Path, draws: int, pushes: int, max_evaluations: int, time_
         records, factors = recorded(problem, trial, pushes)
         fit = calibrate(problem, records, max_evaluations=max_evaluations)
         scene = dataclasses.replace(
-            problem.scene, friction=fit["friction"], finger_friction=fit["finger_friction"], mass=fit["mass_kg"]
+            problem.scene,
+            friction=fit["friction"],
+            finger_friction=fit["finger_friction"],
+            mass=fit["mass_kg"],
+            com_offset=tuple(fit["com_offset"]),
         )
         calibrated = plan_with(PLANNER, dataclasses.replace(problem, scene=scene), workers=1)
         true = (factors["friction"], factors["finger_friction"], factors["mass"])
         found = tuple(fit["factors"][k] for k in ("friction", "finger_friction", "mass"))
-        before = outcomes(nominal, trial, closed_loop)
-        after = outcomes(calibrated, trial, closed_loop) if calibrated.success else [False] * len(before)
+        before = outcomes(nominal, problem, trial, closed_loop)
+        after = outcomes(calibrated, problem, trial, closed_loop) if calibrated.success else [False] * len(before)
         rows.append((true, found, nominal.success, calibrated.success, before, after))
         print(
             f"{path.stem} draw {trial}: true x"
