@@ -137,7 +137,8 @@ class World:
 
         Scales the object-table and finger-object friction and the object's mass (and
         inertia, as for a denser material) by the given factors, and moves its centre of
-        mass by `com_shift` `(3,)` [m] in its body frame.
+        mass by `com_shift` `(3,)` [m] in its body frame (`move_com_inplace`: this World's
+        scene must have a `com_offset`, as `perturbation.real_world` gives it one).
         """
         model = self.model
         model.geom_friction[self._table_geom, 0] *= friction

@@ -61,8 +61,8 @@ def build_model(scene: SceneConfig, shape: ObjectShape, robot: Robot) -> mujoco.
     if scene.com_offset is not None:
         # MuJoCo's compiler makes a body whose centre of mass and principal axes are its frame's
         # (a box, a cylinder) "simple": its mass matrix diagonal, its sparsity so compiled. A centre
-        # of mass that moves (`move_com_inplace`) needs the full one. Only then: the full one is the
-        # same physics to rounding, and plans on scenes without the key stay what they were.
+        # of mass that moves (`move_com_inplace`) needs the full one. Only with the key: the full one
+        # is the same physics only to rounding, and plans on scenes without it stay bit for bit.
         body.simple = False
     body.add_freejoint(name="object")
     if shape.inertia is None:
@@ -134,9 +134,8 @@ def move_com_inplace(model: mujoco.MjModel, shift: np.ndarray | tuple[float, flo
     if model.body_simple[body]:
         raise ValueError("the object is compiled as a simple body: build its scene with a com_offset to move it")
     model.body_ipos[body] += shift
-    model.body_sameframe[body] = (
-        0  # mjSAMEFRAME_NONE: the inertial frame is computed from ipos, not taken as the body's
-    )
+    # mjSAMEFRAME_NONE: the inertial frame is computed from ipos, not taken for the body's.
+    model.body_sameframe[body] = 0
 
 
 ROLLING_FRICTION = 0.002
