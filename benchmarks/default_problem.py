@@ -56,18 +56,18 @@ def main(
         result = plan_with(planner, problem, workers=workers)
         s, path = result.stats, result.cost()["finger_path_m"]
         agrees = replay(result).agrees
-        first = s["first_solution_s"] if s["first_solution_s"] is not None else s["wall_time_s"]
+        first = s.first_solution_s if s.first_solution_s is not None else s.wall_time_s
         moving = motion_time(result)
-        rows.append((result.success, s["wall_time_s"], len(result.pushes), first, path, moving, s["sim_steps_per_s"]))
-        thread_time = s["wall_time_s"] * s["workers"]
+        rows.append((result.success, s.wall_time_s, len(result.pushes), first, path, moving, s.sim_steps_per_s))
+        thread_time = s.wall_time_s * s.workers
         for part, values in shares.items():
-            values.append(s[f"{part}_s"] / thread_time)
+            values.append((getattr(s, f"{part}_s") or 0.0) / thread_time)  # none recorded: greedy, OMPL
         replayed = "exact" if agrees else "DIFFERS"
         print(
             f"seed {seed:3d}: {'solved' if result.success else 'FAILED'} first in {first:6.1f} s, "
-            f"in all {s['wall_time_s']:6.1f} s, {len(result.pushes):3d} pushes "
-            f"({s.get('pushes_before_improve', len(result.pushes))} before improvement), finger {path:.2f} m, "
-            f"motion {moving:5.1f} s, {s['nodes']:4d} nodes, {s['sim_steps_per_s']:7.0f} steps/s, "
+            f"in all {s.wall_time_s:6.1f} s, {len(result.pushes):3d} pushes "
+            f"({s.pushes_before_improve or len(result.pushes)} before improvement), finger {path:.2f} m, "
+            f"motion {moving:5.1f} s, {s.nodes:4d} nodes, {s.sim_steps_per_s:7.0f} steps/s, "
             f"{result.translation_error_m * 100:.1f} cm / {result.rotation_error_deg:.1f} deg, replay {replayed}; "
             f"physics {shares['physics'][-1]:.0%}, IK {shares['ik'][-1]:.0%}, OMPL {shares['ompl'][-1]:.0%}",
             flush=True,

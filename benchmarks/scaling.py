@@ -40,7 +40,7 @@ def main(
                 result = plan(Problem(planner=cfg, seed=seed), workers=w)
                 rows.append(result)
                 plans.setdefault(seed, []).append(result.to_dict()["pushes"])
-            medians[n, w] = statistics.median(r.stats["wall_time_s"] for r in rows)
+            medians[n, w] = statistics.median(r.stats.wall_time_s for r in rows)
             print(
                 f"{n:>3} {w:>7} {sum(r.success for r in rows):>4}/{seeds:<2} {medians[n, w]:>9.1f} "
                 f"{statistics.median(len(r.pushes) for r in rows):>7.0f}",

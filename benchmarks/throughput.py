@@ -71,7 +71,7 @@ def raw_step_rate(result: Plan) -> float:
 
 def median_run(plans: list[Plan]) -> Plan:
     """The plan of median wall time (the lower middle one for an even count)."""
-    return sorted(plans, key=lambda p: p.stats["wall_time_s"])[(len(plans) - 1) // 2]
+    return sorted(plans, key=lambda p: p.stats.wall_time_s)[(len(plans) - 1) // 2]
 
 
 def main(seeds: int = 3, first_seed: int = 0, robot: Literal["finger", "katana"] = "finger", repeats: int = 3) -> None:
@@ -87,18 +87,18 @@ def main(seeds: int = 3, first_seed: int = 0, robot: Literal["finger", "katana"]
         problem = Problem(scene=SceneConfig(robot=robot), seed=seed)
         runs = [[plan(problem, workers=workers) for workers in (1, 2)] for _ in range(repeats)]
         one, two = (median_run([run[k] for run in runs]) for k in (0, 1))
-        wall, physics = one.stats["wall_time_s"], one.stats["physics_s"]
+        wall, physics = one.stats.wall_time_s, one.stats.physics_s
         raw = raw_step_rate(one)
         row = {
             "raw": raw,
-            "planner1": one.stats["sim_steps_per_s"],
-            "planner2": two.stats["sim_steps_per_s"],
+            "planner1": one.stats.sim_steps_per_s,
+            "planner2": two.stats.sim_steps_per_s,
             "physics": physics / wall,
-            "ik": one.stats["ik_s"] / wall,
-            "ompl": one.stats["ompl_s"] / wall,
-            "inside": one.stats["sim_steps"] / physics,
+            "ik": one.stats.ik_s / wall,
+            "ompl": one.stats.ompl_s / wall,
+            "inside": one.stats.sim_steps / physics,
             "wall1": wall,
-            "wall2": two.stats["wall_time_s"],
+            "wall2": two.stats.wall_time_s,
             "same": len({json.dumps([p.to_dict(1.0) for p in r.pushes]) for run in runs for r in run}) == 1,
         }
         rows.append(row)

@@ -58,7 +58,7 @@ def main(
         for r in range(repeats):
             for mode in modes if r % 2 == 0 else modes[::-1]:  # the order alternates: drift in load cancels
                 plans[mode], cpu_s = plan_once(problem, mode, workers, period)
-                runs[mode].append((plans[mode].stats["wall_time_s"], cpu_s))
+                runs[mode].append((plans[mode].stats.wall_time_s, cpu_s))
         for mode in modes:
             wall[mode].append(min(w for w, _ in runs[mode]))
             cpu[mode].append(min(c for _, c in runs[mode]))

@@ -70,7 +70,7 @@ def main(
     """
     result = TwoLevelRRT(Problem(scene=SceneConfig(robot=robot), seed=seed), workers=1).plan()
     n = len(result.pushes)
-    print(f"plan: {n} pushes, {result.stats['nodes']} nodes")
+    print(f"plan: {n} pushes, {result.stats.nodes} nodes")
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "plan.json"
         result.save(path)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import json
 import sqlite3
 import subprocess
@@ -11,7 +12,7 @@ import sys
 import numpy as np
 import pytest
 
-from pushplan import Placement, PlannerConfig, Problem, replay
+from pushplan import Placement, PlannerConfig, Problem, baselines, replay
 from pushplan.baselines import PLANNERS, plan_with
 from pushplan.cli import main
 from pushplan.planner_base import TerminationCondition
@@ -28,11 +29,11 @@ def slide(seed: int = 3, dy: float = 0.04) -> Problem:
 def test_every_registered_planner_solves_a_short_slide_through_one_interface_and_its_plan_replays_exactly(name):
     problem = slide()
     result = PLANNERS[name](problem, workers=1).solve(TerminationCondition(time_limit=60))
-    assert result.success and result.stats["stop_reason"] == "goal"
+    assert result.success and result.stats.stop_reason == "goal"
     assert translation_error(result.final_pose, result.goal_pose) <= 0.03
     assert rotation_error_deg(result.final_pose, result.goal_pose) <= 15.0
-    assert result.pushes and result.stats["sim_steps"] > 0
-    assert len(result.tree["poses"]) == result.stats["nodes"] or not PLANNERS[name].draws_n  # OMPL: its own tree
+    assert result.pushes and result.stats.sim_steps > 0
+    assert len(result.tree["poses"]) == result.stats.nodes or not PLANNERS[name].draws_n  # OMPL: its own tree
     again = replay(result)
     assert all(np.array_equal(a, p.pose) for a, p in zip(again.poses, result.pushes, strict=True))
 
@@ -48,18 +49,40 @@ def test_every_registered_planner_solves_a_short_slide_through_one_interface_and
 )
 def test_a_planner_stops_where_its_termination_condition_says(name, limits, reason):
     result = PLANNERS[name](slide(dy=0.15), workers=1).solve(TerminationCondition(**limits))
-    assert not result.success and result.stats["stop_reason"] == reason
-    assert result.stats["iterations"] == {"max_iterations": 2, "max_nodes": 0, "time_limit": 0}[reason]
+    assert not result.success and result.stats.stop_reason == reason
+    assert result.stats.iterations == {"max_iterations": 2, "max_nodes": 0, "time_limit": 0}[reason]
+
+
+@pytest.mark.parametrize("name", ["ompl-rrt", "ompl-kpiece", "ompl-est"])
+def test_an_ompl_planner_stops_where_the_same_termination_condition_says(name, monkeypatch):
+    far = slide(dy=0.15)  # not reached in a few pushes
+    for limits, reason in (({"max_iterations": 2}, "max_iterations"), ({"max_nodes": 4}, "max_nodes")):
+        result = PLANNERS[name](far, workers=1).solve(TerminationCondition(time_limit=60, **limits))
+        assert not result.success and result.stats.stop_reason == reason
+        # Its iterations are the pushes it propagated, its nodes the poses they reached.
+        assert result.stats.iterations == 2 if reason == "max_iterations" else result.stats.nodes == 4
+    # Interrupted from outside OMPL's loop (here: while it simulates its third push).
+    stop, whole_push = TerminationCondition(time_limit=60), baselines.whole_push
+    calls = itertools.count(1)
+
+    def interrupting(*args):
+        if next(calls) == 3:
+            stop.interrupt()
+        return whole_push(*args)
+
+    monkeypatch.setattr(baselines, "whole_push", interrupting)
+    result = PLANNERS[name](far, workers=1).solve(stop)
+    assert result.stats.stop_reason == "interrupted" and 3 <= result.stats.iterations <= 4
 
 
 def test_a_planner_stops_at_the_goal_or_when_interrupted():
     stop = TerminationCondition(max_iterations=50)
     result = PLANNERS["two-level"](slide(dy=0.15), progress=lambda p: p.iteration == 3 and stop.interrupt()).solve(stop)
-    assert result.stats["stop_reason"] == "interrupted" and result.stats["iterations"] == 3
+    assert result.stats.stop_reason == "interrupted" and result.stats.iterations == 3
     # At the goal already: no iteration runs.
     at_goal = dataclasses.replace(slide(), start=slide().goal)
     result = PLANNERS["two-level"](at_goal).solve(TerminationCondition(max_iterations=50))
-    assert result.success and result.stats["stop_reason"] == "goal" and result.stats["iterations"] == 0
+    assert result.success and result.stats.stop_reason == "goal" and result.stats.iterations == 0
 
 
 def test_the_termination_condition_names_the_first_condition_that_holds():
@@ -76,7 +99,7 @@ def test_an_ompl_planner_gives_the_same_plan_for_the_same_seed_and_another_for_a
     def pushes(seed: int) -> tuple[list[dict], int]:
         result = plan_with("ompl-est", slide(seed), budget=60)
         assert result.success
-        return [p.push.to_dict() for p in result.pushes], result.stats["iterations"]
+        return [p.push.to_dict() for p in result.pushes], result.stats.iterations
 
     first, other, again = pushes(3), pushes(2), pushes(3)
     assert first == again != other

@@ -102,10 +102,7 @@ def test_robust_planning_is_deterministic_and_replays_on_the_model():
     assert replay(one).agrees
     nominal = plan(dataclasses.replace(problem, planner=dataclasses.replace(problem.planner, robust=0)), workers=1)
     # Scoring on copies costs simulation: more steps per push tried.
-    assert (
-        one.stats["sim_steps"] / one.stats["pushes_simulated"]
-        > nominal.stats["sim_steps"] / nominal.stats["pushes_simulated"]
-    )
+    assert one.stats.sim_steps / one.stats.pushes_simulated > nominal.stats.sim_steps / nominal.stats.pushes_simulated
 
 
 def test_robust_score_runs_the_push_on_each_copy_as_executed_and_adds_the_spread():

@@ -73,14 +73,14 @@ def test_improvement_shortens_a_plan_that_still_reaches_the_goal_and_replays_exa
     paper, better = flip_plans
     assert paper.success and better.success
     assert len(better.pushes) < len(paper.pushes)
-    assert better.stats["pushes_before_improve"] == len(paper.pushes) and better.stats["improve_tries"] == 30
+    assert better.stats.pushes_before_improve == len(paper.pushes) and better.stats.improve_tries == 30
     again = replay(Plan.from_dict(better.to_dict()))
     assert again.agrees
     assert all(np.array_equal(a, p.pose) for a, p in zip(again.poses, better.pushes, strict=True))
     # The improved pushes are grafted onto the tree: the path is still the plan's route through it.
     tree, path = better.tree, better.path
     assert path[0] == 0 and all(tree["parents"][b] == a for a, b in itertools.pairwise(path))
-    assert [p.node for p in better.pushes][-1] == path[-1] and len(tree["poses"]) == better.stats["nodes"]
+    assert [p.node for p in better.pushes][-1] == path[-1] and len(tree["poses"]) == better.stats.nodes
     assert np.allclose(tree["poses"][path[-1]], better.final_pose)
 
 
@@ -103,8 +103,8 @@ def test_improvement_never_lengthens_a_plan_nor_loses_the_goal(seed):
 def test_improvement_is_off_at_zero_and_the_paper_planner_never_improves():
     off = plan_with("two-level", easy_problem(2, improve=0.0, max_pushes_to_goal=5), workers=1)
     paper = plan_with("two-level-paper", easy_problem(2), workers=1)
-    assert off.stats["improve_tries"] == 0 and off.stats["improve_s"] == 0.0
-    assert "improve_s" not in paper.stats and paper.stats["first_solution_s"] == paper.stats["wall_time_s"]
+    assert off.stats.improve_tries == 0 and off.stats.improve_s == 0.0
+    assert "improve_s" not in paper.stats.to_dict() and paper.stats.first_solution_s == paper.stats.wall_time_s
     assert [p.push.to_dict() for p in off.pushes] == [p.push.to_dict() for p in paper.pushes]
 
 
@@ -114,4 +114,4 @@ def test_plan_cost_is_the_finger_travel_along_its_lines(easy_plan):
     assert cost["pushes"] == len(easy_plan.pushes) and cost["arm_motion_s"] is None
     travelled = sum(np.linalg.norm(p.push.velocity) * p.periods * cfg.dt for p in easy_plan.pushes)
     assert cost["finger_path_m"] == pytest.approx(travelled)
-    assert {"first_solution_s", "improve_s"} <= set(easy_plan.stats)
+    assert {"first_solution_s", "improve_s"} <= set(easy_plan.stats.to_dict())

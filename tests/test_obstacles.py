@@ -139,7 +139,7 @@ def test_a_small_trap_that_the_rrt_solves_and_greedy_cannot():
     problem = can_problem(seed=1, max_displacement=0.03)
     problem = dataclasses.replace(problem, planner=dataclasses.replace(problem.planner, max_iterations=200))
     greedy = plan_with("greedy", problem, workers=1)
-    assert not greedy.success and greedy.stats["stop_reason"] == "local_minimum"
+    assert not greedy.success and greedy.stats.stop_reason == "local_minimum"
     result = plan_with("two-level", problem, workers=1)
     assert result.success and replay(result).agrees
     assert np.linalg.norm(result.final_obstacle_poses[0, :2]) <= 0.03

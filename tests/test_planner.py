@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from conftest import easy_problem, without_timings
-from pushplan import LocalPushPlanner, Plan, World, plan, replay
+from pushplan import LocalPushPlanner, Plan, PlanStats, World, plan, replay
 from pushplan.errors import PushplanError
 from pushplan.poses import rho, rotation_error_deg, translation_error
 
@@ -27,9 +27,9 @@ def test_easy_problem_is_solved_and_replays_to_its_final_pose(easy_plan):
 
 
 def test_same_seed_gives_the_same_plan_serial_or_parallel(easy_plan):
-    assert easy_plan.stats["workers"] == 2
+    assert easy_plan.stats.workers == 2
     serial = plan(easy_problem(), workers=1)
-    assert serial.stats["workers"] == 1
+    assert serial.stats.workers == 1
     assert without_timings(serial.to_dict()) == without_timings(easy_plan.to_dict())
     three = plan(easy_problem(seed=0, max_iterations=6), workers=3)
     assert without_timings(three.to_dict()) == without_timings(
@@ -62,6 +62,113 @@ def test_plan_json_has_the_documented_keys(easy_plan, tmp_path):
     assert data["path"][0] == 0 and all(tree["parents"][b] == a for a, b in itertools.pairwise(data["path"]))
 
 
+# plan.json stats as written before they were a PlanStats record (pushplan plan --robot finger --seed 1
+# --max-nodes 300, with --planner two-level, greedy, two-level-paper), and a failed greedy run's.
+STATS_BEFORE = [
+    {
+        "wall_time_s": 18.403210246000526,
+        "sim_steps": 722325,
+        "sim_steps_per_s": 42916.02949316627,
+        "nodes": 72,
+        "iterations": 89,
+        "pushes_simulated": 4888,
+        "settle_cap_hits": 0,
+        "stop_reason": "goal",
+        "workers": 2,
+        "planner": "two-level",
+        "physics_s": 9.520650643193221,
+        "ik_s": 0.0,
+        "ompl_s": 0.0,
+        "first_solution_s": 7.172727851000673,
+        "first_solution_sim_steps": 307825,
+        "improve_s": 11.230482394999854,
+        "improve_tries": 81,
+        "pushes_before_improve": 42,
+    },
+    {
+        "wall_time_s": 7.537480798000615,
+        "sim_steps_per_s": 50053.516804238236,
+        "stop_reason": "goal",
+        "iterations": 87,
+        "pushes_simulated": 3288,
+        "sim_steps": 337525,
+        "settle_cap_hits": 0,
+        "nodes": 59,
+        "workers": 2,
+        "planner": "greedy",
+        "first_solution_s": 1.370533069000885,
+        "first_solution_sim_steps": 68600,
+        "improve_s": 6.16694772899973,
+        "improve_tries": 100,
+        "pushes_before_improve": 55,
+    },
+    {
+        "wall_time_s": 7.9967396020001615,
+        "sim_steps": 279750,
+        "sim_steps_per_s": 34983.00731588513,
+        "nodes": 57,
+        "iterations": 67,
+        "pushes_simulated": 1944,
+        "settle_cap_hits": 0,
+        "stop_reason": "goal",
+        "workers": 2,
+        "planner": "two-level-paper",
+        "physics_s": 10.510723486966526,
+        "ik_s": 0.0,
+        "ompl_s": 0.0,
+        "first_solution_s": 7.9967396020001615,
+        "first_solution_sim_steps": 279750,
+    },
+    {
+        "wall_time_s": 0.5,
+        "sim_steps_per_s": 1000.0,
+        "stop_reason": "local_minimum",
+        "iterations": 20,
+        "pushes_simulated": 200,
+        "sim_steps": 500,
+        "settle_cap_hits": 1,
+        "nodes": 1,
+        "workers": 1,
+        "planner": "greedy",
+        "first_solution_s": None,
+        "first_solution_sim_steps": 500,
+        "improve_s": 0.0,
+        "improve_tries": 0,
+        "pushes_before_improve": 0,
+        "a_key_from_elsewhere": [1, 2],
+    },
+]
+
+
+@pytest.mark.parametrize("stats", STATS_BEFORE)
+def test_a_plan_written_before_typed_stats_loads_and_writes_the_same_stats(easy_plan, stats):
+    data = {**json.loads(json.dumps(easy_plan.to_dict())), "stats": stats}
+    loaded = Plan.from_dict(data)
+    assert loaded.stats.nodes == stats["nodes"] and loaded.stats.stop_reason == stats["stop_reason"]
+    assert loaded.stats.first_solution_s == stats["first_solution_s"]
+    assert loaded.stats.improve_s == stats.get("improve_s") and loaded.stats.physics_s == stats.get("physics_s")
+    assert loaded.to_dict()["stats"] == stats
+    if stats["planner"] != "greedy":  # the two-level planners' key order is the record's
+        assert json.dumps(loaded.to_dict()["stats"]) == json.dumps(stats)
+
+
+def test_stats_not_recorded_are_left_out_of_plan_json():
+    assert PlanStats().to_dict() == {
+        "wall_time_s": 0.0,
+        "sim_steps": 0,
+        "sim_steps_per_s": 0.0,
+        "nodes": 0,
+        "iterations": 0,
+        "pushes_simulated": 0,
+        "settle_cap_hits": 0,
+        "stop_reason": "",
+        "workers": 1,
+    }
+    # No solution found: written as null beside the search's steps, as plan_with records both.
+    assert PlanStats(first_solution_sim_steps=5).to_dict()["first_solution_s"] is None
+    assert PlanStats.from_dict({"nodes": 3}).to_dict() == {**PlanStats().to_dict(), "nodes": 3}
+
+
 def test_a_flip_goal_is_reached_by_tipping_the_polyflap():
     problem = easy_problem(seed=2, max_iterations=400)
     problem = dataclasses.replace(problem, goal=dataclasses.replace(problem.goal, face="b"))
@@ -74,7 +181,7 @@ def test_a_flip_goal_is_reached_by_tipping_the_polyflap():
 def test_budget_exhausted_returns_the_best_plan_so_far():
     problem = easy_problem(seed=1, max_iterations=5)
     result = plan(problem)
-    assert not result.success and result.stats["stop_reason"] == "max_iterations"
+    assert not result.success and result.stats.stop_reason == "max_iterations"
     distances = rho(np.array(result.tree["poses"]), result.goal_pose, problem.scene.diameter)
     assert result.goal_distance == pytest.approx(distances.min())
     assert replay(result).agrees
@@ -92,7 +199,7 @@ def test_ctrl_c_returns_the_best_plan_so_far_and_leaves_no_worker_process(worker
     from pushplan import TwoLevelRRT
 
     result = TwoLevelRRT(easy_problem(seed=1), progress=interrupt, workers=workers).plan()
-    assert result.stats["stop_reason"] == "interrupted" and result.stats["iterations"] == 3
+    assert result.stats.stop_reason == "interrupted" and result.stats.iterations == 3
     assert replay(result).agrees
     assert multiprocessing.active_children() == []
 
@@ -152,7 +259,7 @@ def test_ctrl_c_in_the_middle_of_an_iteration_stops_the_workers(monkeypatch):
 
     _patch_try_candidate(monkeypatch, interrupt_the_20th)
     result = TwoLevelRRT(easy_problem(seed=1), workers=3).plan()
-    assert result.stats["stop_reason"] == "interrupted"
+    assert result.stats.stop_reason == "interrupted"
     assert replay(result).agrees
     assert multiprocessing.active_children() == []
 

@@ -14,7 +14,7 @@ from pushplan.errors import PushplanError
 from pushplan.execution import ExecutionConfig, execute_live
 from pushplan.live import Observation, RobotFailure, RobotIO, SimulatedRobot
 from pushplan.local_planner import LocalPushPlanner, Outcome
-from pushplan.plan import Plan, PlannedPush, Replay, replay
+from pushplan.plan import Plan, PlannedPush, PlanStats, Replay, replay
 from pushplan.poses import Pose, rho
 from pushplan.problem import Placement, PlannerConfig, Problem, SceneConfig
 from pushplan.pushes import Push
@@ -32,6 +32,7 @@ __all__ = [
     "Outcome",
     "Placement",
     "Plan",
+    "PlanStats",
     "PlannedPush",
     "PlannerConfig",
     "Pose",

@@ -33,7 +33,7 @@ from pushplan._ompl import bounds, quiet
 from pushplan.errors import PushplanError
 from pushplan.improve import improve
 from pushplan.local_planner import LocalPushPlanner, moved_pose
-from pushplan.plan import Plan, PlannedPush, obstacle_prediction
+from pushplan.plan import Plan, PlannedPush, PlanStats, obstacle_prediction
 from pushplan.planner_base import Planner, TerminationCondition, Tree
 from pushplan.poses import Pose, rho_to
 from pushplan.problem import Problem
@@ -77,14 +77,17 @@ def plan_with(
         raise PushplanError(f"robust push scoring works with the planners that draw N pushes at a time, not {name}")
     planner = kind(problem, progress=progress, workers=workers)
     result = planner.solve(TerminationCondition.of(problem.planner))
-    result.problem = problem  # the plan keeps the problem as given; stats["planner"] says how it was made
-    result.stats["planner"] = name
-    wall = result.stats["wall_time_s"]
-    result.stats["first_solution_s"] = wall if result.success else None
-    result.stats["first_solution_sim_steps"] = result.stats["sim_steps"]
+    result.problem = problem  # the plan keeps the problem as given; stats.planner says how it was made
+    wall = result.stats.wall_time_s
+    result.stats = dataclasses.replace(
+        result.stats,
+        planner=name,
+        first_solution_s=wall if result.success else None,
+        first_solution_sim_steps=result.stats.sim_steps,
+    )
     if kind.improves:
         result = improve(result, workers=workers, budget_s=problem.planner.time_limit - wall)
-        result.stats["wall_time_s"] = wall + result.stats["improve_s"]
+        result.stats = dataclasses.replace(result.stats, wall_time_s=wall + (result.stats.improve_s or 0.0))
     return result
 
 
@@ -148,21 +151,22 @@ class Greedy:
             stop_reason = "interrupted"
         finally:
             local.close()
-        stats = {
-            "iterations": iterations,
-            "pushes_simulated": local.pushes_simulated,
-            "sim_steps": local.sim_steps,
-            "settle_cap_hits": local.settle_cap_hits,
-            "nodes": len(chain) + 1,
-            "workers": workers,
-        }
+        stats = PlanStats(
+            iterations=iterations,
+            pushes_simulated=local.pushes_simulated,
+            sim_steps=local.sim_steps,
+            settle_cap_hits=local.settle_cap_hits,
+            nodes=len(chain) + 1,
+            workers=workers,
+        )
         return chain_plan(problem, world, start, goal, chain, stop_reason, termination.elapsed(), stats)
 
 
 class OmplControl:
     """`ompl-*`: OMPL's control-based planner `algorithm` (RRT, KPIECE1 or EST) over whole pushes.
 
-    OMPL's own loop polls its clock: it stops on the goal or the time left of `termination`.
+    OMPL's own loop polls `termination` (as an `ob.PlannerTerminationCondition`, once an iteration): it stops
+    on the goal, or where `termination` says, its iterations the propagations and its nodes the poses reached.
     """
 
     algorithm: ClassVar[str]
@@ -227,28 +231,28 @@ class OmplControl:
             if hasattr(search, "setGoalBias"):
                 search.setGoalBias(cfg.goal_bias)  # RRT: the two-level RRT's goal bias (the bindings expose no other)
             setup.setPlanner(search)
+
+            def reason() -> str | None:
+                return termination.reason(counts["propagations"], len(known))
+
             try:
-                status = str(setup.solve(max(termination.time_limit - termination.elapsed(), 1e-3)))
-                if setup.haveExactSolutionPath():
-                    stop_reason = "goal"
-                elif status in ("Approximate solution", "Timeout"):
-                    stop_reason = "time_limit"
-                else:
-                    stop_reason = status.lower().replace(" ", "_")  # OMPL's own verdict, e.g. invalid_start
+                status = str(setup.solve(ob.PlannerTerminationCondition(lambda: reason() is not None)))
+                # Where the condition did not stop it, OMPL's own verdict (e.g. invalid_start).
+                stop_reason = "goal" if setup.haveExactSolutionPath() else reason() or status.lower().replace(" ", "_")
             except KeyboardInterrupt:
                 stop_reason = "interrupted"
             chain: list[Link] = []
             if setup.haveSolutionPath():
                 path = setup.getSolutionPath()
                 chain = [known[_key(_read(path.getState(i)))][1] for i in range(1, path.getStateCount())]
-        stats = {
-            "iterations": counts["propagations"],
-            "pushes_simulated": counts["propagations"],
-            "sim_steps": world.sim_steps - steps,
-            "settle_cap_hits": world.settle_cap_hits - caps,
-            "nodes": len(known),
-            "workers": 1,
-        }
+        stats = PlanStats(
+            iterations=counts["propagations"],
+            pushes_simulated=counts["propagations"],
+            sim_steps=world.sim_steps - steps,
+            settle_cap_hits=world.settle_cap_hits - caps,
+            nodes=len(known),
+            workers=1,
+        )
         return chain_plan(problem, world, start, goal, chain, stop_reason, termination.elapsed(), stats)
 
 
@@ -320,9 +324,12 @@ def chain_plan(
     chain: list[Link],
     stop_reason: str,
     wall: float,
-    stats: dict[str, Any],
+    stats: PlanStats,
 ) -> Plan:
-    """The Plan of one chain of pushes from `start`; its tree is the chain (`stats["nodes"]`: what was grown)."""
+    """The Plan of one chain of pushes from `start`; its tree is the chain (`stats.nodes`: what was grown).
+
+    `stats` is what the planner counted; its wall time, steps per second and stop reason are filled in here.
+    """
     planned = [
         PlannedPush(k.push, k.periods, k.pose, world.resting_face(k.pose), i + 1, k.obstacles)
         for i, k in enumerate(chain)
@@ -332,12 +339,12 @@ def chain_plan(
     tree.add(start, -1, 0, 0.0)
     for k in chain:
         tree.add(k.pose, len(tree) - 1, k.iteration, k.time_s)
-    stats = {
-        "wall_time_s": wall,
-        "sim_steps_per_s": stats["sim_steps"] / wall if wall > 0 else 0.0,
-        "stop_reason": "goal" if success else stop_reason,
-        **stats,
-    }
+    stats = dataclasses.replace(
+        stats,
+        wall_time_s=wall,
+        sim_steps_per_s=stats.sim_steps / wall if wall > 0 else 0.0,
+        stop_reason="goal" if success else stop_reason,
+    )
     return Plan(problem, start, goal, planned, success, tree.to_dict(), list(range(len(chain) + 1)), stats)
 
 

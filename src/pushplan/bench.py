@@ -121,7 +121,7 @@ def run_one(key: str, planner: str, problem_name: str, repeat: int, problem: Pro
     """One run: plan on one thread, check the plan by replaying it on a fresh World; its results row."""
     result = plan_with(planner, problem, workers=1)
     s = result.stats
-    if s["stop_reason"] == "interrupted":
+    if s.stop_reason == "interrupted":
         raise KeyboardInterrupt  # no result: a rerun plans it again
     write_json_atomic(Path(plans_dir) / f"{key}.json", result.to_dict())
     return {
@@ -131,17 +131,17 @@ def run_one(key: str, planner: str, problem_name: str, repeat: int, problem: Pro
         "repeat": repeat,
         "seed": problem.seed,
         "success": result.success,
-        "wall_time_s": s["wall_time_s"],
-        "first_solution_s": s["first_solution_s"],
-        "improve_s": s.get("improve_s", 0.0),
-        "first_solution_sim_steps": s["first_solution_sim_steps"],
-        "sim_steps": s["sim_steps"],
-        "nodes": s["nodes"],
-        "pushes_simulated": s["pushes_simulated"],
+        "wall_time_s": s.wall_time_s,
+        "first_solution_s": s.first_solution_s,
+        "improve_s": s.improve_s or 0.0,
+        "first_solution_sim_steps": s.first_solution_sim_steps,
+        "sim_steps": s.sim_steps,
+        "nodes": s.nodes,
+        "pushes_simulated": s.pushes_simulated,
         "plan_pushes": len(result.pushes),
         "translation_error_m": result.translation_error_m,
         "rotation_error_deg": result.rotation_error_deg,
-        "stop_reason": s["stop_reason"],
+        "stop_reason": s.stop_reason,
         "replay_agrees": replay(result).agrees,
     }
 

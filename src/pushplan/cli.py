@@ -175,16 +175,16 @@ def _report_plan(result: Plan, target: Path) -> int:
         word = f"reached the goal: {distance}"
     else:
         word = (
-            f"did not reach the goal ({s['stop_reason']}): {distance}, tolerance "
+            f"did not reach the goal ({s.stop_reason}): {distance}, tolerance "
             f"{cfg.goal_tolerance_m * 100:g} cm and {cfg.goal_tolerance_deg:g} deg"
         )
     cost = result.cost()
     motion = f", arm motion {cost['arm_motion_s']:.1f} s" if cost["arm_motion_s"] is not None else ""
-    first = s.get("first_solution_s")
-    timing = f"{s['wall_time_s']:.1f} s" if first is None else f"first solution {first:.1f} s, {s['wall_time_s']:.1f} s"
+    first = s.first_solution_s
+    timing = f"{s.wall_time_s:.1f} s" if first is None else f"first solution {first:.1f} s, {s.wall_time_s:.1f} s"
     print(
         f"{word} (rho {result.goal_distance:.4f}); {len(result.pushes)} pushes (finger path "
-        f"{cost['finger_path_m']:.2f} m{motion}), {s['nodes']} nodes, {s['iterations']} iterations, {timing}; "
+        f"{cost['finger_path_m']:.2f} m{motion}), {s.nodes} nodes, {s.iterations} iterations, {timing}; "
         f"wrote {target}"
     )
     return 0 if result.success else 1

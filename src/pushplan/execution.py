@@ -314,7 +314,7 @@ def execute_live(
             fresh = TwoLevelRRT(
                 replan_problem, workers=cfg.workers, start_pose=seen.pose, start_configuration=seen.configuration
             ).plan()
-            if fresh.stats["stop_reason"] == "interrupted":
+            if fresh.stats.stop_reason == "interrupted":
                 raise KeyboardInterrupt
             replan_time += time.perf_counter() - clock
             replans += 1

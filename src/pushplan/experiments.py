@@ -113,7 +113,7 @@ def random_placements(scene: SceneConfig, rng: np.random.Generator) -> tuple[Pla
 def run_trial(key: str, n: int, trial: int, problem: Problem, plans_dir: str) -> dict[str, Any]:
     """Plan one trial (one thread) and return its results line; its plan goes to `plans_dir`."""
     result = plan(problem, workers=1)  # the paper's planner as published (`two-level-paper`): no improvement
-    if result.stats["stop_reason"] == "interrupted":
+    if result.stats.stop_reason == "interrupted":
         raise KeyboardInterrupt  # an interrupted trial is no result: a rerun plans it again
     write_json_atomic(Path(plans_dir) / f"{key}.json", result.to_dict())
     tree = result.tree
@@ -146,11 +146,11 @@ def run_trial(key: str, n: int, trial: int, problem: Problem, plans_dir: str) ->
         "translation_error_m": result.translation_error_m,
         "rotation_error_deg": result.rotation_error_deg,
         "plan_pushes": len(result.pushes),
-        "wall_time_s": s["wall_time_s"],
-        "iterations": s["iterations"],
-        "nodes": s["nodes"],
-        "sim_steps": s["sim_steps"],
-        "stop_reason": s["stop_reason"],
+        "wall_time_s": s.wall_time_s,
+        "iterations": s.iterations,
+        "nodes": s.nodes,
+        "sim_steps": s.sim_steps,
+        "stop_reason": s.stop_reason,
         "path": path,
     }
 

@@ -30,7 +30,7 @@ import numpy as np
 
 from pushplan import pushes as push_ops
 from pushplan.local_planner import LocalPushPlanner, Outcome
-from pushplan.plan import Plan, PlannedPush, obstacle_prediction
+from pushplan.plan import Plan, PlannedPush, PlanStats, obstacle_prediction
 from pushplan.poses import Pose, rotation_error_deg, translation_error
 from pushplan.problem import PlannerConfig
 from pushplan.rrt import greedy_step, within_tolerance
@@ -76,7 +76,7 @@ def improve(plan: Plan, *, workers: int = 1, budget_s: float | None = None) -> P
     cfg = plan.problem.planner
     clock = time.perf_counter()
     budget = cfg.improve if budget_s is None else min(budget_s, cfg.improve)
-    stats = {**plan.stats, "improve_s": 0.0, "improve_tries": 0, "pushes_before_improve": len(plan.pushes)}
+    stats = dataclasses.replace(plan.stats, improve_s=0.0, improve_tries=0, pushes_before_improve=len(plan.pushes))
     if not plan.success or len(plan.pushes) < 2 or cfg.improve_tries == 0 or budget <= 0:
         return dataclasses.replace(plan, stats=stats)
     world = World(plan.problem.scene, plan.problem.symmetry)
@@ -110,10 +110,13 @@ def improve(plan: Plan, *, workers: int = 1, budget_s: float | None = None) -> P
         pass  # Ctrl-C: the plan as far as it has been improved (every kept change is whole)
     finally:
         local.close()
-    stats["improve_s"] = time.perf_counter() - clock
-    stats["improve_tries"] = tries
-    stats["sim_steps"] = stats.get("sim_steps", 0) + local.sim_steps + world.sim_steps - steps
-    stats["pushes_simulated"] = stats.get("pushes_simulated", 0) + local.pushes_simulated
+    stats = dataclasses.replace(
+        stats,
+        improve_s=time.perf_counter() - clock,
+        improve_tries=tries,
+        sim_steps=stats.sim_steps + local.sim_steps + world.sim_steps - steps,
+        pushes_simulated=stats.pushes_simulated + local.pushes_simulated,
+    )
     return _grafted(plan, route.pushes, stats)
 
 
@@ -223,7 +226,7 @@ def _rerouted(
     return Route(pushes, states)
 
 
-def _grafted(plan: Plan, pushes: list[PlannedPush], stats: dict) -> Plan:
+def _grafted(plan: Plan, pushes: list[PlannedPush], stats: PlanStats) -> Plan:
     """The plan with `pushes`: its own pushes before the first changed one keep their nodes, up to an edge's end."""
     old = plan.pushes
     keep = next(
@@ -236,14 +239,14 @@ def _grafted(plan: Plan, pushes: list[PlannedPush], stats: dict) -> Plan:
     tree = {key: list(values) for key, values in plan.tree.items()}
     path = list(plan.path[: 1 + len({p.node for p in old[:keep]})])
     grafted = list(pushes[:keep])
-    found = stats.get("wall_time_s", 0.0) + stats["improve_s"]
+    found = stats.wall_time_s + (stats.improve_s or 0.0)
     for p in pushes[keep:]:
         node = len(tree["poses"])
         tree["poses"].append(p.pose.tolist())
         tree["parents"].append(path[-1])
-        tree["iterations"].append(stats.get("iterations", 0))
+        tree["iterations"].append(stats.iterations)
         tree["time_s"].append(found)
         path.append(node)
         grafted.append(dataclasses.replace(p, node=node))
-    stats["nodes"] = stats.get("nodes", 0) + len(pushes) - keep
+    stats = dataclasses.replace(stats, nodes=stats.nodes + len(pushes) - keep)
     return dataclasses.replace(plan, pushes=grafted, tree=tree, path=path, stats=stats)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import os
 import tempfile
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -66,6 +66,67 @@ class PlannedPush:
         return cls(push, periods, as_pose(data["pose"]), data["resting_face"], int(data["node"]), obstacles)
 
 
+@dataclass(frozen=True)
+class PlanStats:
+    """What planning a plan took: plan.json's `stats` (README, "plan.json"), one record for every planner.
+
+    Every planner fills the fields up to `workers`; a field that is None was not recorded (`physics_s`, `ik_s`
+    and `ompl_s` the two-level planners' own, the `improve` ones there only after improvement) and is left out
+    of plan.json. `first_solution_s` is None where no solution was found as well (written as null beside
+    `first_solution_sim_steps`). Keys that a plan.json has and no field names are kept in `extra`, so a plan
+    re-serialises to the stats it was read with.
+    """
+
+    wall_time_s: float = 0.0
+    """Search and improvement [s]."""
+    sim_steps: int = 0
+    """MuJoCo steps simulated, search and improvement."""
+    sim_steps_per_s: float = 0.0
+    """The search's steps per second of the search's wall time."""
+    nodes: int = 0
+    iterations: int = 0
+    pushes_simulated: int = 0
+    settle_cap_hits: int = 0
+    stop_reason: str = ""
+    """"goal", "time_limit", "max_nodes", "max_iterations", "interrupted" (`TerminationCondition.reason`), or a
+    planner's own: greedy's "local_minimum", OMPL's verdict such as "invalid_start"."""
+    workers: int = 1
+    planner: str | None = None
+    """The `pushplan.baselines.PLANNERS` name it was planned with."""
+    physics_s: float | None = None
+    """Wall time inside MuJoCo's stepping, the arm's IK and its approach planning [s], summed over the workers."""
+    ik_s: float | None = None
+    ompl_s: float | None = None
+    first_solution_s: float | None = None
+    """When the search found a plan that reaches the goal [s]; None if it found none."""
+    first_solution_sim_steps: int | None = None
+    """The steps the search simulated (to its first solution, where it found one), before improvement."""
+    improve_s: float | None = None
+    improve_tries: int | None = None
+    pushes_before_improve: int | None = None
+    extra: dict[str, Any] = field(default_factory=dict)
+    """What a plan.json's stats hold that no field names (none of the planners here writes any)."""
+
+    def to_dict(self) -> dict[str, Any]:
+        """plan.json's form: the fields in order, those not recorded left out, then `extra`."""
+        data: dict[str, Any] = {}
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.name == "first_solution_s":
+                if value is not None or self.first_solution_sim_steps is not None:
+                    data[f.name] = value
+            elif f.name != "extra" and (value is not None or f.default is not None):
+                data[f.name] = value
+        return {**data, **self.extra}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> PlanStats:
+        """Read plan.json's stats; what a plan written before a field existed lacks keeps the field's default."""
+        names = {f.name for f in fields(cls)} - {"extra"}
+        known = {k: v for k, v in data.items() if k in names}
+        return cls(**known, extra={k: v for k, v in data.items() if k not in names})
+
+
 @dataclass
 class Plan:
     """A push plan from the problem's start towards its goal."""
@@ -79,7 +140,7 @@ class Plan:
     """`poses` (n, 7), `parents` (root: -1), `iterations`, `time_s` of every tree node."""
     path: list[int] = field(default_factory=list)
     """Tree nodes from the root to the plan's last node."""
-    stats: dict[str, Any] = field(default_factory=dict)
+    stats: PlanStats = field(default_factory=PlanStats)
 
     @property
     def final_pose(self) -> Pose:
@@ -134,7 +195,7 @@ class Plan:
             "robot": robot.describe(),
             "path": self.path,
             "tree": self.tree,
-            "stats": self.stats,
+            "stats": self.stats.to_dict(),
         }
 
     @classmethod
@@ -165,7 +226,7 @@ class Plan:
                 success=bool(data["success"]),
                 tree=data.get("tree", {}),
                 path=list(data.get("path", [])),
-                stats=dict(data.get("stats", {})),
+                stats=PlanStats.from_dict(data.get("stats", {})),
             )
         except (KeyError, TypeError, ValueError, AttributeError, PushplanError) as err:
             raise PushplanError(f"{source} is not a valid plan: {type(err).__name__} {err}") from None

@@ -13,7 +13,7 @@ import numpy as np
 
 from pushplan.errors import PushplanError
 from pushplan.local_planner import LocalPushPlanner, Outcome
-from pushplan.plan import Plan, PlannedPush, obstacle_prediction
+from pushplan.plan import Plan, PlannedPush, PlanStats, obstacle_prediction
 from pushplan.planner_base import TerminationCondition, Tree
 from pushplan.poses import (
     Pose,
@@ -207,19 +207,22 @@ class TwoLevelRRT:
             for o in edges[node]
         ]
         wall = termination.elapsed()
-        stats = {
-            "wall_time_s": wall,
-            "sim_steps": local.sim_steps,
-            "sim_steps_per_s": local.sim_steps / wall if wall > 0 else 0.0,
-            "nodes": len(tree),
-            "iterations": iteration,
-            "pushes_simulated": local.pushes_simulated,
-            "settle_cap_hits": local.settle_cap_hits,
-            "stop_reason": stop_reason,
-            "workers": self.workers,
-            "planner": "two-level",
-            **{f"{k}_s": v for k, v in local.times().items()},
-        }
+        times = local.times()
+        stats = PlanStats(
+            wall_time_s=wall,
+            sim_steps=local.sim_steps,
+            sim_steps_per_s=local.sim_steps / wall if wall > 0 else 0.0,
+            nodes=len(tree),
+            iterations=iteration,
+            pushes_simulated=local.pushes_simulated,
+            settle_cap_hits=local.settle_cap_hits,
+            stop_reason=stop_reason,
+            workers=self.workers,
+            planner="two-level",
+            physics_s=times["physics"],
+            ik_s=times["ik"],
+            ompl_s=times["ompl"],
+        )
         return Plan(problem, start, self.goal, planned, stop_reason == "goal", tree.to_dict(), path, stats)
 
 

@@ -278,10 +278,10 @@ class PlanPage:
 
     def _summary(self) -> None:
         p, s = self.plan, self.plan.stats
-        word = "reached the goal" if p.success else f"did not reach the goal ({s.get('stop_reason', '?')})"
+        word = "reached the goal" if p.success else f"did not reach the goal ({s.stop_reason or '?'})"
         self.server.gui.add_markdown(
             f"**{word}**: {p.translation_error_m * 100:.2f} cm and {p.rotation_error_deg:.1f} deg from it "
-            f"(rho {p.goal_distance:.4f}); {self.n} pushes, {s.get('nodes', len(p.tree.get('poses', [])))} nodes, "
+            f"(rho {p.goal_distance:.4f}); {self.n} pushes, {s.nodes or len(p.tree.get('poses', []))} nodes, "
             f"{p.problem.scene.robot}, {p.problem.scene.object}, seed {p.problem.seed}.  \n"
             "Tree: node colour is rho to the goal (yellow near, purple far); red: the solution path."
         )
