@@ -84,8 +84,11 @@ class PlanStats:
     sim_steps_per_s: float = 0.0
     """The search's steps per second of the search's wall time."""
     nodes: int = 0
+    """Tree nodes grown, the root and improvement's included (greedy: its chain; OMPL: the poses its pushes reached)."""
     iterations: int = 0
+    """The search's iterations (OMPL: the pushes it propagated)."""
     pushes_simulated: int = 0
+    """Candidate pushes simulated, search and improvement."""
     settle_cap_hits: int = 0
     stop_reason: str = ""
     """"goal", "time_limit", "max_nodes", "max_iterations", "interrupted" (`TerminationCondition.reason`), or a
@@ -141,6 +144,7 @@ class Plan:
     path: list[int] = field(default_factory=list)
     """Tree nodes from the root to the plan's last node."""
     stats: PlanStats = field(default_factory=PlanStats)
+    """What planning it took (plan.json's `stats`)."""
 
     @property
     def final_pose(self) -> Pose:
