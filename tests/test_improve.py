@@ -115,3 +115,25 @@ def test_plan_cost_is_the_finger_travel_along_its_lines(easy_plan):
     travelled = sum(np.linalg.norm(p.push.velocity) * p.periods * cfg.dt for p in easy_plan.pushes)
     assert cost["finger_path_m"] == pytest.approx(travelled)
     assert {"first_solution_s", "improve_s"} <= set(easy_plan.stats)
+
+
+def test_improvement_judges_the_goal_with_the_problems_symmetry_not_the_objects():
+    """A standing cylinder slid 10 cm, its spin counted (goal symmetry none, the cylinder's own: axis).
+
+    Shortening judged with the object's symmetry accepted a route that ends spun 26 degrees (seed 2,
+    20 tries: 5 pushes instead of 7) and kept `success`; the improved plan must meet the goal as the
+    problem counts it.
+    """
+    cfg = dataclasses.replace(PlannerConfig(), max_iterations=200, improve_tries=20)
+    problem = Problem(
+        scene=SceneConfig(object="cylinder", size=(0.08, 0.08, 0.12)),
+        start=Placement(0.0, -0.05, 0.0),
+        goal=Placement(0.0, 0.05, 0.0, symmetry="none"),
+        planner=cfg,
+        seed=2,
+    )
+    better = plan_with("two-level", problem, workers=1)
+    assert better.success and better.stats["improve_tries"] > 0
+    assert better.rotation_error_deg <= cfg.goal_tolerance_deg  # symmetry none: the spin counts
+    assert better.translation_error_m <= cfg.goal_tolerance_m
+    assert replay(better).agrees
