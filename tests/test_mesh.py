@@ -3,15 +3,17 @@
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 import subprocess
 import sys
+import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from pushplan import Placement, PlannerConfig, Problem, Push, SceneConfig, World, plan, replay
+from pushplan import Placement, Plan, PlannerConfig, Problem, Push, SceneConfig, World, plan, replay
 from pushplan import pushes as push_ops
 from pushplan.errors import PushplanError
 from pushplan.poses import quat_conj, quat_from_axis_angle, quat_mul, rotate, rotation_error_deg
@@ -213,3 +215,106 @@ def test_the_goal_symmetry_is_a_problem_setting_and_a_flag(tmp_path):
     args = ["plan", "--problem", str(path), "--symmetry", "axis", "--max-nodes", "2", "--workers", "1"]
     subprocess.run([sys.executable, "-m", "pushplan.cli", *args, "--out", str(out)], capture_output=True, check=False)
     assert Problem.from_dict(json.loads((out / "plan.json").read_text())["problem"]).symmetry == "axis"
+
+
+def cube_plan(seed: int = 1):
+    """A short plan of the mesh cube (convex: no decomposition), a few iterations."""
+    cfg = dataclasses.replace(PlannerConfig(), max_iterations=3, improve=0.0)
+    problem = Problem(
+        scene=SceneConfig(object="mesh", mesh=str(OBJECTS / "cube.obj"), mass=0.5),
+        start=Placement(0.0, -0.04, 0.0),
+        goal=Placement(0.0, 0.0, 0.0),
+        planner=cfg,
+        seed=seed,
+    )
+    return plan(problem, workers=1)
+
+
+def pushplan_cli(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "pushplan.cli", *args], capture_output=True, text=True, cwd=cwd)
+
+
+def test_a_mesh_plan_keeps_its_mesh_beside_it_and_moves_with_its_folder(tmp_path):
+    result = cube_plan()
+    assert result.pushes
+    (tmp_path / "out").mkdir()
+    result.save(tmp_path / "out" / "plan.json")
+    text = (tmp_path / "out" / "plan.json").read_text()
+    data = json.loads(text)
+    assert data["problem"]["scene"]["mesh"] == "cube.obj"  # beside it, named relative to its folder
+    assert (tmp_path / "out" / "cube.obj").read_bytes() == (OBJECTS / "cube.obj").read_bytes()
+    assert data["file_sha256"] == {"scene.mesh": hashlib.sha256((OBJECTS / "cube.obj").read_bytes()).hexdigest()}
+    assert str(tmp_path) not in text and str(OBJECTS) not in text  # no machine's folders in it
+    moved = tmp_path / "elsewhere" / "run-1"
+    moved.parent.mkdir()
+    (tmp_path / "out").rename(moved)
+    work = tmp_path / "work"  # commands run from a folder of their own, not the plan's
+    work.mkdir()
+    replayed = pushplan_cli("replay", str(moved / "plan.json"), "--json", cwd=work)
+    assert replayed.returncode == 0 and json.loads(replayed.stdout)["agrees"], replayed.stderr
+    executed = pushplan_cli("execute", str(moved / "plan.json"), "--trials", "1", "--workers", "1", cwd=work)
+    assert executed.returncode in (0, 1) and "reached the goal" in executed.stdout, executed.stderr
+    # Saved again where it now is, it names the same file: no second copy.
+    loaded = Plan.load(moved / "plan.json")
+    loaded.save(moved / "plan.json")
+    assert sorted(p.name for p in moved.iterdir()) == ["cube.obj", "execution-open.json", "plan.json"]
+
+
+def test_a_plan_whose_mesh_changed_or_is_gone_is_refused_in_one_line(tmp_path):
+    result = cube_plan()
+    result.save(tmp_path / "plan.json")
+    mesh = tmp_path / "cube.obj"
+    mesh.write_text(
+        mesh.read_text().replace("v 0.05000000 0.05000000 0.05000000", "v 0.06000000 0.05000000 0.05000000")
+    )
+    for command in ("replay", "execute", "view"):
+        refused = pushplan_cli(command, str(tmp_path / "plan.json"), cwd=tmp_path)
+        assert refused.returncode == 2, refused.stderr
+        assert refused.stderr.strip().splitlines() == [
+            f"pushplan: error: {tmp_path / 'plan.json'}: its scene.mesh {mesh} is not the file it was planned with "
+            "(its SHA-256 differs): plan again with the file as it is now"
+        ]
+    assert not (tmp_path / "execution-open.json").exists()
+    mesh.unlink()
+    with pytest.raises(PushplanError, match=r"its scene\.mesh is not there: .*cube\.obj \(a plan names its files"):
+        Plan.load(tmp_path / "plan.json")
+
+
+def test_a_plan_beside_another_mesh_of_the_same_name_keeps_both(tmp_path):
+    other = b"# another cube\n" + (OBJECTS / "cube.obj").read_bytes()
+    (tmp_path / "cube.obj").write_bytes(other)
+    result = cube_plan()
+    result.save(tmp_path / "plan.json")
+    named = json.loads((tmp_path / "plan.json").read_text())["problem"]["scene"]["mesh"]
+    content = (OBJECTS / "cube.obj").read_bytes()
+    assert named == f"cube-{hashlib.sha256(content).hexdigest()[:8]}.obj"
+    assert (tmp_path / named).read_bytes() == content and (tmp_path / "cube.obj").read_bytes() == other
+    assert replay(Plan.load(tmp_path / "plan.json")).agrees
+
+
+def test_a_saved_problem_names_its_mesh_relative_to_itself(tmp_path):
+    problem = Problem(scene=SceneConfig(object="mesh", mesh=str(OBJECTS / "cube.obj")))
+    (tmp_path / "a").mkdir()
+    problem.save(tmp_path / "a" / "p.toml")
+    named = tomllib.loads((tmp_path / "a" / "p.toml").read_text())["scene"]["mesh"]
+    assert not Path(named).is_absolute() and named.endswith("examples/objects/cube.obj")
+    assert Problem.load(tmp_path / "a" / "p.toml").scene.mesh == str(OBJECTS / "cube.obj")
+
+
+def test_simulate_pushes_a_mesh_object_from_its_file_or_from_a_problem(capsys):
+    from pushplan.cli import main
+
+    line = "--push=-0.2,0.02,0.03:0.1,0.02,0.03"  # off-centre: it slides and turns
+    outcomes = []
+    for args in (["--mesh", str(OBJECTS / "cube.obj")], ["--object", "box"]):  # both 10 cm, 0.5 kg
+        assert main(["simulate", *args, line, "--json"]) == 0
+        outcomes.append(json.loads(capsys.readouterr().out))
+    cube, box = (np.array(o["pose"]) for o in outcomes)
+    assert outcomes[0]["touched"] and outcomes[0]["translation_m"] > 0.1 and outcomes[0]["rotation_deg"] > 20
+    assert np.linalg.norm(cube[:3] - box[:3]) < 0.002 and rotation_error_deg(cube, box) < 1.0
+    # The push-T block at its problem's start (-7, -7.5 cm), pushed along +y through its stem.
+    problem = Path(__file__).resolve().parents[1] / "examples" / "tblock.toml"
+    assert main(["simulate", "--problem", str(problem), "--push=-0.07,-0.2,0.02:-0.07,-0.05,0.02", "--json"]) == 0
+    tblock = json.loads(capsys.readouterr().out)
+    assert tblock["touched"] and tblock["resting_face"] == "0" and 0.05 < tblock["translation_m"] < 0.15
+    assert abs(tblock["pose"][0] + 0.07) < 0.01 and tblock["pose"][1] > -0.075 + 0.05

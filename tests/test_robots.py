@@ -6,6 +6,7 @@ import itertools
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -206,7 +207,7 @@ def test_the_panda_written_as_mjcf_and_loaded_back_plans_the_same(panda_plan, pa
     result = plan(loaded, workers=1)
     ours, theirs = without_timings(result.to_dict()), without_timings(panda_plan.to_dict())
     for d in (ours, theirs):
-        d.pop("problem"), d.pop("problem_digest"), d.pop("robot")
+        d.pop("problem"), d.pop("problem_digest"), d.pop("robot"), d.pop("file_sha256", None)
     assert ours == theirs
     assert result.to_dict()["robot"]["joints"] == panda_plan.to_dict()["robot"]["joints"]
     assert replay(result).agrees
@@ -333,7 +334,7 @@ def test_the_shipped_mjcf_problem_plans_the_default_flip_as_the_built_in_panda()
     from_file = plan(dataclasses.replace(loaded, planner=budget), workers=1)
     ours, theirs = without_timings(from_file.to_dict()), without_timings(builtin.to_dict())
     for d in (ours, theirs):
-        d.pop("robot"), d.pop("problem_digest"), d["problem"].pop("scene")
+        d.pop("robot"), d.pop("problem_digest"), d.pop("file_sha256", None), d["problem"].pop("scene")
     assert builtin.success and ours == theirs
 
 
@@ -389,3 +390,35 @@ def test_an_mjcf_arm_whose_shoulder_sits_low_on_its_base_plans_and_replays(tmp_p
         dataclasses.replace(problem, planner=dataclasses.replace(problem.planner, max_iterations=4)), workers=1
     )
     assert result.pushes and replay(result).agrees
+
+
+def test_a_plan_keeps_a_standalone_mjcf_file_beside_it_and_names_one_with_meshes_where_it_is(tmp_path):
+    """An arm's MJCF file that names no other file travels with the plan; one that names its meshes stays put, and
+    the plan names it relative to its own folder (with its SHA-256, as every file a plan names)."""
+    arms = tmp_path / "arms"
+    arms.mkdir()
+    (arms / "arm.xml").write_text(SMALL_ARM)
+    (arms / "cube.obj").write_bytes((Path(__file__).parents[1] / "examples" / "objects" / "cube.obj").read_bytes())
+    looks = '<geom type="mesh" mesh="looks" contype="0" conaffinity="0"/>'
+    meshy = SMALL_ARM.replace("<worldbody>", '<asset><mesh name="looks" file="cube.obj"/></asset><worldbody>')
+    (arms / "meshy.xml").write_text(meshy.replace('<body name="base">', f'<body name="base">{looks}'))
+    pose = np.array([0.0, 0.0, 0.05, 1.0, 0.0, 0.0, 0.0])
+    for name, named in (("arm.xml", "arm.xml"), ("meshy.xml", "../arms/meshy.xml")):
+        scene = SceneConfig(
+            robot="mjcf",
+            robot_file=str(arms / name),
+            tip_site="tip",
+            base=(-0.35, 0.0, 0.0),
+            home=(0.0, -0.5, 0.6, 1.2),
+        )
+        out = tmp_path / f"plan-{name}"
+        out.mkdir()
+        Plan(slide(scene).validated(), pose, pose, [], False).save(out / "plan.json")
+        data = json.loads((out / "plan.json").read_text())
+        assert data["problem"]["scene"]["robot_file"] == named and "scene.robot_file" in data["file_sha256"]
+        assert (out / "arm.xml").is_file() == (name == "arm.xml")
+        assert Plan.load(out / "plan.json").problem.scene.robot_file == str((out / named).resolve())
+    moved = tmp_path / "moved" / "plan"
+    moved.parent.mkdir()
+    (tmp_path / "plan-arm.xml").rename(moved)
+    assert Plan.load(moved / "plan.json").problem.scene.robot_file == str(moved / "arm.xml")

@@ -25,7 +25,7 @@ import numpy as np
 from pushplan.baselines import PLANNERS, plan_with
 from pushplan.errors import PushplanError
 from pushplan.experiments import Executor, Job, failed, run_trials
-from pushplan.plan import replay, write_json_atomic
+from pushplan.plan import replay
 from pushplan.problem import Problem
 
 DEFAULT_SUITE = Path("benchmarks/suite")
@@ -123,7 +123,7 @@ def run_one(key: str, planner: str, problem_name: str, repeat: int, problem: Pro
     s = result.stats
     if s["stop_reason"] == "interrupted":
         raise KeyboardInterrupt  # no result: a rerun plans it again
-    write_json_atomic(Path(plans_dir) / f"{key}.json", result.to_dict())
+    result.save(Path(plans_dir) / f"{key}.json")
     return {
         "key": key,
         "planner": planner,

@@ -45,6 +45,7 @@ from pushplan.robots.registry import KEYS as ROBOT_KEYS
 from pushplan.robots.registry import RobotName
 from pushplan.rrt import Progress, default_workers
 from pushplan.scene.kinds import make_object
+from pushplan.scene.objects import ObjectKind
 from pushplan.viz.render import CameraConfig
 from pushplan.world import World, resting_face
 
@@ -277,6 +278,8 @@ SIMULATE_FLAGS = {
     "scene.friction": "--friction",
     "scene.size": "--size",
     "scene.object": "--object",
+    "scene.mesh": "--mesh",
+    "scene.scale": "--scale",
     "start.face": "--face",
     "goal.face": "--face",
 }
@@ -304,7 +307,11 @@ def view(plan: Annotated[Path, tyro.conf.Positional], port: int = 8080, host: st
 
 def simulate(
     push: Annotated[str, tyro.conf.arg(metavar="X0,Y0,Z0:X1,Y1,Z1")],
-    object: Literal["polyflap", "box", "cylinder"] = "polyflap",
+    object: Annotated[
+        ObjectKind | None, tyro.conf.arg(help_behavior_hint="(default: polyflap; mesh with --mesh)")
+    ] = None,
+    mesh: Path | None = None,
+    scale: Annotated[float | None, tyro.conf.arg(help_behavior_hint="(default: 1)")] = None,
     size: Annotated[str | None, tyro.conf.arg(metavar="SX,SY,SZ", help_behavior_hint="(default: the object's)")] = None,
     friction: float = SceneConfig.friction,
     face: Annotated[str | None, tyro.conf.arg(help_behavior_hint="(default: the object's first stable face)")] = None,
@@ -315,11 +322,13 @@ def simulate(
     """Simulate one straight finger push on an object at rest at the origin, and print what it did.
 
     With --problem, the object is the problem's, at rest at its start among its obstacles
-    (--object, --size, --friction and --face do not apply).
+    (--object, --mesh, --scale, --size, --friction and --face do not apply).
 
     Args:
         push: The finger centre's line, from X0,Y0,Z0 to X1,Y1,Z1 (world frame, metres; table top at z = 0).
         object: The object, at rest with its centre above x = y = 0, yaw 0.
+        mesh: A mesh object's OBJ or STL file (object mesh; its mass: density 500 kg/m^3 times its volume).
+        scale: The mesh's scale: file units times this are metres.
         size: Full extents [m] (polyflap: flange length, width, thickness; cylinder: diameter, diameter, height).
         friction: Object-table friction coefficient.
         face: The face it rests on.
@@ -335,7 +344,11 @@ def simulate(
         prob = prob.validated()
     else:
         scene = SceneConfig(
-            object=object, size=tuple(_numbers(size, 3, "--size").tolist()) if size else None, friction=friction
+            object=object or ("mesh" if mesh is not None else "polyflap"),
+            size=tuple(_numbers(size, 3, "--size").tolist()) if size else None,
+            friction=friction,
+            mesh=None if mesh is None else str(mesh),
+            scale=scale,
         )
         at_origin = Placement(0.0, 0.0, 0.0, face)
         planner = dataclasses.replace(PlannerConfig(), push_speed=speed)

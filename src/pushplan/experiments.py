@@ -115,7 +115,7 @@ def run_trial(key: str, n: int, trial: int, problem: Problem, plans_dir: str) ->
     result = plan(problem, workers=1)  # the paper's planner as published (`two-level-paper`): no improvement
     if result.stats["stop_reason"] == "interrupted":
         raise KeyboardInterrupt  # an interrupted trial is no result: a rerun plans it again
-    write_json_atomic(Path(plans_dir) / f"{key}.json", result.to_dict())
+    result.save(Path(plans_dir) / f"{key}.json")
     tree = result.tree
     poses = np.array(tree["poses"])[result.path]
     goal = result.goal_pose

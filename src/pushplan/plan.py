@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
 import json
 import os
 import tempfile
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -14,7 +17,7 @@ import numpy as np
 from pushplan import pushes as push_ops
 from pushplan.errors import PushplanError
 from pushplan.poses import Pose, as_pose, rho, rotation_error_deg, translation_error
-from pushplan.problem import Problem, dict_digest
+from pushplan.problem import FILE_KEYS, Problem, dict_digest, files_resolved
 from pushplan.pushes import Push
 from pushplan.robots.base import Robot
 from pushplan.robots.registry import robot_for
@@ -114,9 +117,12 @@ class Plan:
             "arm_motion_s": None if None in times else sum(times),
         }
 
-    def to_dict(self) -> dict[str, Any]:
+    def to_dict(self, folder: str | Path | None = None) -> dict[str, Any]:
+        """The plan.json form; with `folder` (where it is written), the files its problem names relative to it."""
         dt = self.problem.planner.dt
         robot = robot_for(self.problem.scene)
+        problem = self.problem.to_dict(folder)
+        files = {f"scene.{key}": file_sha256(getattr(self.problem.scene, key)) for key in self.files}
         return {
             "schema": SCHEMA,
             "success": self.success,
@@ -129,19 +135,26 @@ class Plan:
             "goal_pose": self.goal_pose.tolist(),
             "pushes": [p.to_dict(dt, robot) for p in self.pushes],
             "seed": self.problem.seed,
-            "problem": self.problem.to_dict(),
-            "problem_digest": self.problem.digest(),
+            "problem": problem,
+            "problem_digest": dict_digest(problem),
+            **({"file_sha256": files} if files else {}),
             "robot": robot.describe(),
             "path": self.path,
             "tree": self.tree,
             "stats": self.stats,
         }
 
-    @classmethod
-    def from_dict(cls, data: dict[str, Any], source: str = "plan") -> Plan:
-        """Build from the plan.json form; refuse it if its problem no longer matches its `problem_digest`.
+    @property
+    def files(self) -> list[str]:
+        """The scene keys (of `FILE_KEYS`) that name a file in this plan's problem."""
+        return [key for key in FILE_KEYS if getattr(self.problem.scene, key) is not None]
 
-        (Plans written before the digest have none and load unchecked.)
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], source: str = "plan", folder: str | Path = ".") -> Plan:
+        """Build from the plan.json form; refuse it if its problem no longer matches its `problem_digest`, or a file
+        it names (read relative to `folder`, the plan's) is missing or not the one it was planned with (`file_sha256`).
+
+        (Plans written before the digest or the file hashes have none and load unchecked.)
         """
         if data.get("schema") != SCHEMA:
             raise PushplanError(f"{source} is not a pushplan plan (schema {data.get('schema')!r}, expected {SCHEMA!r})")
@@ -151,6 +164,9 @@ class Plan:
                 f"{source}: its problem is not the one it was planned for (the problem_digest differs): "
                 "plan that problem again instead of editing the plan"
             )
+        if isinstance(data.get("problem"), dict):
+            data = {**data, "problem": files_resolved(data["problem"], Path(folder))}
+            _check_files(data, source)
         try:
             problem = Problem.from_dict(data["problem"], f"{source}: problem").validated()
             robot = robot_for(problem.scene)
@@ -171,8 +187,13 @@ class Plan:
             raise PushplanError(f"{source} is not a valid plan: {type(err).__name__} {err}") from None
 
     def save(self, path: str | Path) -> None:
-        """Write plan.json atomically: a reader never sees a half-written file."""
-        write_json_atomic(path, self.to_dict())
+        """Write plan.json atomically (a reader never sees a half-written file), its mesh file copied beside it.
+
+        The plan names its files relative to its folder, so that the folder can be moved, sent or committed whole.
+        """
+        path = Path(path)
+        problem = bundled(self.problem, path.parent)
+        write_json_atomic(path, dataclasses.replace(self, problem=problem).to_dict(path.parent))
 
     @classmethod
     def load(cls, path: str | Path) -> Plan:
@@ -191,20 +212,86 @@ class Plan:
             raise PushplanError(f"{path} is not a plan file (not JSON: {err})") from None
         if not isinstance(data, dict):
             raise PushplanError(f"{path} is not a pushplan plan")
-        return cls.from_dict(data, str(path))
+        return cls.from_dict(data, str(path), path.parent)
+
+
+BUNDLED: dict[str, Callable[[bytes], bool]] = {
+    "mesh": lambda content: True,  # an OBJ's materials are for looks: its geometry stands alone
+    "robot_file": lambda content: b"file=" not in content,  # an MJCF file that names no meshes or includes
+}
+"""The files that `Plan.save` copies beside plan.json, where their content stands alone; an arm's MJCF file that
+names its links' meshes (relative to itself) stays where it is, and the plan names it there."""
+
+
+def bundled(problem: Problem, folder: Path) -> Problem:
+    """`problem` with its `BUNDLED` files in `folder`: copied there under their own name (or, where another file has
+    it, the name and the first 8 hex digits of the content's SHA-256), unless that very file is there already."""
+    scene = problem.scene
+    for key, standalone in BUNDLED.items():
+        named = getattr(scene, key)
+        if named is None:
+            continue
+        source = Path(named).expanduser().resolve()
+        try:
+            content = source.read_bytes()
+        except OSError as err:
+            raise PushplanError(f"cannot read scene.{key} {source}: {err.strerror}") from None
+        if not standalone(content):
+            continue
+        target = folder / source.name
+        if target.is_file() and target.read_bytes() != content:
+            target = folder / f"{source.stem}-{hashlib.sha256(content).hexdigest()[:8]}{source.suffix}"
+        if not (target.is_file() and target.read_bytes() == content):
+            write_atomic(target, content)  # whole or not at all: plans written at once may share it
+        scene = dataclasses.replace(scene, **{key: str(target.resolve())})
+    return dataclasses.replace(problem, scene=scene)
+
+
+def file_sha256(path: str) -> str:
+    """SHA-256 (hex) of a file's content."""
+    try:
+        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    except OSError as err:
+        raise PushplanError(f"cannot read {path}: {err.strerror}") from None
+
+
+def _check_files(data: dict[str, Any], source: str) -> None:
+    """Refuse a plan whose files (already resolved in `data["problem"]`) are missing or changed, in one line."""
+    hashes = data.get("file_sha256", {})
+    scene = data["problem"].get("scene", {})
+    if not isinstance(hashes, dict) or not isinstance(scene, dict):
+        raise PushplanError(f"{source} is not a valid plan: file_sha256 and problem.scene must be tables")
+    for name, digest in hashes.items():
+        path = scene.get(name.removeprefix("scene."))
+        if not isinstance(path, str):
+            raise PushplanError(f"{source} is not a valid plan: file_sha256 names {name}, which its problem does not")
+        if not Path(path).is_file():
+            raise PushplanError(
+                f"{source}: its {name} is not there: {path} (a plan names its files relative to its own folder: "
+                "move or copy them with it)"
+            )
+        if file_sha256(path) != digest:
+            raise PushplanError(
+                f"{source}: its {name} {path} is not the file it was planned with (its SHA-256 differs): "
+                "plan again with the file as it is now"
+            )
 
 
 def write_json_atomic(path: str | Path, data: Any) -> None:
     """Write JSON to a temporary file beside `path`, then rename it into place."""
+    write_atomic(path, (json.dumps(data, indent=1, allow_nan=False) + "\n").encode())
+
+
+def write_atomic(path: str | Path, content: bytes) -> None:
+    """Write `content` to a temporary file beside `path`, then rename it into place."""
     path = Path(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes it private; a plan is an ordinary file
-        with os.fdopen(fd, "w") as f:
-            json.dump(data, f, indent=1, allow_nan=False)
-            f.write("\n")
+        with os.fdopen(fd, "wb") as f:
+            f.write(content)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

@@ -10,6 +10,7 @@ import dataclasses
 import hashlib
 import json
 import math
+import os
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -212,15 +213,20 @@ class Problem:
         """SHA-256 of the problem's dict form (keys sorted): what a plan file checks its problem against."""
         return dict_digest(self.to_dict())
 
-    def to_dict(self) -> dict[str, Any]:
+    def to_dict(self, folder: str | Path | None = None) -> dict[str, Any]:
         """Plain nested dict (the TOML and plan.json form); None fields are left out.
 
         The obstacles are the top-level list `obstacle` (TOML's `[[obstacle]]`), absent when there are none.
+        With `folder`, the files the scene names (`FILE_KEYS`) are named relative to it (where the dict is written).
         """
         data = _drop_none(dataclasses.asdict(self))
         obstacles = data["scene"].pop("obstacles")
         if obstacles:
             data["obstacle"] = [_drop_none(o) for o in obstacles]
+        if folder is not None:
+            for key in FILE_KEYS:
+                if key in data["scene"]:
+                    data["scene"][key] = relative_path(data["scene"][key], folder)
         return data
 
     @classmethod
@@ -253,27 +259,45 @@ class Problem:
     @classmethod
     def from_file_dict(cls, data: dict[str, Any], path: str | Path) -> Problem:
         """`from_dict(data)` validated, a bad setting named with the file it came from."""
-        scene = data.get("scene") if isinstance(data, dict) else None
-        # A robot or mesh file is named relative to the problem file: where it is, whatever the working folder.
-        for key in ("robot_file", "mesh"):
-            named = scene.get(key) if isinstance(scene, dict) else None
-            if isinstance(named, str):
-                scene = {**scene, key: str((Path(path).parent / Path(named).expanduser()).resolve())}
-                data = {**data, "scene": scene}
         try:
-            return cls.from_dict(data, str(path)).validated()
+            return cls.from_dict(files_resolved(data, Path(path).parent), str(path)).validated()
         except InvalidSetting as err:
             raise err.named(f"{path}: {err.key}") from None
 
     def save(self, path: str | Path) -> None:
-        """Write as TOML."""
-        Path(path).write_text(tomli_w.dumps(self.to_dict()))
+        """Write as TOML (the files it names relative to its folder, as `load` reads them)."""
+        Path(path).write_text(tomli_w.dumps(self.to_dict(Path(path).parent)))
 
     @classmethod
     def load(cls, path: str | Path) -> Problem:
         """Read a TOML problem file (or a problem shipped with pushplan, by name: see `problem_path`); validate it."""
         path = problem_path(path)
         return cls.from_file_dict(read_problem_file(path), path)
+
+
+FILE_KEYS = ("mesh", "robot_file")
+"""The scene keys that name a file: in a problem file named relative to that file, in plan.json to the plan's folder."""
+
+
+def files_resolved(data: Any, folder: Path) -> Any:
+    """The problem dict `data` with the files its scene names (`FILE_KEYS`) read relative to `folder`, made absolute:
+    where they are, whatever the working folder."""
+    scene = data.get("scene") if isinstance(data, dict) else None
+    for key in FILE_KEYS:
+        named = scene.get(key) if isinstance(scene, dict) else None
+        if isinstance(named, str):
+            scene = {**scene, key: str((folder / Path(named).expanduser()).resolve())}
+            data = {**data, "scene": scene}
+    return data
+
+
+def relative_path(named: str, folder: str | Path) -> str:
+    """`named` (relative to the working folder, or absolute) as a path relative to `folder`, with `/` between parts."""
+    target, folder = Path(named).expanduser().resolve(), Path(folder).resolve()
+    try:
+        return Path(os.path.relpath(target, folder)).as_posix()
+    except ValueError:  # another drive (Windows): no relative path leads there
+        return target.as_posix()
 
 
 SHIPPED = resources.files("pushplan") / "problems"
