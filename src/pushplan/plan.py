@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
 import json
 import os
 import tempfile
-from dataclasses import dataclass, field
+from collections.abc import Callable
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -14,7 +17,7 @@ import numpy as np
 from pushplan import pushes as push_ops
 from pushplan.errors import PushplanError
 from pushplan.poses import Pose, as_pose, rho, rotation_error_deg, translation_error
-from pushplan.problem import Problem, dict_digest
+from pushplan.problem import FILE_KEYS, Problem, dict_digest, files_resolved
 from pushplan.pushes import Push
 from pushplan.robots.base import Robot
 from pushplan.robots.registry import robot_for
@@ -66,6 +69,70 @@ class PlannedPush:
         return cls(push, periods, as_pose(data["pose"]), data["resting_face"], int(data["node"]), obstacles)
 
 
+@dataclass(frozen=True)
+class PlanStats:
+    """What planning a plan took: plan.json's `stats` (README, "plan.json"), one record for every planner.
+
+    Every planner fills the fields up to `workers`; a field that is None was not recorded (`physics_s`, `ik_s`
+    and `ompl_s` the two-level planners' own, the `improve` ones there only after improvement) and is left out
+    of plan.json. `first_solution_s` is None where no solution was found as well (written as null beside
+    `first_solution_sim_steps`). Keys that a plan.json has and no field names are kept in `extra`, so a plan
+    re-serialises to the stats it was read with.
+    """
+
+    wall_time_s: float = 0.0
+    """Search and improvement [s]."""
+    sim_steps: int = 0
+    """MuJoCo steps simulated, search and improvement."""
+    sim_steps_per_s: float = 0.0
+    """The search's steps per second of the search's wall time."""
+    nodes: int = 0
+    """Tree nodes grown, the root and improvement's included (greedy: its chain; OMPL: the poses its pushes reached)."""
+    iterations: int = 0
+    """The search's iterations (OMPL: the pushes it propagated)."""
+    pushes_simulated: int = 0
+    """Candidate pushes simulated, search and improvement."""
+    settle_cap_hits: int = 0
+    stop_reason: str = ""
+    """"goal", "time_limit", "max_nodes", "max_iterations", "interrupted" (`TerminationCondition.reason`), or a
+    planner's own: greedy's "local_minimum", OMPL's verdict such as "invalid_start"."""
+    workers: int = 1
+    planner: str | None = None
+    """The `pushplan.baselines.PLANNERS` name it was planned with."""
+    physics_s: float | None = None
+    """Wall time inside MuJoCo's stepping, the arm's IK and its approach planning [s], summed over the workers."""
+    ik_s: float | None = None
+    ompl_s: float | None = None
+    first_solution_s: float | None = None
+    """When the search found a plan that reaches the goal [s]; None if it found none."""
+    first_solution_sim_steps: int | None = None
+    """The steps the search simulated (to its first solution, where it found one), before improvement."""
+    improve_s: float | None = None
+    improve_tries: int | None = None
+    pushes_before_improve: int | None = None
+    extra: dict[str, Any] = field(default_factory=dict)
+    """What a plan.json's stats hold that no field names (none of the planners here writes any)."""
+
+    def to_dict(self) -> dict[str, Any]:
+        """plan.json's form: the fields in order, those not recorded left out, then `extra`."""
+        data: dict[str, Any] = {}
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.name == "first_solution_s":
+                if value is not None or self.first_solution_sim_steps is not None:
+                    data[f.name] = value
+            elif f.name != "extra" and (value is not None or f.default is not None):
+                data[f.name] = value
+        return {**data, **self.extra}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> PlanStats:
+        """Read plan.json's stats; what a plan written before a field existed lacks keeps the field's default."""
+        names = {f.name for f in fields(cls)} - {"extra"}
+        known = {k: v for k, v in data.items() if k in names}
+        return cls(**known, extra={k: v for k, v in data.items() if k not in names})
+
+
 @dataclass
 class Plan:
     """A push plan from the problem's start towards its goal."""
@@ -79,7 +146,8 @@ class Plan:
     """`poses` (n, 7), `parents` (root: -1), `iterations`, `time_s` of every tree node."""
     path: list[int] = field(default_factory=list)
     """Tree nodes from the root to the plan's last node."""
-    stats: dict[str, Any] = field(default_factory=dict)
+    stats: PlanStats = field(default_factory=PlanStats)
+    """What planning it took (plan.json's `stats`)."""
 
     @property
     def final_pose(self) -> Pose:
@@ -114,9 +182,12 @@ class Plan:
             "arm_motion_s": None if None in times else sum(times),
         }
 
-    def to_dict(self) -> dict[str, Any]:
+    def to_dict(self, folder: str | Path | None = None) -> dict[str, Any]:
+        """The plan.json form; with `folder` (where it is written), the files its problem names relative to it."""
         dt = self.problem.planner.dt
         robot = robot_for(self.problem.scene)
+        problem = self.problem.to_dict(folder)
+        files = {f"scene.{key}": file_sha256(getattr(self.problem.scene, key)) for key in self.files}
         return {
             "schema": SCHEMA,
             "success": self.success,
@@ -129,19 +200,26 @@ class Plan:
             "goal_pose": self.goal_pose.tolist(),
             "pushes": [p.to_dict(dt, robot) for p in self.pushes],
             "seed": self.problem.seed,
-            "problem": self.problem.to_dict(),
-            "problem_digest": self.problem.digest(),
+            "problem": problem,
+            "problem_digest": dict_digest(problem),
+            **({"file_sha256": files} if files else {}),
             "robot": robot.describe(),
             "path": self.path,
             "tree": self.tree,
-            "stats": self.stats,
+            "stats": self.stats.to_dict(),
         }
 
-    @classmethod
-    def from_dict(cls, data: dict[str, Any], source: str = "plan") -> Plan:
-        """Build from the plan.json form; refuse it if its problem no longer matches its `problem_digest`.
+    @property
+    def files(self) -> list[str]:
+        """The scene keys (of `FILE_KEYS`) that name a file in this plan's problem."""
+        return [key for key in FILE_KEYS if getattr(self.problem.scene, key) is not None]
 
-        (Plans written before the digest have none and load unchecked.)
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], source: str = "plan", folder: str | Path = ".") -> Plan:
+        """Build from the plan.json form; refuse it if its problem no longer matches its `problem_digest`, or a file
+        it names (read relative to `folder`, the plan's) is missing or not the one it was planned with (`file_sha256`).
+
+        (Plans written before the digest or the file hashes have none and load unchecked.)
         """
         if data.get("schema") != SCHEMA:
             raise PushplanError(f"{source} is not a pushplan plan (schema {data.get('schema')!r}, expected {SCHEMA!r})")
@@ -151,6 +229,9 @@ class Plan:
                 f"{source}: its problem is not the one it was planned for (the problem_digest differs): "
                 "plan that problem again instead of editing the plan"
             )
+        if isinstance(data.get("problem"), dict):
+            data = {**data, "problem": files_resolved(data["problem"], Path(folder))}
+            _check_files(data, source)
         try:
             problem = Problem.from_dict(data["problem"], f"{source}: problem").validated()
             robot = robot_for(problem.scene)
@@ -165,14 +246,19 @@ class Plan:
                 success=bool(data["success"]),
                 tree=data.get("tree", {}),
                 path=list(data.get("path", [])),
-                stats=dict(data.get("stats", {})),
+                stats=PlanStats.from_dict(data.get("stats", {})),
             )
         except (KeyError, TypeError, ValueError, AttributeError, PushplanError) as err:
             raise PushplanError(f"{source} is not a valid plan: {type(err).__name__} {err}") from None
 
     def save(self, path: str | Path) -> None:
-        """Write plan.json atomically: a reader never sees a half-written file."""
-        write_json_atomic(path, self.to_dict())
+        """Write plan.json atomically (a reader never sees a half-written file), its mesh file copied beside it.
+
+        The plan names its files relative to its folder, so that the folder can be moved, sent or committed whole.
+        """
+        path = Path(path)
+        problem = bundled(self.problem, path.parent)
+        write_json_atomic(path, dataclasses.replace(self, problem=problem).to_dict(path.parent))
 
     @classmethod
     def load(cls, path: str | Path) -> Plan:
@@ -191,20 +277,86 @@ class Plan:
             raise PushplanError(f"{path} is not a plan file (not JSON: {err})") from None
         if not isinstance(data, dict):
             raise PushplanError(f"{path} is not a pushplan plan")
-        return cls.from_dict(data, str(path))
+        return cls.from_dict(data, str(path), path.parent)
+
+
+BUNDLED: dict[str, Callable[[bytes], bool]] = {
+    "mesh": lambda content: True,  # an OBJ's materials are for looks: its geometry stands alone
+    "robot_file": lambda content: b"file=" not in content,  # an MJCF file that names no meshes or includes
+}
+"""The files that `Plan.save` copies beside plan.json, where their content stands alone; an arm's MJCF file that
+names its links' meshes (relative to itself) stays where it is, and the plan names it there."""
+
+
+def bundled(problem: Problem, folder: Path) -> Problem:
+    """`problem` with its `BUNDLED` files in `folder`: copied there under their own name (or, where another file has
+    it, the name and the first 8 hex digits of the content's SHA-256), unless that very file is there already."""
+    scene = problem.scene
+    for key, standalone in BUNDLED.items():
+        named = getattr(scene, key)
+        if named is None:
+            continue
+        source = Path(named).expanduser().resolve()
+        try:
+            content = source.read_bytes()
+        except OSError as err:
+            raise PushplanError(f"cannot read scene.{key} {source}: {err.strerror}") from None
+        if not standalone(content):
+            continue
+        target = folder / source.name
+        if target.is_file() and target.read_bytes() != content:
+            target = folder / f"{source.stem}-{hashlib.sha256(content).hexdigest()[:8]}{source.suffix}"
+        if not (target.is_file() and target.read_bytes() == content):
+            write_atomic(target, content)  # whole or not at all: plans written at once may share it
+        scene = dataclasses.replace(scene, **{key: str(target.resolve())})
+    return dataclasses.replace(problem, scene=scene)
+
+
+def file_sha256(path: str) -> str:
+    """SHA-256 (hex) of a file's content."""
+    try:
+        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    except OSError as err:
+        raise PushplanError(f"cannot read {path}: {err.strerror}") from None
+
+
+def _check_files(data: dict[str, Any], source: str) -> None:
+    """Refuse a plan whose files (already resolved in `data["problem"]`) are missing or changed, in one line."""
+    hashes = data.get("file_sha256", {})
+    scene = data["problem"].get("scene", {})
+    if not isinstance(hashes, dict) or not isinstance(scene, dict):
+        raise PushplanError(f"{source} is not a valid plan: file_sha256 and problem.scene must be tables")
+    for name, digest in hashes.items():
+        path = scene.get(name.removeprefix("scene."))
+        if not isinstance(path, str):
+            raise PushplanError(f"{source} is not a valid plan: file_sha256 names {name}, which its problem does not")
+        if not Path(path).is_file():
+            raise PushplanError(
+                f"{source}: its {name} is not there: {path} (a plan names its files relative to its own folder: "
+                "move or copy them with it)"
+            )
+        if file_sha256(path) != digest:
+            raise PushplanError(
+                f"{source}: its {name} {path} is not the file it was planned with (its SHA-256 differs): "
+                "plan again with the file as it is now"
+            )
 
 
 def write_json_atomic(path: str | Path, data: Any) -> None:
     """Write JSON to a temporary file beside `path`, then rename it into place."""
+    write_atomic(path, (json.dumps(data, indent=1, allow_nan=False) + "\n").encode())
+
+
+def write_atomic(path: str | Path, content: bytes) -> None:
+    """Write `content` to a temporary file beside `path`, then rename it into place."""
     path = Path(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes it private; a plan is an ordinary file
-        with os.fdopen(fd, "w") as f:
-            json.dump(data, f, indent=1, allow_nan=False)
-            f.write("\n")
+        with os.fdopen(fd, "wb") as f:
+            f.write(content)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
