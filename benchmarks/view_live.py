@@ -18,19 +18,15 @@ from __future__ import annotations
 
 import dataclasses
 import statistics
-import sys
 import time
-from pathlib import Path
 from typing import Literal
 
 import numpy as np
 import tyro
 
+from _browser import Chromium  # beside this script
 from pushplan import Plan, PlannerConfig, Problem, SceneConfig, TwoLevelRRT
 from pushplan.view.page import LIVE_PERIOD, LivePage, draw_tree, start_server, stop_server, url
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from chromium import Chromium
 
 
 def main(

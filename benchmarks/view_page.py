@@ -23,10 +23,8 @@ from typing import Literal
 
 import tyro
 
+from _browser import Chromium, colour_pixels  # beside this script
 from pushplan import Problem, SceneConfig, TwoLevelRRT
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from chromium import Chromium, colour_pixels
 
 COUNT_FRAMES = """
 window.__frames = 0;
@@ -40,7 +38,6 @@ for (const C of [WebGLRenderingContext, WebGL2RenderingContext]) {
 (function tick() { if (drew) { window.__frames++; drew = false; } requestAnimationFrame(tick); })();
 """
 """Counts animation frames in which WebGL drew something (viser draws on demand, not every frame)."""
-CLICK = "[...document.querySelectorAll('button')].find(b => b.textContent.trim() === '{}').click()"
 TICK = """(() => {{
   let e = [...document.querySelectorAll("*")].find(e => !e.childElementCount && e.textContent.trim() === "{}");
   while (!e.querySelector("input[type=checkbox]")) e = e.parentElement;
@@ -91,18 +88,18 @@ def main(
             if screenshots is not None:
                 screenshots.mkdir(parents=True, exist_ok=True)
                 save(browser, screenshots / "plan_tree.png")
-            browser.evaluate(CLICK.format("play"))
+            browser.click("play")
             time.sleep(1.0)
             start = browser.evaluate("window.__frames")
             time.sleep(seconds)
             frames = browser.evaluate("window.__frames") - start
             print(f"playing at 1x: {frames / seconds:.1f} frames/s drawn over {seconds:.0f} s ({frames} frames)")
-            browser.evaluate(CLICK.format("pause"))
+            browser.click("pause")
             time.sleep(1.0)  # the page handles clicks on several threads: let this one land first
             if screenshots is not None:
-                browser.evaluate(CLICK.format("first"))
+                browser.click("first")
                 for _ in range(n // 2 - 1):
-                    browser.evaluate(CLICK.format("next"))
+                    browser.click("next")
                     time.sleep(0.2)
                 browser.evaluate(TICK.format("after the push"))
                 time.sleep(3.0)

@@ -7,6 +7,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -23,7 +24,7 @@ viser = pytest.importorskip("viser", reason="the viewer's optional extra: pip in
 from pushplan.view.page import LivePage, PlanPage, start_server, stop_server  # noqa: E402
 from pushplan.view.scene import SceneNodes, record  # noqa: E402
 
-CLICK = "[...document.querySelectorAll('button')].find(b => b.textContent.trim() === '{}').click()"
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))  # _browser: headless Chromium
 SHAPES = """
 <mujoco>
   <asset><mesh name="tetra" vertex="0 0 0  0.1 0 0  0 0.1 0  0 0 0.1"/></asset>
@@ -178,7 +179,7 @@ def test_view_without_viser_says_how_to_install_it(easy_plan, tmp_path, capsys, 
 def test_a_real_browser_draws_the_plan_and_steps_to_its_last_push(easy_plan, tmp_path):
     import imageio.v3 as iio
 
-    from chromium import Chromium, colour_pixels, distinct_colours, executable
+    from _browser import Chromium, colour_pixels, distinct_colours, executable
 
     if executable() is None:
         pytest.skip("chromium is not installed (.ci/run installs it: apt-get install chromium)")
@@ -207,7 +208,7 @@ def test_a_real_browser_draws_the_plan_and_steps_to_its_last_push(easy_plan, tmp
         assert browser.evaluate("document.querySelectorAll('[role=slider]').length") >= 1
         buttons = browser.evaluate("[...document.querySelectorAll('button')].map(b => b.textContent.trim())")
         assert {"first", "prev", "next", "last", "play"} <= set(buttons)
-        browser.evaluate(CLICK.format("last"))
+        browser.click("last")
 
         def changed(image: np.ndarray) -> bool:
             return np.count_nonzero(np.abs(image.astype(int) - before).sum(axis=2) > 60) > 500
@@ -217,7 +218,7 @@ def test_a_real_browser_draws_the_plan_and_steps_to_its_last_push(easy_plan, tmp
 
         downloads = tmp_path / "downloads"
         browser.save_downloads(downloads)
-        browser.evaluate(CLICK.format("screenshot"))
+        browser.click("screenshot")
         end = time.monotonic() + 60
         while not list(downloads.glob("*.png")) and time.monotonic() < end:
             time.sleep(0.2)
@@ -229,7 +230,7 @@ def test_a_real_browser_draws_the_plan_and_steps_to_its_last_push(easy_plan, tmp
         server.terminate()
         server.wait(timeout=30)
     assert browser is None or not browser.alive()
-    from chromium import living_in_group
+    from _browser import living_in_group
 
     assert not living_in_group(server.pid)
 

@@ -1,7 +1,7 @@
 """Headless Chromium driven through its DevTools protocol (a websocket): load a page, run script, take screenshots.
 
-Used by the viewer's browser test and by benchmarks/view_page.py. WebGL draws on the CPU
-(SwiftShader), so the page needs time to draw: callers poll `screenshot()`.
+Used by benchmarks/view_page.py and view_live.py, and by the viewer's browser test (tests/test_view.py).
+WebGL draws on the CPU (SwiftShader), so the page needs time to draw: callers poll `screenshot()`.
 """
 
 from __future__ import annotations
@@ -124,6 +124,11 @@ class Chromium:
         if "exceptionDetails" in result:
             raise RuntimeError(f"{expression}: {result['exceptionDetails']}")
         return result["result"].get("value")
+
+    def click(self, label: str) -> None:
+        """Click the page's button labelled `label`."""
+        find = f"[...document.querySelectorAll('button')].find(b => b.textContent.trim() === {json.dumps(label)})"
+        self.evaluate(f"{find}.click()")
 
     def screenshot(self) -> np.ndarray:
         """The page as it is drawn now, `(height, width, 3)` uint8."""
