@@ -32,32 +32,27 @@ def raw_step_rate(result: Plan) -> float:
     """Steps/s of `mujoco.rollout` (one thread) over the push phase of every push in the plan.
 
     Each push is rolled out from the state the planner started it from (for the arm:
-    after its approach), with the controls it ran (the finger's constant velocity; the
-    arm's joint velocities, one per control period), for the steps it actually ran: the
-    planner's own contact-rich work, stepped by a C loop with no Python in it.
+    after its approach), with the controls the robot's driver commanded in each control
+    period (read back from the World after each; the finger's constant velocity, an arm's
+    joint velocities), for the steps it actually ran: the planner's own contact-rich work,
+    stepped by a C loop with no Python in it.
     """
     cfg = result.problem.planner
     world = World(result.problem.scene)
     world.place_at_rest(result.problem.start, cfg.settle_time)
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    per_period = world.steps_for(cfg.dt)
     jobs = []
     for planned in result.pushes:
-        before = world.snapshot()
         push_ops.begin(world, planned.push)
         state = np.empty(mujoco.mj_stateSize(world.model, spec))
         mujoco.mj_getState(world.model, world.data, state, spec)
-        world.restore(before)  # execute() begins the push again (the arm's approach included)
-        per_period = world.steps_for(cfg.dt)
-        if planned.push.motion is None:
-            control = np.tile(planned.push.velocity, (planned.periods * per_period, 1))
-        else:
-            line = planned.push.motion.line
-            velocities = np.diff(line[: planned.periods + 1, 1:], axis=0) / np.diff(
-                line[: planned.periods + 1, :1], axis=0
-            )
-            control = np.repeat(velocities, per_period, axis=0)
-        jobs.append((state[None], control[None]))
-        push_ops.execute(world, planned.push, planned.periods, cfg.dt, cfg.settle_time)
+        controls = []
+        for period in range(planned.periods):
+            push_ops.advance(world, planned.push, period, cfg.dt)
+            controls.append(world.data.ctrl.copy())  # held through the period
+        jobs.append((state[None], np.repeat(controls, per_period, axis=0)[None]))
+        push_ops.finish(world, planned.push, planned.periods, cfg.settle_time)
     data = mujoco.MjData(world.model)
     rollout.rollout(world.model, data, *jobs[0])  # warm up
     steps, seconds = 0, 0.0
