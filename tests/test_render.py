@@ -125,6 +125,25 @@ def test_the_parked_finger_leaves_no_trace_in_the_picture(easy_plan):
     assert np.array_equal(parked, gone)
 
 
+def test_the_finger_is_out_of_sight_while_parked_and_in_sight_at_a_push_start(easy_plan):
+    import mujoco
+
+    world = World(easy_plan.problem.scene)
+    world.place_object(easy_plan.start_pose)  # parks the finger
+    mujoco.mj_forward(world.model, world.data)
+    assert world.driver.out_of_sight() == [world.model.body("finger").id]
+    world.driver.begin(Push(np.array([0.0, -0.3, 0.03]), np.array([0.0, -0.2, 0.03]), 0.1))
+    mujoco.mj_forward(world.model, world.data)
+    assert world.driver.out_of_sight() == []
+
+
+def test_a_parked_arm_stays_in_the_picture():
+    from pushplan import SceneConfig
+
+    world = World(SceneConfig(robot="katana"))
+    assert world.driver.out_of_sight() == []
+
+
 def test_bad_frame_size_is_refused(easy_plan):
     from pushplan import PushplanError
 

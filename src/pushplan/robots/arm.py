@@ -267,6 +267,10 @@ class ArmDriver:
     def times(self) -> dict[str, float]:
         return {"ik": self.ik_s, "ompl": self.ompl_s}
 
+    def out_of_sight(self) -> list[int]:
+        """An arm waits in sight, at its home configuration."""
+        return []
+
     @contextlib.contextmanager
     def _timer(self, part: str) -> Iterator[None]:
         """Add the wall time of the block to `ik_s` or `ompl_s`."""

@@ -164,6 +164,9 @@ class Driver(Protocol):
     def times(self) -> dict[str, float]:
         """Wall time spent in `ik` and `ompl` [s] so far."""
 
+    def out_of_sight(self) -> list[int]:
+        """The model's bodies of the robot that wait out of the picture now, for a renderer to leave out."""
+
 
 def add_tip(body: mujoco.MjsBody, friction: float, bits: int, pos: list[float], mass: float, radius: float) -> None:
     """The finger's tip sphere (TIP_GEOM) at `pos` in `body`, and a touch site around it."""

@@ -122,6 +122,7 @@ class FingerDriver:
         self._dof = span([model.joint(j).dofadr[0] for j in SLIDES])
         self._act = span([model.actuator_actadr[model.actuator(j).id] for j in SLIDES])
         self._ctrl = span([model.actuator(j).id for j in SLIDES])
+        self._body = model.body("finger").id
 
     def park(self) -> None:
         self._set(FINGER_PARK, np.zeros(3))
@@ -202,3 +203,8 @@ class FingerDriver:
 
     def times(self) -> dict[str, float]:
         return {"ik": 0.0, "ompl": 0.0}
+
+    def out_of_sight(self) -> list[int]:
+        """The finger while parked: 0.8 m above the table centre, out of the picture, but its shadow was a dark disc."""
+        parked = np.linalg.norm(self.world.data.xpos[self._body] - FINGER_PARK) < 1e-6
+        return [self._body] if parked else []

@@ -23,7 +23,6 @@ from pushplan import pushes as push_ops
 from pushplan.errors import PushplanError
 from pushplan.plan import Plan
 from pushplan.poses import quat_to_mat
-from pushplan.robots.finger import FINGER_PARK
 from pushplan.world import World
 
 PHANTOM_RGBA = (0.15, 0.85, 0.30, 0.35)
@@ -146,18 +145,17 @@ class Renderer:
         return geom
 
     def _hide_parked(self) -> None:
-        """Leave out what waits at the finger's parking place, 0.8 m above the table centre.
-
-        It is out of the picture, but its shadow was a dark disc on the table centre.
-        """
-        mujoco, model, data = self._mujoco, self.world.model, self.world.data
+        """Leave out what the robot has waiting out of the picture (the parked finger: its shadow would show)."""
+        hidden = self.world.driver.out_of_sight()
+        if not hidden:
+            return
+        mujoco, model = self._mujoco, self.world.model
         scene = self._renderer.scene
         for i in range(scene.ngeom):
             geom = scene.geoms[i]
             if geom.objtype != mujoco.mjtObj.mjOBJ_GEOM or geom.objid < 0:
                 continue
-            body = model.geom_bodyid[geom.objid]
-            if body > 0 and np.linalg.norm(data.xpos[body] - FINGER_PARK) < 1e-6:
+            if model.geom_bodyid[geom.objid] in hidden:
                 geom.rgba[3] = 0.0
                 geom.size[:] = 0.0
                 geom.pos[2] = -100.0
