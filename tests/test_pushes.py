@@ -47,3 +47,15 @@ def test_push_line_is_extended_by_d_and_kept_above_the_table():
     assert np.allclose(push.start, [-0.04, 0, 0.05]) and np.allclose(push.end, [0.14, 0, 0.05])
     low = push_through(np.array([0.0, 0.0, 0.1]), np.array([0.1, 0.0, 0.0]), 0.05, 0.1)
     assert low.end[2] >= TABLE_CLEARANCE - 1e-12 and low.start[2] > 0.1
+
+
+def test_a_standing_cylinder_is_also_pushed_level_along_a_chord_of_its_side():
+    # Its free surfaces are the top and the side: a line from one to the other always rises
+    # steeply, and the finger rides over the top after a couple of centimetres. Two points
+    # of the curved side span a chord through it: a push that can stay low all the way.
+    world = World(SceneConfig(object="cylinder", size=(0.08, 0.08, 0.12)))
+    pose = world.place_at_rest(Placement(0.0, 0.0, 0.0, "bottom"), 3.0)
+    pushes = sample_pushes_inplace(world, pose, np.random.default_rng(0), 100, 0.05, 0.1, 0.05)
+    rise = [abs(p.end[2] - p.start[2]) / p.length for p in pushes]
+    level = [p for p, r in zip(pushes, rise) if r < 0.1 and max(p.start[2], p.end[2]) < 0.12]
+    assert len(level) >= 10  # chords of the side: level pushes below the top

@@ -86,6 +86,11 @@ class Surface:
             return self.center + self.radius * np.sqrt(u[1]) * radial
         return self.center + (-1.0 + 2.0 * u[1]) * self.a + self.radius * radial
 
+    @property
+    def curved(self) -> bool:
+        """Whether two points of it can span a line through the object (a tube's chord); on a flat patch they only run along it."""
+        return self.kind == "tube"
+
     @functools.cached_property
     def _cumulative_areas(self) -> np.ndarray:
         t = self.triangles
