@@ -22,7 +22,7 @@ from pushplan.poses import Pose, quat_between, quat_mul, rotate, transform_point
 from pushplan.problem import Placement, SceneConfig
 from pushplan.robots.base import TIP_GEOM, Driver, Robot
 from pushplan.robots.registry import robot_for
-from pushplan.scene.build import build_model
+from pushplan.scene.build import build_model, move_com_inplace
 from pushplan.scene.kinds import make_object
 from pushplan.scene.objects import ObjectShape
 
@@ -137,7 +137,8 @@ class World:
 
         Scales the object-table and finger-object friction and the object's mass (and
         inertia, as for a denser material) by the given factors, and moves its centre of
-        mass by `com_shift` `(3,)` [m] in its body frame.
+        mass by `com_shift` `(3,)` [m] in its body frame (`move_com_inplace`: this World's
+        scene must have a `com_offset`, as `perturbation.real_world` gives it one).
         """
         model = self.model
         model.geom_friction[self._table_geom, 0] *= friction
@@ -145,7 +146,7 @@ class World:
         model.body_mass[self._object_body] *= mass
         model.body_inertia[self._object_body] *= mass
         if com_shift is not None:
-            model.body_ipos[self._object_body] += np.asarray(com_shift, dtype=float)
+            move_com_inplace(model, com_shift)
 
     # --- stepping --------------------------------------------------------------------------
     def steps_for(self, duration: float) -> int:

@@ -1,7 +1,8 @@
 """Object shapes: their collision geoms, the surfaces pushes are drawn on, and the faces they rest on.
 
 Everything is in the object's body frame, whose origin is the centre of mass, so that
-an object's pose is the pose of its centre of mass.
+an object's pose is the pose of its centre of mass (a scene's `com_offset` moves the mass
+in the built model, not this frame).
 """
 
 from __future__ import annotations
@@ -84,6 +85,11 @@ class Surface:
         if self.kind == "disc":
             return self.center + self.radius * np.sqrt(u[1]) * radial
         return self.center + (-1.0 + 2.0 * u[1]) * self.a + self.radius * radial
+
+    @property
+    def curved(self) -> bool:
+        """Whether two points of it can span a line through the object (a tube's chord); on a flat patch they only run along it."""
+        return self.kind == "tube"
 
     @functools.cached_property
     def _cumulative_areas(self) -> np.ndarray:
