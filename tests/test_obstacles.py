@@ -62,35 +62,74 @@ def test_the_commented_clutter_example_loads():
 
 
 BAD = {
-    "overlaps the start": ("kind = 'box'\nx = 0.0\ny = -0.1", "overlaps obstacle 1"),
-    "overlaps the goal": ("kind = 'wall'\nx = 0.0\ny = 0.1", "overlaps obstacle 1"),
-    "off the table": ("kind = 'box'\nx = 0.6\ny = 0.0", "off the table"),
-    "negative size": ("kind = 'box'\nsize = [0.1, -0.1, 0.1]\nx = 0.2\ny = 0.0", "size must be"),
-    "nan size": ("kind = 'box'\nsize = [nan, 0.1, 0.1]\nx = 0.2\ny = 0.0", "size must be"),
-    "unknown kind": ("kind = 'pyramid'\nx = 0.2\ny = 0.0", "unknown kind 'pyramid'"),
-    "unknown key": ("kind = 'box'\nheight = 0.1", "unknown key 'height'"),
+    "overlaps the start": ("kind = 'box'\nx = 0.0\ny = -0.1", "obstacle[0] (a box at (0.0, -0.1)) overlaps the object"),
+    "overlaps the goal": ("kind = 'wall'\nx = 0.0\ny = 0.1", "obstacle[0] (a wall at (0.0, 0.1)) overlaps the object"),
+    "off the table": ("kind = 'box'\nx = 0.6\ny = 0.0", "obstacle[0] at (0.6, 0.0) is off the table"),
+    "negative size": ("kind = 'box'\nsize = [0.1, -0.1, 0.1]\nx = 0.2\ny = 0.0", "obstacle[0].size must be"),
+    "nan size": ("kind = 'box'\nsize = [nan, 0.1, 0.1]\nx = 0.2\ny = 0.0", "obstacle[0].size must be"),
+    "unknown kind": ("kind = 'pyramid'\nx = 0.2\ny = 0.0", "obstacle[0].kind must be one of box, cylinder, wall"),
+    "unknown key": ("kind = 'box'\nheight = 0.1", "obstacle[0]: unknown key 'height'"),
+    "no x": ("kind = 'box'\ny = 0.2", "obstacle[0]: missing key 'x'"),  # never silently at the table's centre
+    "no y": ("kind = 'box'\nx = 0.2", "obstacle[0]: missing key 'y'"),
+    # Counted from 0, as the [[obstacle]] array, `scene.obstacles` and the flags `--scene.obstacles.1.x` count them.
+    "the second of two": ("x = 0.2\ny = 0.0\n[[obstacle]]\nx = 0.2\ny = 0.0\nmass = -1.0", "obstacle[1].mass must be"),
+    "second inside first": (
+        "x = 0.2\ny = 0.0\n[[obstacle]]\nx = 0.2\ny = 0.01\nmovable = true",
+        "obstacle[1] is movable and starts inside obstacle[0]",
+    ),
 }
 
 
-@pytest.mark.parametrize("case", sorted(BAD))
-def test_bad_obstacles_are_one_error_line_exit_2_and_no_plan(case, tmp_path):
-    table, message = BAD[case]
+def run_plan(problem, out, *flags: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "pushplan.cli", "plan", "--problem", str(problem), "--out", str(out), *flags],
+        capture_output=True,
+        text=True,
+    )
+
+
+def bad_problem(tmp_path, table: str):
     problem = tmp_path / "bad.toml"
     problem.write_text(
         "[scene]\nobject = 'box'\nsize = [0.06, 0.06, 0.06]\n"
         "[start]\nx = 0.0\ny = -0.1\nface = '-z'\n[goal]\nx = 0.0\ny = 0.1\nface = '-z'\n"
         f"[[obstacle]]\n{table}\n"
     )
-    out = tmp_path / "out"
-    result = subprocess.run(
-        [sys.executable, "-m", "pushplan.cli", "plan", "--problem", str(problem), "--out", str(out)],
-        capture_output=True,
-        text=True,
-    )
+    return problem
+
+
+def one_error_line(result: subprocess.CompletedProcess) -> str:
     assert result.returncode == 2
     lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("pushplan: error: ") and message in lines[0], result.stderr
+    assert len(lines) == 1 and lines[0].startswith("pushplan: error: "), result.stderr
+    return lines[0].removeprefix("pushplan: error: ")
+
+
+@pytest.mark.parametrize("case", sorted(BAD))
+def test_bad_obstacles_are_one_error_line_naming_the_file_exit_2_and_no_plan(case, tmp_path):
+    table, message = BAD[case]
+    problem, out = bad_problem(tmp_path, table), tmp_path / "out"
+    line = one_error_line(run_plan(problem, out))
+    assert line.startswith(f"{problem}: {message}"), line  # FILE: obstacle[i] ..., i as the flags count
     assert not out.exists()  # nothing written, not even the output folder
+
+
+def test_a_bad_obstacle_given_by_a_flag_is_named_by_that_flag(tmp_path):
+    problem, out = bad_problem(tmp_path, "x = 0.2\ny = 0.0\n[[obstacle]]\nx = -0.2\ny = 0.0"), tmp_path / "out"
+    line = one_error_line(run_plan(problem, out, "--scene.obstacles.1.size", "0.1,-0.1,0.1"))
+    assert line.startswith("--scene.obstacles.1.size must be 3 numbers above 0"), line
+    # A fault of the whole obstacle (here: over the start) names the flags that placed it, and the obstacle.
+    line = one_error_line(run_plan(problem, out, "--scene.obstacles.1.x", "0.0", "--scene.obstacles.1.y", "-0.1"))
+    assert line.startswith("--scene.obstacles.1.x, --scene.obstacles.1.y: obstacle[1] (a box at (0.0, -0.1)) overlaps")
+    assert not out.exists()
+
+
+def test_a_bad_obstacle_through_the_api_is_named_as_in_scene_obstacles():
+    bad = dataclasses.replace(WALL, size=(0.3, float("nan"), 0.08))
+    with pytest.raises(PushplanError, match=r"^scene\.obstacles\[1\]\.size must be 3 numbers"):
+        dataclasses.replace(Problem(), scene=cube_scene(WALL, bad)).validated()
+    with pytest.raises(TypeError, match="'x' and 'y'"):
+        Obstacle("box")  # no position, no obstacle: none stands at the origin by default
 
 
 # --- physics -------------------------------------------------------------------------------
@@ -226,7 +265,7 @@ def test_the_tree_view_draws_the_obstacles(tmp_path, monkeypatch):
 
 
 def test_a_movable_obstacle_inside_another_is_refused():
-    with pytest.raises(PushplanError, match="obstacle 2 is movable and starts inside obstacle 1"):
+    with pytest.raises(PushplanError, match=r"scene\.obstacles\[1\] is movable and starts inside obstacle\[0\]"):
         World(cube_scene(WALL, can(y=0.11)))
     World(cube_scene(WALL, dataclasses.replace(WALL, x=0.1)))  # fixtures may overlap: they never move
 
@@ -246,3 +285,60 @@ def test_the_goal_bias_backs_off_while_goal_directed_extensions_bring_the_tree_n
     assert TwoLevelRRT(paper(problem), workers=1).plan().success
     assert seen[0] == 0.5 and set(seen) == {0.5, 0.25, 0.125, 0.0625}  # halved, down to an eighth
     assert 0.5 in seen[seen.index(0.0625) :]  # and restored once a node came closer
+
+
+def test_a_new_obstacle_kind_is_one_registry_entry_that_the_model_and_the_plots_follow(tmp_path, monkeypatch):
+    import matplotlib.axes
+
+    from pushplan.scene import obstacles
+    from pushplan.viz.plots import plot_tree
+
+    # A round post of a kind nobody outside the registry has heard of: a disc in the model and on the plot.
+    monkeypatch.setitem(obstacles.OBSTACLE_KINDS, "post", obstacles.ObstacleShape((0.03, 0.03, 0.12), round=True))
+    problem = dataclasses.replace(can_problem(), scene=cube_scene(Obstacle("post", x=0.15, y=0.0)))
+    world = World(problem.validated().scene)
+    assert world.model.geom("obstacle0").type == mujoco.mjtGeom.mjGEOM_CYLINDER
+    assert world.model.geom("obstacle0").size[:2] == pytest.approx([0.015, 0.06])
+    one_step = dataclasses.replace(problem, planner=dataclasses.replace(problem.planner, max_iterations=1))
+    result = plan_with("greedy", one_step, workers=1)
+    drawn = []
+    original = matplotlib.axes.Axes.add_patch
+    monkeypatch.setattr(
+        matplotlib.axes.Axes, "add_patch", lambda ax, p: drawn.append(type(p).__name__) or original(ax, p)
+    )
+    plot_tree(result, tmp_path / "tree.png")
+    assert drawn == ["Circle", "Rectangle"]  # the post as a disc, and the workspace
+
+
+# --- perturbed worlds ----------------------------------------------------------------------
+def test_a_perturbed_world_scales_each_movable_obstacles_friction_and_mass_by_draws_of_its_own():
+    from pushplan.local_planner import LocalPushPlanner
+    from pushplan.perturbation import Perturbation, drawn_world
+
+    problem = dataclasses.replace(
+        can_problem(), scene=cube_scene(WALL, can(x=0.15, friction=0.4), can(x=-0.15, y=-0.05, mass=0.1))
+    )
+    ranges = Perturbation(friction=0.3, mass=0.2)
+    world, factors = drawn_world(problem, ranges, 0, 0)
+    nominal = World(problem.scene)
+    assert len(factors["obstacles"]) == 2 and factors["obstacles"][0] != factors["obstacles"][1]
+    for i, drawn in zip(world.movable, factors["obstacles"], strict=True):
+        geom, body = world.model.geom(f"obstacle{i}"), world.model.body(f"obstacle{i}")
+        assert geom.friction[0] == pytest.approx(drawn["friction"] * nominal.model.geom(f"obstacle{i}").friction[0])
+        assert body.mass[0] == pytest.approx(drawn["mass"] * nominal.model.body(f"obstacle{i}").mass[0])
+        assert body.inertia == pytest.approx(drawn["mass"] * nominal.model.body(f"obstacle{i}").inertia)
+        assert 0.7 <= drawn["friction"] <= 1.3 and 0.8 <= drawn["mass"] <= 1.2
+    assert world.model.geom("obstacle0").friction[0] == nominal.model.geom("obstacle0").friction[0]  # the wall
+    # The object's factors are drawn first: the same with or without movable obstacles.
+    bare_factors = drawn_world(dataclasses.replace(problem, scene=cube_scene(WALL)), ranges, 0, 0)[1]
+    assert {k: v for k, v in factors.items() if k != "obstacles"} == bare_factors
+    # Unperturbed: the nominal model, obstacles and all.
+    same = drawn_world(problem, Perturbation(), 0, 0)[0]
+    for array in ("geom_friction", "body_mass", "body_inertia"):
+        assert np.array_equal(getattr(same.model, array), getattr(nominal.model, array))
+    # Robust planning's copies are perturbed the same way.
+    robust = dataclasses.replace(problem.planner, robust=2, robust_friction=0.3, robust_mass=0.2)
+    local = LocalPushPlanner(World(problem.scene), robust, np.random.default_rng(0))
+    local.close()
+    for copy, drawn in local._pool.bench.copies:
+        assert copy.model.body("obstacle2").mass[0] == pytest.approx(drawn["obstacles"][1]["mass"] * 0.1)

@@ -12,6 +12,7 @@ import contextlib
 import dataclasses
 import json
 import os
+import re
 import sys
 import typing
 from collections.abc import Callable, Iterable, Iterator
@@ -37,6 +38,7 @@ from pushplan.problem import (
     PlannerConfig,
     Problem,
     SceneConfig,
+    file_key,
     parse_placement,
     problem_path,
     read_problem_file,
@@ -134,12 +136,14 @@ def plan(args: list[str]) -> int:
     """`pushplan plan ARGS`: the flags read with the problem file's values (if any) as their defaults, then planning."""
     defaults, tables = PlanCommand.defaults(args)
     command = tyro.cli(PlanCommand, args=args, prog="pushplan plan", default=defaults, registry=REGISTRY)
-    prob = _validated(command.problem_of(tables), _typed_flags(args), command.problem)
+    flags = _typed_flags(args)
+    prob = _validated(command.problem_of(tables), flags, command.problem)
     if command.workers < 0:
         raise PushplanError(f"--workers must be 0 (all cores) or more, got {command.workers}")
     if command.view and not PLANNERS[command.planner].reports_progress:
         raise PushplanError(f"--view watches the two-level planner; view a {command.planner} plan with `pushplan view`")
-    with _output_folder(command.out) as out:
+    # Some settings are found bad only once the model is built (an obstacle over the start): named the same way.
+    with _output_folder(command.out) as out, _naming(flags, command.problem):
         return _plan(command, prob, out / "plan.json")
 
 
@@ -349,8 +353,9 @@ def simulate(
         raise PushplanError("--push start and end are the same point")
     if min(line.start[2], line.end[2]) < push_ops.TABLE_CLEARANCE:
         raise PushplanError(f"--push must keep the finger centre at least {push_ops.TABLE_CLEARANCE} m above the table")
-    world = World(scene)
-    before = world.place_at_rest(prob.start, cfg.settle_time)
+    with _naming({}, problem):  # an obstacle over the start is found once the model is built
+        world = World(scene)
+        before = world.place_at_rest(prob.start, cfg.settle_time)
     if not push_ops.begin(world, line):
         inside = f"the {object} or an obstacle" if scene.obstacles else f"the {object}"
         raise PushplanError(f"--push starts with the finger inside {inside}")
@@ -795,15 +800,32 @@ def _typed_flags(args: list[str]) -> dict[str, str]:
 
 
 def _validated(problem: Problem, flags: dict[str, str], source: Path | None = None) -> Problem:
-    """`problem.validated()`, a bad setting named as the user gave it: by its flag, else by the file it came from."""
-    try:
+    """`problem.validated()`, a bad setting named as the user gave it (`_naming`)."""
+    with _naming(flags, source):
         return problem.validated()
+
+
+@contextlib.contextmanager
+def _naming(flags: dict[str, str], source: Path | None = None) -> Iterator[None]:
+    """Name a bad setting (an `InvalidSetting` raised inside) as the user gave it: by its flag, else by the problem
+    file it came from (`FILE: obstacle[2].size`, `problem.file_key`), else as the API has it.
+
+    A setting of obstacle i (`scene.obstacles[i]...`) is named by its flag `--scene.obstacles.i.KEY`, or, for one
+    about the whole obstacle (it overlaps the start, it is off the table), by the flags given for it:
+    `--scene.obstacles.2.x: obstacle[2] ...`.
+    """
+    try:
+        yield
     except InvalidSetting as err:
-        for key in (err.key, err.key.split(".")[0]):
-            if key in flags:
-                raise err.named(flags[key]) from None
+        key = re.sub(r"\[(\d+)\]", r".\1", err.key)  # scene.obstacles[2].size -> scene.obstacles.2.size
+        for candidate in (key, key.split(".")[0]):
+            if candidate in flags:
+                raise err.named(flags[candidate]) from None
+        given = [flag for setting, flag in flags.items() if setting.startswith(key + ".")]
+        if given and key.startswith("scene.obstacles."):
+            raise err.named(f"{', '.join(given)}: {file_key(err.key)}") from None
         if source is not None:
-            raise err.named(f"{source}: {err.key}") from None
+            raise err.named(f"{source}: {file_key(err.key)}") from None
         raise
 
 

@@ -84,7 +84,7 @@ class LocalPushPlanner:
         self.settle_cap_hits = 0
         self._times = {"physics": 0.0, "ik": 0.0, "ompl": 0.0}
         # The perturbed copies are drawn once; every worker gets copies of the same ones.
-        copies = [Perturbation.of_planner(config).draw(rng) for _ in range(config.robust)]
+        copies = [Perturbation.of_planner(config).draw(rng, len(world.movable)) for _ in range(config.robust)]
         self._pool = CandidatePool(Bench.of(world, copies), config, copies, workers)
 
     def times(self) -> dict[str, float]:

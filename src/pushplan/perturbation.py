@@ -20,9 +20,11 @@ class Perturbation:
     """How far a real world may differ from the model: relative ranges and radii."""
 
     friction: float = 0.0
-    """Friction coefficients are scaled by factors drawn from [1 - friction, 1 + friction]."""
+    """Friction coefficients are scaled by factors drawn from [1 - friction, 1 + friction]: the table's under
+    the object, the finger's, and each movable obstacle's own."""
     mass: float = 0.0
-    """The mass is scaled by a factor drawn from [1 - mass, 1 + mass]."""
+    """The object's mass is scaled by a factor drawn from [1 - mass, 1 + mass], each movable obstacle's by one
+    of its own."""
     com: float = 0.0
     """The centre of mass moves by up to this [m], in a direction drawn at random."""
     pose: float = 0.0
@@ -58,12 +60,18 @@ class Perturbation:
                 raise PushplanError(f"perturbation {name} must be a number from 0 to {upper}, got {value!r}")
         return self
 
-    def draw(self, rng: np.random.Generator) -> dict[str, Any]:
-        """One random real world within the ranges."""
+    def draw(self, rng: np.random.Generator, movable: int = 0) -> dict[str, Any]:
+        """One random real world within the ranges, for a scene with `movable` movable obstacles.
+
+        A movable obstacle is another object, of a material as uncertain as the pushed one's: each
+        gets factors of its own (`obstacles`: one {friction, mass} per movable obstacle, in the scene's
+        order; the key left out where there are none), drawn after the object's, so that the object's
+        factors are the same with or without them.
+        """
         direction = rng.normal(size=3)
         direction /= np.linalg.norm(direction)
         angle = rng.uniform(0.0, 2 * np.pi)
-        return {
+        factors = {
             "friction": float(rng.uniform(1 - self.friction, 1 + self.friction)),
             "finger_friction": float(rng.uniform(1 - self.friction, 1 + self.friction)),
             "mass": float(rng.uniform(1 - self.mass, 1 + self.mass)),
@@ -73,13 +81,28 @@ class Perturbation:
             ).tolist(),
             "start_yaw": float(rng.uniform(-self.pose, self.pose)),
         }
+        if movable:
+            factors["obstacles"] = [
+                {
+                    "friction": float(rng.uniform(1 - self.friction, 1 + self.friction)),
+                    "mass": float(rng.uniform(1 - self.mass, 1 + self.mass)),
+                }
+                for _ in range(movable)
+            ]
+        return factors
 
 
 def real_world(scene: SceneConfig, factors: dict[str, Any]) -> World:
     """A World whose physics is perturbed by `factors` (from `Perturbation.draw`)."""
     world = World(scene)
+    obstacles = factors.get("obstacles", [])
     world.perturb_inplace(
-        factors["friction"], factors["finger_friction"], factors["mass"], np.array(factors["com_shift"])
+        factors["friction"],
+        factors["finger_friction"],
+        factors["mass"],
+        np.array(factors["com_shift"]),
+        obstacle_friction=[f["friction"] for f in obstacles],
+        obstacle_mass=[f["mass"] for f in obstacles],
     )
     return world
 
@@ -98,7 +121,8 @@ def drawn_world(problem: Problem, perturbation: Perturbation, seed: int, trial: 
     The draw is made from `numpy.random.default_rng([seed, trial])`: `execute` and
     `robot-sim` with the same seed make the same worlds.
     """
-    factors = perturbation.draw(np.random.default_rng([seed, trial]))
+    movable = sum(o.movable for o in problem.scene.obstacles)
+    factors = perturbation.draw(np.random.default_rng([seed, trial]), movable)
     world = real_world(problem.scene, factors)
     world.settle_at(displaced(world.placement_pose(problem.start), factors), problem.planner.settle_time)
     return world, factors

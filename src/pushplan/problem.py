@@ -10,6 +10,7 @@ import dataclasses
 import hashlib
 import json
 import math
+import re
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -23,7 +24,7 @@ from pushplan.poses import SYMMETRIES, Symmetry
 from pushplan.robots.registry import RobotName, robot_for
 from pushplan.scene.kinds import make_object
 from pushplan.scene.objects import DEFAULT_FACES, ObjectKind, ObjectShape
-from pushplan.scene.obstacles import Obstacle, validate_obstacles
+from pushplan.scene.obstacles import Obstacle, obstacle_key, validate_obstacles
 
 
 @dataclass(frozen=True)
@@ -246,7 +247,8 @@ class Problem:
             tables = data["obstacle"]
             if not isinstance(tables, list):
                 raise PushplanError(f"{source}: obstacle must be an array of tables ([[obstacle]]), got {tables!r}")
-            obstacles = tuple(_build(Obstacle, t, f"{source}: [[obstacle]] {i}") for i, t in enumerate(tables, start=1))
+            where = [f"{source}: {file_key(obstacle_key(i))}" for i in range(len(tables))]  # FILE: obstacle[i]
+            obstacles = tuple(_build(Obstacle, t, w) for t, w in zip(tables, where, strict=True))
             kwargs["scene"] = dataclasses.replace(kwargs.get("scene", SceneConfig()), obstacles=obstacles)
         return cls(**kwargs)
 
@@ -263,7 +265,7 @@ class Problem:
         try:
             return cls.from_dict(data, str(path)).validated()
         except InvalidSetting as err:
-            raise err.named(f"{path}: {err.key}") from None
+            raise err.named(f"{path}: {file_key(err.key)}") from None
 
     def save(self, path: str | Path) -> None:
         """Write as TOML."""
@@ -305,6 +307,12 @@ def read_problem_file(path: Path) -> dict[str, Any]:
         raise PushplanError(f"cannot read problem file {path}: {err}") from None
     except tomllib.TOMLDecodeError as err:
         raise PushplanError(f"{path} is not valid TOML: {err}") from None
+
+
+def file_key(key: str) -> str:
+    """A setting's key as a problem file names it: `scene.friction` as it is, obstacle `i`'s (`scene.obstacles[i]`,
+    `[[obstacle]]` table `i` from 0) as `obstacle[i]`."""
+    return re.sub(r"^scene\.obstacles\[", "obstacle[", key)
 
 
 def dict_digest(data: dict[str, Any]) -> str:

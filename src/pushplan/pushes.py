@@ -76,7 +76,7 @@ def free_surfaces(world: World, pose: Pose) -> list[int]:
     rot = quat_to_mat(pose[3:])
     free = []
     for i, surface in enumerate(world.shape.surfaces):
-        if surface.kind != "tube":
+        if surface.faces_one_way:  # down and low, it lies on the table (a tube always has a free side)
             normal_z = rot[2] @ surface.normal
             height = rot[2] @ surface.center + pose[2]
             if normal_z < CONTACT_NORMAL_Z and height < CONTACT_HEIGHT:

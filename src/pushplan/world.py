@@ -12,12 +12,12 @@ import dataclasses
 import functools
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import mujoco
 import numpy as np
 
-from pushplan.errors import PushplanError
+from pushplan.errors import InvalidSetting, PushplanError
 from pushplan.poses import Pose, quat_between, quat_mul, rotate, transform_points, yaw_quat
 from pushplan.problem import Placement, SceneConfig
 from pushplan.robots.base import TIP_GEOM, Driver, Robot
@@ -25,6 +25,7 @@ from pushplan.robots.registry import robot_for
 from pushplan.scene.build import build_model
 from pushplan.scene.kinds import make_object
 from pushplan.scene.objects import ObjectShape
+from pushplan.scene.obstacles import obstacle_key
 
 STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 REST_SPEED = 2e-3
@@ -132,12 +133,17 @@ class World:
         finger_friction: float = 1.0,
         mass: float = 1.0,
         com_shift: np.ndarray | None = None,
+        *,
+        obstacle_friction: Sequence[float] = (),
+        obstacle_mass: Sequence[float] = (),
     ) -> None:
         """Make this World's physics differ from the nominal model, as a real object's would.
 
         Scales the object-table and finger-object friction and the object's mass (and
         inertia, as for a denser material) by the given factors, and moves its centre of
-        mass by `com_shift` `(3,)` [m] in its body frame.
+        mass by `com_shift` `(3,)` [m] in its body frame. `obstacle_friction` and `obstacle_mass`
+        (one factor per movable obstacle, in `movable`'s order, or none) scale each movable
+        obstacle's own friction (that of every contact it makes) and its mass and inertia.
         """
         model = self.model
         model.geom_friction[self._table_geom, 0] *= friction
@@ -146,6 +152,15 @@ class World:
         model.body_inertia[self._object_body] *= mass
         if com_shift is not None:
             model.body_ipos[self._object_body] += np.asarray(com_shift, dtype=float)
+        for name, factors in (("obstacle_friction", obstacle_friction), ("obstacle_mass", obstacle_mass)):
+            if len(factors) not in (0, len(self.movable)):
+                raise PushplanError(f"{name} needs a factor per movable obstacle ({len(self.movable)}), got {factors}")
+        for i, f in zip(self.movable, obstacle_friction, strict=False):
+            model.geom_friction[self._obstacle_geoms[i], 0] *= f
+        for i, m in zip(self.movable, obstacle_mass, strict=False):
+            body = model.body(f"obstacle{i}").id
+            model.body_mass[body] *= m
+            model.body_inertia[body] *= m
 
     # --- stepping --------------------------------------------------------------------------
     def steps_for(self, duration: float) -> int:
@@ -274,7 +289,7 @@ class World:
                     continue
                 depth = mujoco.mj_geomDistance(self.model, self._probe, self._obstacle_geoms[i], g, 0.01, None)
                 if depth < -OVERLAP_M:
-                    raise PushplanError(f"obstacle {i + 1} is movable and starts inside obstacle {j + 1}")
+                    raise InvalidSetting(obstacle_key(i), f"is movable and starts inside obstacle[{j}]")
 
     def overlaps_static(self, pose: Pose) -> bool:
         """Does the object at `pose` overlap a fixed obstacle (RANDOM STATE draws again if so)?"""
@@ -311,9 +326,10 @@ class World:
         depth, which = self.obstacle_distance(pose)
         if depth < -OVERLAP_M:
             ob = self.obstacles[which]
-            raise PushplanError(
-                f"the object placed at ({place.x}, {place.y}), yaw {place.yaw_deg} deg, on face {face} overlaps "
-                f"obstacle {which + 1} (a {ob.kind} at ({ob.x}, {ob.y})) by {-depth * 1000:.0f} mm"
+            raise InvalidSetting(
+                obstacle_key(which),
+                f"(a {ob.kind} at ({ob.x}, {ob.y})) overlaps the object placed at ({place.x}, {place.y}), "
+                f"yaw {place.yaw_deg} deg, on face {face}, by {-depth * 1000:.0f} mm",
             )
         return pose
 

@@ -56,6 +56,11 @@ class Surface:
     triangles: np.ndarray | None = None
 
     @property
+    def faces_one_way(self) -> bool:
+        """Does the patch face one way, `normal`? (A tube faces every way round its axis.)"""
+        return self.kind != "tube"
+
+    @property
     def area(self) -> float:
         if self.kind == "mesh":
             return float(self._cumulative_areas[-1])

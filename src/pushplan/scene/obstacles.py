@@ -1,10 +1,13 @@
 """Obstacles on the table: fixtures (walls, blocks, posts) and movable objects, and how they enter the model.
 
 An `Obstacle` is plain data, like the rest of a `SceneConfig`: a box, a cylinder or a
-wall (a box with a wall's default size, always fixed) standing on the table at (x, y),
-turned by yaw. A static obstacle is a geom fixed to the world; a movable one is a free
-body that the object (or the finger) can push, simulated and settled with the object,
-its state part of every snapshot. A movable obstacle may be given `max_displacement`:
+wall (a box with a wall's default size, always fixed) standing on the table at (x, y)
+(both required: no obstacle stands at the origin by default), turned by yaw. What a kind
+is (its MuJoCo primitive, default size, round or not, fixed or not) is one entry of
+`OBSTACLE_KINDS`; nothing outside this module asks which kind an obstacle is. A static
+obstacle is a geom fixed to the world; a movable one is a free body that the object (or
+the finger) can push, simulated and settled with the object, its state part of every
+snapshot. A movable obstacle may be given `max_displacement`:
 how far its centre may end up from where it started, in the plane.
 
 In the model, obstacles come after the object and the robot (bodies, joints, geoms), so
@@ -14,21 +17,47 @@ with no obstacles the model is exactly the one without this module.
 
 from __future__ import annotations
 
+import functools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal, get_args
 
 import mujoco
 import numpy as np
 
-from pushplan.errors import PushplanError
+from pushplan.errors import InvalidSetting
 from pushplan.robots.base import OBJECT_AFFINITY, OBJECT_BITS
 
 ObstacleKind = Literal["box", "cylinder", "wall"]
-KINDS: tuple[str, ...] = get_args(ObstacleKind)
-DEFAULT_SIZES = {"box": (0.06, 0.06, 0.06), "cylinder": (0.05, 0.05, 0.10), "wall": (0.30, 0.02, 0.08)}
-"""Full extents [m] of an obstacle given no size: box (x, y, z), cylinder (diameter, diameter, height),
-wall (length, thickness, height)."""
+
+
+@dataclass(frozen=True)
+class ObstacleShape:
+    """What one kind of obstacle is: its MuJoCo primitive, its default size, and its two properties."""
+
+    default_size: tuple[float, float, float]
+    """Full extents [m] of an obstacle given no size."""
+    round: bool = False
+    """A cylinder standing upright: its size is (diameter, diameter, height), its footprint a disc."""
+    fixed: bool = False
+    """Always fixed to the table (never movable)."""
+
+    def geom(self, extents: tuple[float, float, float]) -> tuple[mujoco.mjtGeom, list[float], float]:
+        """The MuJoCo geom type and size of an obstacle of these full `extents` [m], and its volume [m^3]."""
+        sx, sy, sz = extents
+        if self.round:
+            return mujoco.mjtGeom.mjGEOM_CYLINDER, [sx / 2, sz / 2, 0.0], math.pi * (sx / 2) ** 2 * sz
+        return mujoco.mjtGeom.mjGEOM_BOX, [sx / 2, sy / 2, sz / 2], sx * sy * sz
+
+
+OBSTACLE_KINDS: dict[str, ObstacleShape] = {
+    "box": ObstacleShape((0.06, 0.06, 0.06)),
+    "cylinder": ObstacleShape((0.05, 0.05, 0.10), round=True),
+    "wall": ObstacleShape((0.30, 0.02, 0.08), fixed=True),
+}
+"""The obstacle kinds by name (the names of `ObstacleKind`); default sizes: box (x, y, z), cylinder
+(diameter, diameter, height), wall (length, thickness, height)."""
+assert tuple(OBSTACLE_KINDS) == get_args(ObstacleKind)
 STATIC_RGBA = (0.36, 0.40, 0.47, 1.0)
 """Fixtures are drawn slate grey ..."""
 MOVABLE_RGBA = (0.95, 0.60, 0.15, 1.0)
@@ -48,10 +77,10 @@ class Obstacle:
     size: tuple[float, float, float] | None = None
     """Full extents [m]: box and wall (x, y, z) before the yaw; cylinder (diameter, diameter, height).
     None: the kind's default: box 0.06 m cube, cylinder 0.05 m across and 0.10 m tall, wall 0.30 x 0.02 x 0.08 m."""
-    x: float = 0.0
-    """Centre of its footprint on the table, x [m] ..."""
-    y: float = 0.0
-    """... and y [m]."""
+    x: float = field(kw_only=True)
+    """Centre of its footprint on the table, x [m] (required) ..."""
+    y: float = field(kw_only=True)
+    """... and y [m] (required)."""
     yaw_deg: float = 0.0
     """Its turn about the vertical [deg]. It stands on the table (its bottom at z = 0)."""
     movable: bool = False
@@ -66,14 +95,19 @@ class Obstacle:
     table, inside the workspace."""
 
     @property
+    def shape(self) -> ObstacleShape:
+        """What its kind is (`OBSTACLE_KINDS`)."""
+        return OBSTACLE_KINDS[self.kind]
+
+    @property
     def extents(self) -> tuple[float, float, float]:
         """Full extents [m], the kind's default if none were given."""
-        return DEFAULT_SIZES[self.kind] if self.size is None else self.size
+        return self.shape.default_size if self.size is None else self.size
 
     def footprint(self) -> np.ndarray:
         """The corners of its footprint's bounding rectangle on the table, `(4, 2)` [m]."""
         sx, sy, _ = self.extents
-        if self.kind == "cylinder":
+        if self.shape.round:
             sy = sx  # a disc's bounding square, whatever the yaw
         yaw = math.radians(self.yaw_deg)
         rot = np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
@@ -86,54 +120,63 @@ class Obstacle:
         return [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
 
 
+def obstacle_key(i: int, name: str = "") -> str:
+    """The setting of obstacle `i` (from 0, as in `scene.obstacles` and the flags), or of its field `name`:
+    `scene.obstacles[2].size` (a problem file names it `obstacle[2].size`: `problem.file_key`)."""
+    return f"scene.obstacles[{i}]" + (f".{name}" if name else "")
+
+
 def validate_obstacles(obstacles: tuple[Obstacle, ...], workspace: tuple[float, float, float, float]) -> None:
-    """Check a scene's obstacles against its workspace; raise PushplanError naming the first bad one and its field."""
+    """Check a scene's obstacles against its workspace; raise InvalidSetting naming the first bad one and its field."""
     x0, x1, y0, y1 = workspace
     margin = TABLE_BEYOND_WORKSPACE
     if not isinstance(obstacles, tuple):
-        raise PushplanError(f"scene.obstacles must be a tuple of Obstacle, got {type(obstacles).__name__}")
-    for i, ob in enumerate(obstacles, start=1):
-        name = f"obstacle {i}"
+        raise InvalidSetting("scene.obstacles", f"must be a tuple of Obstacle, got {type(obstacles).__name__}")
+    for i, ob in enumerate(obstacles):
+        key = functools.partial(obstacle_key, i)
         if not isinstance(ob, Obstacle):
-            raise PushplanError(f"{name} must be an Obstacle, got {ob!r}")
-        if ob.kind not in KINDS:
-            raise PushplanError(f"{name}: unknown kind {ob.kind!r}; choose from {', '.join(KINDS)}")
+            raise InvalidSetting(key(), f"must be an Obstacle, got {ob!r}")
+        if ob.kind not in OBSTACLE_KINDS:
+            raise InvalidSetting(key("kind"), f"must be one of {', '.join(OBSTACLE_KINDS)}, got {ob.kind!r}")
         size = ob.extents
         if (
             not isinstance(size, (tuple, list))
             or len(size) != 3
             or not all(_number(v) and 0 < v <= MAX_SIZE for v in size)
         ):
-            raise PushplanError(f"{name}: size must be 3 numbers above 0 and up to {MAX_SIZE} m, got {_show(size)}")
-        if ob.kind == "cylinder" and size[0] != size[1]:
-            raise PushplanError(f"{name}: a cylinder's size is (diameter, diameter, height), got {list(size)}")
-        if not all(_number(v) for v in (ob.x, ob.y, ob.yaw_deg)):
-            raise PushplanError(f"{name}: x, y and yaw_deg must be finite numbers, got {[ob.x, ob.y, ob.yaw_deg]}")
+            raise InvalidSetting(key("size"), f"must be 3 numbers above 0 and up to {MAX_SIZE} m, got {_show(size)}")
+        if ob.shape.round and size[0] != size[1]:
+            raise InvalidSetting(key("size"), f"of a {ob.kind} is (diameter, diameter, height), got {list(size)}")
+        for name in ("x", "y", "yaw_deg"):
+            if not _number(getattr(ob, name)):
+                raise InvalidSetting(key(name), f"must be a finite number, got {getattr(ob, name)!r}")
         if not isinstance(ob.movable, bool):
-            raise PushplanError(f"{name}: movable must be true or false, got {ob.movable!r}")
-        if ob.kind == "wall" and ob.movable:
-            raise PushplanError(f"{name}: a wall is fixed to the table; use kind = 'box' for a movable one")
+            raise InvalidSetting(key("movable"), f"must be true or false, got {ob.movable!r}")
+        if ob.shape.fixed and ob.movable:
+            raise InvalidSetting(key("movable"), f"is refused: a {ob.kind} is fixed to the table; use kind = 'box'")
         if not (_number(ob.mass) and 0 < ob.mass <= 100):
-            raise PushplanError(f"{name}: mass must be a number above 0 and up to 100 kg, got {ob.mass!r}")
+            raise InvalidSetting(key("mass"), f"must be a number above 0 and up to 100 kg, got {ob.mass!r}")
         if ob.friction is not None and not (_number(ob.friction) and 0 <= ob.friction <= 5):
-            raise PushplanError(f"{name}: friction must be a number from 0 to 5, got {ob.friction!r}")
+            raise InvalidSetting(key("friction"), f"must be a number from 0 to 5, got {ob.friction!r}")
         if ob.max_displacement is not None:
             if not ob.movable:
-                raise PushplanError(f"{name}: max_displacement is for movable obstacles (movable = true)")
+                raise InvalidSetting(key("max_displacement"), "is for movable obstacles (movable = true)")
             if not (_number(ob.max_displacement) and ob.max_displacement >= 0):
-                raise PushplanError(
-                    f"{name}: max_displacement must be a number of metres from 0 up, got {ob.max_displacement!r}"
+                raise InvalidSetting(
+                    key("max_displacement"), f"must be a number of metres from 0 up, got {ob.max_displacement!r}"
                 )
         (fx0, fy0), (fx1, fy1) = ob.footprint().min(axis=0), ob.footprint().max(axis=0)
         if fx0 < x0 - margin or fx1 > x1 + margin or fy0 < y0 - margin or fy1 > y1 + margin:
-            raise PushplanError(
-                f"{name} at ({ob.x}, {ob.y}) is off the table: its footprint must lie within {margin} m of the "
-                f"workspace x [{x0}, {x1}], y [{y0}, {y1}]"
+            raise InvalidSetting(
+                key(),
+                f"at ({ob.x}, {ob.y}) is off the table: its footprint must lie within {margin} m of the "
+                f"workspace x [{x0}, {x1}], y [{y0}, {y1}]",
             )
         if ob.movable and not (x0 <= ob.x <= x1 and y0 <= ob.y <= y1):
-            raise PushplanError(
-                f"{name} at ({ob.x}, {ob.y}) is movable, so it must start inside the workspace "
-                f"x [{x0}, {x1}], y [{y0}, {y1}] (where it must stay)"
+            raise InvalidSetting(
+                key(),
+                f"at ({ob.x}, {ob.y}) is movable, so it must start inside the workspace "
+                f"x [{x0}, {x1}], y [{y0}, {y1}] (where it must stay)",
             )
 
 
@@ -146,15 +189,9 @@ def add_obstacles(spec: mujoco.MjSpec, obstacles: tuple[Obstacle, ...], friction
     obstacles.
     """
     for i, ob in enumerate(obstacles):
-        sx, sy, sz = ob.extents
         own = friction if ob.friction is None else ob.friction
-        if ob.kind == "cylinder":
-            kind, size = mujoco.mjtGeom.mjGEOM_CYLINDER, [sx / 2, sz / 2, 0.0]
-            volume = math.pi * (sx / 2) ** 2 * sz
-        else:
-            kind, size = mujoco.mjtGeom.mjGEOM_BOX, [sx / 2, sy / 2, sz / 2]
-            volume = sx * sy * sz
-        pos = [float(ob.x), float(ob.y), sz / 2]
+        kind, size, volume = ob.shape.geom(ob.extents)
+        pos = [float(ob.x), float(ob.y), ob.extents[2] / 2]
         if ob.movable:
             parent = spec.worldbody.add_body(name=f"obstacle{i}", pos=pos, quat=ob.quat())
             parent.add_freejoint(name=f"obstacle{i}")

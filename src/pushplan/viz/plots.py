@@ -158,7 +158,7 @@ def plot_tree(plan: Plan, path: Path) -> Path:
 def _footprint(plt, obstacle: Obstacle):
     """An obstacle's footprint where it starts, filled: fixtures slate grey, movable ones orange."""
     colour = MOVABLE_RGBA if obstacle.movable else STATIC_RGBA
-    if obstacle.kind == "cylinder":
+    if obstacle.shape.round:  # a disc, drawn as one rather than as its bounding square
         return plt.Circle((obstacle.x, obstacle.y), obstacle.extents[0] / 2, color=colour, alpha=0.8, zorder=0)
     return plt.Polygon(obstacle.footprint(), closed=True, color=colour, alpha=0.8, zorder=0)
 
