@@ -342,3 +342,120 @@ def test_a_perturbed_world_scales_each_movable_obstacles_friction_and_mass_by_dr
     local.close()
     for copy, drawn in local._pool.bench.copies:
         assert copy.model.body("obstacle2").mass[0] == pytest.approx(drawn["obstacles"][1]["mass"] * 0.1)
+
+
+# --- executing among movable obstacles ------------------------------------------------------
+def test_an_observation_carries_the_movable_obstacles_and_one_without_them_is_read_as_before():
+    from pushplan.live import Guarded, RobotFailure, SimulatedRobot, observation_dict, observation_of, observed_in
+
+    world = World(cube_scene(WALL, can(x=0.15)))
+    world.place_at_rest(Placement(0.0, -0.08, 0.0, "-z"), 3.0)
+    seen = observed_in(world)
+    assert np.array_equal(seen.obstacles, world.obstacle_poses()) and seen.obstacles.shape == (1, 7)
+    message = json.loads(json.dumps(observation_dict(seen)))  # as the protocol carries it
+    assert np.array_equal(observation_of(message).obstacles, seen.obstacles)
+    older = {k: v for k, v in message.items() if k != "obstacle_poses"}  # a robot's side that does not send them
+    assert observation_of(older).obstacles is None
+    assert "obstacle_poses" not in observation_dict(observed_in(World(cube_scene(WALL))))  # no movable: as before
+    with pytest.raises(RobotFailure, match="obstacle poses are 7 finite numbers"):
+        observation_of({**message, "obstacle_poses": [[0.0, 0.0, 0.0, 2.0, 0.0, 0.0, 0.0]]})
+    guard = Guarded(SimulatedRobot(world, 3.0), kind=world.robot, timeout=5.0, max_jump=0.3, movable=2)
+    with pytest.raises(RobotFailure, match="an observation has 1 obstacle poses; the scene has 2"):
+        guard.observe()
+
+
+def test_the_closed_loops_model_puts_the_movable_obstacles_where_they_were_seen():
+    from pushplan.execution import observe_on
+    from pushplan.live import Observation
+
+    problem = can_problem()
+    model = World(problem.scene)
+    model.place_at_rest(problem.start, 3.0)
+    assert straight_push(model, -0.14, 0.1)  # the model's own simulation (a check, a repair) shoves the can along
+    assert model.obstacle_poses()[0, 1] > 0.05
+    there = np.array([[0.1, 0.1, 0.04, 1.0, 0.0, 0.0, 0.0]])
+    observe_on(model, Observation(problem_start := model.object_pose(), 1.0, None, there))
+    assert np.array_equal(model.obstacle_poses(), there) and np.array_equal(model.object_pose(), problem_start)
+    observe_on(model, Observation(problem_start, 2.0))  # not seen, not predicted: where the problem starts it
+    assert model.obstacle_poses()[0, :2] == pytest.approx([0.0, 0.0], abs=1e-9)
+
+
+def test_a_replan_starts_from_the_movable_obstacles_where_the_robots_side_sees_them(monkeypatch):
+    from pushplan import rrt
+    from pushplan.execution import ExecutionConfig, execute_live
+    from pushplan.live import SimulatedRobot
+    from pushplan.plan import Plan
+
+    problem = can_problem()
+    problem = dataclasses.replace(problem, planner=dataclasses.replace(problem.planner, max_iterations=2))
+    real = World(problem.scene)
+    can_at = int(real.model.joint("obstacle0").qposadr[0])
+    real.data.qpos[can_at : can_at + 2] = [0.12, 0.1]  # the real can is not where the problem says
+    start = real.place_at_rest(problem.start, 3.0)
+    seen_by_replans = []
+
+    class Spy(rrt.LocalPushPlanner):
+        def __init__(self, world, *args, **kwargs):
+            seen_by_replans.append(world.obstacle_poses())  # the replanning World at its root
+            super().__init__(world, *args, **kwargs)
+
+    monkeypatch.setattr(rrt, "LocalPushPlanner", Spy)
+    empty = Plan(problem, start, World(problem.scene).placement_pose(problem.goal), [], False)  # replans at once
+    cfg = ExecutionConfig(closed_loop=True, max_replans=1, replan_time=5.0)
+    execute_live(empty, SimulatedRobot(real, 3.0), cfg)
+    assert len(seen_by_replans) == 1
+    assert seen_by_replans[0][0, :2] == pytest.approx([0.12, 0.1], abs=1e-3)  # not the problem's (0, 0)
+
+
+def test_without_obstacle_poses_from_the_robots_side_the_loop_assumes_the_plans_predictions(monkeypatch):
+    from pushplan import execution
+    from pushplan.execution import ExecutionConfig, execute_live
+    from pushplan.live import SimulatedRobot, observed_in
+
+    plan = plan_with("greedy", can_problem(), workers=1)
+    assert plan.pushes and plan.final_obstacle_poses[0, 1] > 0.02  # the plan shoves the can
+
+    class Blind(SimulatedRobot):  # an older robot's side: it reports the object alone
+        def observe(self):
+            return observed_in(self.world)._replace(obstacles=None)
+
+    given = []
+    original = execution.observe_on
+    monkeypatch.setattr(
+        execution, "observe_on", lambda model, seen: given.append(seen.obstacles) or original(model, seen)
+    )
+    rows = []
+    real = World(plan.problem.scene)
+    real.place_at_rest(plan.problem.start, 3.0)
+    result = execute_live(plan, Blind(real, 3.0), ExecutionConfig(closed_loop=True), record=rows.append)
+    assert result["success"] and result["replans"] == result["repairs"] == 0
+    assert given[0] is None  # before the first push: where the problem starts them
+    for seen, planned in zip(given[1:], plan.pushes, strict=False):
+        assert np.array_equal(seen, planned.obstacles)  # after push k: where push k was predicted to leave them
+    assert all("obstacle_poses" not in r["after"] for r in rows if r["kind"] == "push")
+    rows = []
+    real = World(plan.problem.scene)
+    real.place_at_rest(plan.problem.start, 3.0)
+    assert execute_live(plan, SimulatedRobot(real, 3.0), ExecutionConfig(closed_loop=True), record=rows.append)[
+        "success"
+    ]
+    assert all(len(r["after"]["obstacle_poses"]) == 1 for r in rows if r["kind"] == "push")  # seen, and recorded
+
+
+def test_over_the_protocol_the_movable_obstacles_are_observed_as_in_process(tmp_path):
+    from pushplan.execution import ExecutionConfig, execute_plan, execute_remote
+    from pushplan.perturbation import Perturbation
+    from test_live import robot_sim, without_times
+
+    plan = plan_with("greedy", can_problem(), workers=1)
+    plan.save(tmp_path / "plan.json")
+    cfg = ExecutionConfig(trials=2, seed=3, closed_loop=True, workers=1, replan_time=5.0)
+    local = execute_plan(plan, Perturbation.parse("friction=0.3,mass=0.2"), cfg)
+    rows: list[dict] = []
+    served = ("--perturb", "friction=0.3,mass=0.2", "--seed", "3", "--connections", "2")
+    with robot_sim(tmp_path / "plan.json", *served) as (address, _):
+        remote = execute_remote(plan, address, cfg, record=rows.append)
+    assert [without_times(r) for r in remote["per_trial"]] == [without_times(r) for r in local["per_trial"]]
+    assert all(len(r["factors"]["obstacles"]) == 1 for r in remote["per_trial"])  # the can's own draws
+    pushes = [r for r in rows if r["kind"] == "push"]
+    assert pushes and all(len(r["after"]["obstacle_poses"]) == 1 for r in pushes)

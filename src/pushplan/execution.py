@@ -11,7 +11,9 @@ model from the observed pose, still reaches the goal, or repairs: one edge of th
 push planner, on the model, brings the object back near the prediction it missed, and
 the plan goes on from there. Otherwise the planner is asked again, from the observed
 pose, with a short budget, on its nominal model, and execution carries on with the new
-plan.
+plan. The model starts each of these from the movable obstacles where they were observed
+too, where the robot's side sees them (a simulated one does), else where the plan
+predicted them.
 
 The loop (`execute_live`) talks to a robot's side only through `live.RobotIO` (observe,
 perform): `execute_plan` gives it simulated robots over perturbed worlds,
@@ -158,8 +160,10 @@ def _summary(values: list[float]) -> dict[str, float]:
 
 
 def observe_on(model: World, seen: Observation) -> None:
-    """Put the object on `model` where it was `seen` (at rest), the robot where its servos hold it (if seen)."""
+    """Put the object on `model` where it was `seen` (at rest), the movable obstacles too (where the problem starts
+    them if not seen), the robot where its servos hold it (if seen)."""
     model.place_object(seen.pose)
+    model.place_obstacles(seen.obstacles)
     if seen.configuration is not None:
         model.driver.hold(seen.configuration)
 
@@ -251,7 +255,13 @@ def execute_live(
     pcfg = problem.planner
     model = World(problem.scene, problem.symmetry)
     guard = Guarded(
-        robot, kind=model.robot, timeout=cfg.robot_timeout, max_jump=cfg.max_jump, record=record, trial=trial
+        robot,
+        kind=model.robot,
+        timeout=cfg.robot_timeout,
+        max_jump=cfg.max_jump,
+        record=record,
+        trial=trial,
+        movable=len(model.movable),
     )
 
     def reached(pose: Pose) -> bool:
@@ -273,6 +283,9 @@ def execute_live(
                     skipped += 1
                 else:
                     seen = guard.perform(started[0], periods=pushes[i].periods + started[1], dt=pcfg.dt)
+                    if seen.obstacles is None and pushes[i].obstacles is not None:
+                        # A robot's side that does not see the movable obstacles: they are where the plan said.
+                        seen = seen._replace(obstacles=pushes[i].obstacles)
                 i += 1
                 if not cfg.closed_loop:
                     continue
@@ -312,7 +325,11 @@ def execute_live(
                 problem, planner=budget, seed=problem.seed + 7919 * (trial + 1) + replans
             )
             fresh = TwoLevelRRT(
-                replan_problem, workers=cfg.workers, start_pose=seen.pose, start_configuration=seen.configuration
+                replan_problem,
+                workers=cfg.workers,
+                start_pose=seen.pose,
+                start_configuration=seen.configuration,
+                start_obstacles=seen.obstacles,
             ).plan()
             if fresh.stats["stop_reason"] == "interrupted":
                 raise KeyboardInterrupt

@@ -2,7 +2,8 @@
 
 The closed loop (`pushplan.execute_live`) needs two things from the user's side, a
 `RobotIO`: `observe()`, the object's pose `(7,)` [x y z qw qx qy qz] (metres, world
-frame) with a timestamp [s] (and, for an arm, the joint angles its servos hold), and
+frame) with a timestamp [s] (and, for an arm, the joint angles its servos hold; where the
+scene has movable obstacles, their poses too, if the camera sees them), and
 `perform(push, periods=, dt=)`, which runs one push and returns when the robot is back
 and the object at rest. `SimulatedRobot` is one such side, over a (perturbed) MuJoCo
 `World`; `pushplan.protocol.RemoteRobot` is another, over a socket. `Guarded` puts the
@@ -29,18 +30,21 @@ from pushplan.world import World
 
 
 class Observation(NamedTuple):
-    """What the camera saw, `pose` `(7,)` [m] at `time` [s]; and the robot's `configuration` `(n,)` [rad], if told."""
+    """What the camera saw, `pose` `(7,)` [m] at `time` [s]; and the robot's `configuration` `(n,)` [rad], if told;
+    and the movable obstacles' poses `obstacles` `(m, 7)` (in the problem's order of them), if seen."""
 
     pose: Pose
     time: float
     configuration: np.ndarray | None = None
+    obstacles: np.ndarray | None = None
 
 
 class RobotIO(Protocol):
     """The user's robot and camera, as the closed loop drives them."""
 
     def observe(self) -> Observation | tuple:
-        """The object's pose now (at rest), with its timestamp [s] (and an arm's joint angles)."""
+        """The object's pose now (at rest), with its timestamp [s] (and an arm's joint angles, and the movable
+        obstacles' poses)."""
         ...
 
     def perform(self, push: Push, *, periods: int, dt: float) -> None:
@@ -67,8 +71,10 @@ class SimulatedRobot:
 
 
 def observed_in(world: World) -> Observation:
-    """What a perfect camera sees in `world`: the object's pose at the simulation's time, the robot's set-points."""
-    return Observation(world.object_pose(), float(world.data.time), world.driver.configuration())
+    """What a perfect camera sees in `world`: the object's pose at the simulation's time, the robot's set-points,
+    and the movable obstacles' poses (None where there are none)."""
+    obstacles = world.obstacle_poses() if world.movable else None
+    return Observation(world.object_pose(), float(world.data.time), world.driver.configuration(), obstacles)
 
 
 def push_dict(robot: Robot, push: Push, periods: int, dt: float) -> dict[str, Any]:
@@ -93,6 +99,8 @@ def observation_dict(seen: Observation) -> dict[str, Any]:
     data: dict[str, Any] = {"pose": [float(v) for v in seen.pose], "time": seen.time}
     if seen.configuration is not None:
         data["configuration"] = [float(v) for v in seen.configuration]
+    if seen.obstacles is not None:
+        data["obstacle_poses"] = [[float(v) for v in pose] for pose in seen.obstacles]
     return data
 
 
@@ -102,14 +110,15 @@ def observation_of(data: Any) -> Observation:
     Raises RobotFailure naming what is wrong: not 7 finite numbers, not a unit quaternion, no finite time.
     """
     if isinstance(data, dict):
-        data = (data.get("pose"), data.get("time"), data.get("configuration"))
-    if not isinstance(data, tuple) or len(data) not in (2, 3):
-        raise RobotFailure(f"an observation is (pose, time[, configuration]), got {data!r}")
-    pose_in, stamp, joints = (*data, None)[:3]
+        data = (data.get("pose"), data.get("time"), data.get("configuration"), data.get("obstacle_poses"))
+    if not isinstance(data, tuple) or len(data) not in (2, 3, 4):
+        raise RobotFailure(f"an observation is (pose, time[, configuration[, obstacle poses]]), got {data!r}")
+    pose_in, stamp, joints, obstacles_in = (*data, None, None)[:4]
     try:
         pose = np.array(pose_in, dtype=float)
         stamp = float(stamp)
         joints = None if joints is None else np.array(joints, dtype=float).reshape(-1)
+        obstacles = None if obstacles_in is None else np.array(obstacles_in, dtype=float)
     except (TypeError, ValueError):
         raise RobotFailure(f"an observation needs numbers, got pose {pose_in!r} at time {stamp!r}") from None
     if pose.shape != (7,) or not np.all(np.isfinite(pose)):
@@ -117,11 +126,18 @@ def observation_of(data: Any) -> Observation:
     norm = float(np.linalg.norm(pose[3:]))
     if abs(norm - 1.0) > 1e-3:
         raise RobotFailure(f"an observed pose's quaternion must have norm 1, got {norm:.4f}")
+    if obstacles is not None:
+        obstacles = obstacles.reshape(0, 7) if obstacles.size == 0 else obstacles
+        ok = obstacles.ndim == 2 and obstacles.shape[1] == 7 and np.all(np.isfinite(obstacles))
+        if not ok or np.any(np.abs(np.linalg.norm(obstacles[:, 3:], axis=1) - 1.0) > 1e-3):
+            raise RobotFailure(
+                f"observed obstacle poses are 7 finite numbers each, unit quaternions; got {obstacles_in}"
+            )
     if not math.isfinite(stamp):
         raise RobotFailure(f"an observation's time must be a finite number, got {stamp}")
     if joints is not None and not np.all(np.isfinite(joints)):
         raise RobotFailure(f"an observed configuration must be finite joint angles, got {joints.tolist()}")
-    return Observation(pose, stamp, joints)
+    return Observation(pose, stamp, joints, obstacles)
 
 
 class Guarded:
@@ -129,7 +145,8 @@ class Guarded:
 
     `timeout` [s]: the most an observation may take (a remote robot's link also bounds a push by it);
     `max_jump` [m]: the most the object may move in one push (further is a tracking error);
-    `kind`: the scene's robot, which writes a push's motion into the record.
+    `kind`: the scene's robot, which writes a push's motion into the record;
+    `movable`: how many movable obstacles the scene has (an observation's obstacle poses, if any, must be as many).
     Every push becomes a record row: pose before, push as performed, pose after, times.
     """
 
@@ -142,9 +159,11 @@ class Guarded:
         max_jump: float,
         record: Record | None = None,
         trial: int = 0,
+        movable: int = 0,
     ) -> None:
         self.robot = robot
         self.kind = kind
+        self.movable = movable
         self.timeout = timeout
         self.max_jump = max_jump
         self.record = record or (lambda row: None)
@@ -158,6 +177,8 @@ class Guarded:
         seen = observation_of(self.robot.observe())
         if time.monotonic() - clock > self.timeout:
             raise RobotFailure(f"no observation within {self.timeout:g} s")
+        if seen.obstacles is not None and len(seen.obstacles) != self.movable:
+            raise RobotFailure(f"an observation has {len(seen.obstacles)} obstacle poses; the scene has {self.movable}")
         last = self.last
         if last is not None:
             if seen.time <= last.time:

@@ -8,12 +8,18 @@ one JSON object on one line, answered by one line: `{"ok": true, ...}`, or
     -> {"op": "hello", "version": 1, "trial": 0}
     <- {"ok": true, "version": 1, ...}            (robot-sim adds "robot", "trial", "factors")
     -> {"op": "observe"}
-    <- {"ok": true, "pose": [x, y, z, qw, qx, qy, qz], "time": t, "configuration": [...]}   (an arm's joints)
+    <- {"ok": true, "pose": [x, y, z, qw, qx, qy, qz], "time": t, "configuration": [...],   (an arm's joints)
+        "obstacle_poses": [[x, y, z, qw, qx, qy, qz], ...]}  (optional: the movable obstacles, in the problem's order)
     -> {"op": "perform", "push": {"start": [3], "end": [3], "speed": v, "periods": n, "dt": dt,
         "joints": {...}}, "duration_s": n * dt}                  (joints: an arm's trajectories, as plan.json has them)
     <- {"ok": true}                               (once the robot is back and the object at rest)
     -> {"op": "bye"}
     <- {"ok": true}
+
+`obstacle_poses` is optional, and version 1 still: a side that leaves it out (an older one, or a
+camera that sees only the object) is understood as before, the obstacles then assumed where the
+plan predicted them; one that sends it must send every movable obstacle's pose, and a client
+that does not know the key ignores it. `robot-sim` sends it when its scene has movable obstacles.
 
 Why a TCP socket rather than stdin/stdout: the robot's side is a long-running program
 of its own, started apart from pushplan and often on the robot's computer; a socket

@@ -61,13 +61,16 @@ class TwoLevelRRT:
         workers: int | None = None,
         start_pose: Pose | None = None,
         start_configuration: np.ndarray | None = None,
+        start_obstacles: np.ndarray | None = None,
     ) -> None:
         """`start_pose` `(7,)`, if given, replaces the problem's start placement (replanning from an observed
         pose); `start_configuration` `(n,)` [rad], if given, is where the robot is at the start instead of
-        where it waits."""
+        where it waits; `start_obstacles` `(m, 7)`, if given, where the movable obstacles are at the start
+        (observed) instead of where the problem puts them."""
         self.problem = problem.validated()
         self.start_pose = None if start_pose is None else as_pose(start_pose, "start_pose")
         self.start_configuration = None if start_configuration is None else np.asarray(start_configuration, float)
+        self.start_obstacles = None if start_obstacles is None else np.asarray(start_obstacles, float)
         self.progress = progress
         self.workers = default_workers() if workers is None else workers
         if not isinstance(self.workers, int) or self.workers < 1:
@@ -127,6 +130,8 @@ class TwoLevelRRT:
         problem, cfg, world = self.problem, self.problem.planner, self.world
         rng = np.random.default_rng(problem.seed)
         world.place_object(world.placement_pose(problem.start) if self.start_pose is None else self.start_pose)
+        if self.start_obstacles is not None:
+            world.place_obstacles(self.start_obstacles)
         if self.start_configuration is not None:
             world.driver.hold(self.start_configuration)
         world.settle(cfg.settle_time)

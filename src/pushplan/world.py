@@ -245,6 +245,22 @@ class World:
             mujoco.mj_setState(self.model, data, state, STATE)
         return np.array([data.qpos[a : a + 7] for a in self._movable_qpos]).reshape(-1, 7)
 
+    def place_obstacles(self, poses: np.ndarray | None) -> None:
+        """Teleport the movable obstacles to `poses` `(m, 7)` (`obstacle_poses`' order) at rest; None: where the
+        scene starts them. Nothing to do without movable obstacles."""
+        if not self.movable:
+            return
+        if poses is not None:
+            poses = np.asarray(poses, dtype=float)
+            if poses.shape != (len(self.movable), 7) or not np.all(np.isfinite(poses)):
+                raise PushplanError(f"movable obstacle poses must be {len(self.movable)} finite 7-number poses")
+        starts = self.model.qpos0
+        for k, adr in enumerate(self._movable_qpos):
+            self.data.qpos[adr : adr + 7] = starts[adr : adr + 7] if poses is None else poses[k]
+        for adr in self._free_dofs[1:]:
+            self.data.qvel[adr : adr + 6] = 0.0
+        mujoco.mj_forward(self.model, self.data)
+
     def obstacles_in_bounds(self) -> bool:
         """Is every movable obstacle on the table, inside the workspace and within its max_displacement of
         where it started?"""
