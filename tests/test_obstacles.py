@@ -459,3 +459,18 @@ def test_over_the_protocol_the_movable_obstacles_are_observed_as_in_process(tmp_
     assert all(len(r["factors"]["obstacles"]) == 1 for r in remote["per_trial"])  # the can's own draws
     pushes = [r for r in rows if r["kind"] == "push"]
     assert pushes and all(len(r["after"]["obstacle_poses"]) == 1 for r in pushes)
+
+
+def test_a_repairs_pushes_predict_the_movable_obstacles_as_a_plans_do():
+    from pushplan.execution import ExecutionConfig, repair
+    from pushplan.live import observed_in
+
+    plan = plan_with("greedy", can_problem(), workers=1)
+    model = World(plan.problem.scene)
+    off = plan.start_pose.copy()
+    off[0] += 0.015  # the object seen 1.5 cm off its planned start
+    model.settle_at(off, 3.0)
+    fix = repair(
+        model, observed_in(model), plan.pushes[0], plan.problem.planner, np.random.default_rng(0), ExecutionConfig()
+    )
+    assert fix and all(p.obstacles.shape == (1, 7) for p in fix)  # what a robot's side that does not see them assumes

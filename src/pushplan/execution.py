@@ -36,7 +36,7 @@ from pushplan.errors import PushplanError
 from pushplan.live import Guarded, Observation, Record, RobotFailure, RobotIO, SimulatedRobot
 from pushplan.local_planner import LocalPushPlanner
 from pushplan.perturbation import Perturbation, drawn_world
-from pushplan.plan import Plan, PlannedPush
+from pushplan.plan import Plan, PlannedPush, obstacle_prediction
 from pushplan.poses import Pose, rotation_error_deg, translation_error
 from pushplan.problem import PlannerConfig
 from pushplan.protocol import RemoteRobot
@@ -232,7 +232,12 @@ def repair(
         local.close()
     if not chain or not near(chain[-1].pose, missed.pose, tolerance):
         return []
-    return [PlannedPush(o.push, o.periods, o.pose, model.resting_face(o.pose), missed.node) for o in chain]
+    return [
+        PlannedPush(
+            o.push, o.periods, o.pose, model.resting_face(o.pose), missed.node, obstacle_prediction(model, o.state)
+        )
+        for o in chain
+    ]
 
 
 def execute_live(
