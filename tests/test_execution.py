@@ -1,3 +1,4 @@
+import mujoco
 import numpy as np
 import pytest
 
@@ -65,7 +66,10 @@ def test_a_heavier_object_with_a_shifted_centre_of_mass_is_modelled():
     )
     body = world.model.body("object").id
     assert world.model.body_mass[body] == pytest.approx(1.5 * nominal.model.body_mass[body])
-    assert world.model.body_ipos[body][0] == pytest.approx(nominal.model.body_ipos[body][0] + 0.02)
+    # Where MuJoCo puts it: a box compiled as a "simple" body would keep it at the box's centre whatever body_ipos says.
+    mujoco.mj_forward(world.model, world.data)
+    mujoco.mj_forward(nominal.model, nominal.data)
+    assert world.data.xipos[body] - nominal.data.xipos[body] == pytest.approx([0.02, 0.0, 0.0])
 
 
 def test_perturbation_draws_stay_in_their_ranges():
@@ -102,10 +106,7 @@ def test_robust_planning_is_deterministic_and_replays_on_the_model():
     assert replay(one).agrees
     nominal = plan(dataclasses.replace(problem, planner=dataclasses.replace(problem.planner, robust=0)), workers=1)
     # Scoring on copies costs simulation: more steps per push tried.
-    assert (
-        one.stats["sim_steps"] / one.stats["pushes_simulated"]
-        > nominal.stats["sim_steps"] / nominal.stats["pushes_simulated"]
-    )
+    assert one.stats.sim_steps / one.stats.pushes_simulated > nominal.stats.sim_steps / nominal.stats.pushes_simulated
 
 
 def test_robust_score_runs_the_push_on_each_copy_as_executed_and_adds_the_spread():

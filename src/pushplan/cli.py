@@ -47,6 +47,7 @@ from pushplan.robots.registry import KEYS as ROBOT_KEYS
 from pushplan.robots.registry import RobotName
 from pushplan.rrt import Progress, default_workers
 from pushplan.scene.kinds import make_object
+from pushplan.scene.objects import ObjectKind
 from pushplan.viz.render import CameraConfig
 from pushplan.world import World, resting_face
 
@@ -179,16 +180,16 @@ def _report_plan(result: Plan, target: Path) -> int:
         word = f"reached the goal: {distance}"
     else:
         word = (
-            f"did not reach the goal ({s['stop_reason']}): {distance}, tolerance "
+            f"did not reach the goal ({s.stop_reason}): {distance}, tolerance "
             f"{cfg.goal_tolerance_m * 100:g} cm and {cfg.goal_tolerance_deg:g} deg"
         )
     cost = result.cost()
     motion = f", arm motion {cost['arm_motion_s']:.1f} s" if cost["arm_motion_s"] is not None else ""
-    first = s.get("first_solution_s")
-    timing = f"{s['wall_time_s']:.1f} s" if first is None else f"first solution {first:.1f} s, {s['wall_time_s']:.1f} s"
+    first = s.first_solution_s
+    timing = f"{s.wall_time_s:.1f} s" if first is None else f"first solution {first:.1f} s, {s.wall_time_s:.1f} s"
     print(
         f"{word} (rho {result.goal_distance:.4f}); {len(result.pushes)} pushes (finger path "
-        f"{cost['finger_path_m']:.2f} m{motion}), {s['nodes']} nodes, {s['iterations']} iterations, {timing}; "
+        f"{cost['finger_path_m']:.2f} m{motion}), {s.nodes} nodes, {s.iterations} iterations, {timing}; "
         f"wrote {target}"
     )
     return 0 if result.success else 1
@@ -281,6 +282,8 @@ SIMULATE_FLAGS = {
     "scene.friction": "--friction",
     "scene.size": "--size",
     "scene.object": "--object",
+    "scene.mesh": "--mesh",
+    "scene.scale": "--scale",
     "start.face": "--face",
     "goal.face": "--face",
 }
@@ -308,7 +311,11 @@ def view(plan: Annotated[Path, tyro.conf.Positional], port: int = 8080, host: st
 
 def simulate(
     push: Annotated[str, tyro.conf.arg(metavar="X0,Y0,Z0:X1,Y1,Z1")],
-    object: Literal["polyflap", "box", "cylinder"] = "polyflap",
+    object: Annotated[
+        ObjectKind | None, tyro.conf.arg(help_behavior_hint="(default: polyflap; mesh with --mesh)")
+    ] = None,
+    mesh: Path | None = None,
+    scale: Annotated[float | None, tyro.conf.arg(help_behavior_hint="(default: 1)")] = None,
     size: Annotated[str | None, tyro.conf.arg(metavar="SX,SY,SZ", help_behavior_hint="(default: the object's)")] = None,
     friction: float = SceneConfig.friction,
     face: Annotated[str | None, tyro.conf.arg(help_behavior_hint="(default: the object's first stable face)")] = None,
@@ -319,11 +326,13 @@ def simulate(
     """Simulate one straight finger push on an object at rest at the origin, and print what it did.
 
     With --problem, the object is the problem's, at rest at its start among its obstacles
-    (--object, --size, --friction and --face do not apply).
+    (--object, --mesh, --scale, --size, --friction and --face do not apply).
 
     Args:
         push: The finger centre's line, from X0,Y0,Z0 to X1,Y1,Z1 (world frame, metres; table top at z = 0).
         object: The object, at rest with its centre above x = y = 0, yaw 0.
+        mesh: A mesh object's OBJ or STL file (object mesh; its mass: density 500 kg/m^3 times its volume).
+        scale: The mesh's scale: file units times this are metres.
         size: Full extents [m] (polyflap: flange length, width, thickness; cylinder: diameter, diameter, height).
         friction: Object-table friction coefficient.
         face: The face it rests on.
@@ -339,7 +348,11 @@ def simulate(
         prob = prob.validated()
     else:
         scene = SceneConfig(
-            object=object, size=tuple(_numbers(size, 3, "--size").tolist()) if size else None, friction=friction
+            object=object or ("mesh" if mesh is not None else "polyflap"),
+            size=tuple(_numbers(size, 3, "--size").tolist()) if size else None,
+            friction=friction,
+            mesh=None if mesh is None else str(mesh),
+            scale=scale,
         )
         at_origin = Placement(0.0, 0.0, 0.0, face)
         planner = dataclasses.replace(PlannerConfig(), push_speed=speed)
@@ -710,14 +723,18 @@ def calibrate(
         f"{a['median_cm']:.2f} cm / {a['median_deg']:.2f} deg calibrated ({fitted['evaluations']} simulations)"
     )
     f = fitted["factors"]
-    com = ", ".join(f"{v * 1000:+.1f}" for v in fitted["com_shift_m"])
+    shift, offset = (", ".join(f"{v * 1000:+.1f}" for v in fitted[k]) for k in ("com_shift_m", "com_offset"))
     print(
         f"friction {fitted['friction']:.3f} (x{f['friction']:.3f}), finger friction {fitted['finger_friction']:.3f} "
         f"(x{f['finger_friction']:.3f}), mass {fitted['mass_kg']:.4f} kg (x{f['mass']:.3f}), "
-        f"centre of mass shifted ({com}) mm (not a problem-file key: not written)"
+        f"centre of mass shifted ({shift}) mm: com_offset ({offset}) mm"
     )
     scene = dataclasses.replace(
-        loaded.scene, friction=fitted["friction"], finger_friction=fitted["finger_friction"], mass=fitted["mass_kg"]
+        loaded.scene,
+        friction=fitted["friction"],
+        finger_friction=fitted["finger_friction"],
+        mass=fitted["mass_kg"],
+        com_offset=tuple(fitted["com_offset"]),
     )
     partial = out.with_name(out.name + ".part")
     dataclasses.replace(loaded, scene=scene).save(partial)

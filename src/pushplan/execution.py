@@ -336,7 +336,7 @@ def execute_live(
                 start_configuration=seen.configuration,
                 start_obstacles=seen.obstacles,
             ).plan()
-            if fresh.stats["stop_reason"] == "interrupted":
+            if fresh.stats.stop_reason == "interrupted":
                 raise KeyboardInterrupt
             replan_time += time.perf_counter() - clock
             replans += 1

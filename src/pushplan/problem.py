@@ -10,6 +10,7 @@ import dataclasses
 import hashlib
 import json
 import math
+import os
 import re
 import tomllib
 from dataclasses import dataclass, field
@@ -46,6 +47,10 @@ class SceneConfig:
     """A mesh object's density [kg/m^3], if no mass is given; None: 500."""
     com: tuple[float, float, float] | None = None
     """A mesh object's centre of mass in its file's frame, scaled [m]; None: that of a uniform solid."""
+    com_offset: tuple[float, float, float] | None = None
+    """Where the centre of mass really is: dx, dy, dz [m] from the object's own (a uniform solid's, a mesh's `com`)
+    in the object's frame, inside its bounding box; the mass and the inertia about the centre of mass stay, and
+    poses stay those of the object's frame. None: [0, 0, 0]."""
     rolling_friction: float | None = None
     """Rolling and torsional friction of object-table contacts [m] (MuJoCo's condim 6: the resisting torque
     is this times the normal force); None: 0.002 for objects that roll (a cylinder, a mesh), none for others."""
@@ -146,7 +151,8 @@ class PlannerConfig:
 
 @dataclass(frozen=True)
 class Placement:
-    """An object at rest on the table: centre of mass at (x, y), turned by yaw, on a face."""
+    """An object at rest on the table: centre of mass at (x, y) (the object's own: `com_offset` leaves poses be), turned
+    by yaw, on a face."""
 
     x: float
     y: float
@@ -213,15 +219,20 @@ class Problem:
         """SHA-256 of the problem's dict form (keys sorted): what a plan file checks its problem against."""
         return dict_digest(self.to_dict())
 
-    def to_dict(self) -> dict[str, Any]:
+    def to_dict(self, folder: str | Path | None = None) -> dict[str, Any]:
         """Plain nested dict (the TOML and plan.json form); None fields are left out.
 
         The obstacles are the top-level list `obstacle` (TOML's `[[obstacle]]`), absent when there are none.
+        With `folder`, the files the scene names (`FILE_KEYS`) are named relative to it (where the dict is written).
         """
         data = _drop_none(dataclasses.asdict(self))
         obstacles = data["scene"].pop("obstacles")
         if obstacles:
             data["obstacle"] = [_drop_none(o) for o in obstacles]
+        if folder is not None:
+            for key in FILE_KEYS:
+                if key in data["scene"]:
+                    data["scene"][key] = relative_path(data["scene"][key], folder)
         return data
 
     @classmethod
@@ -255,27 +266,45 @@ class Problem:
     @classmethod
     def from_file_dict(cls, data: dict[str, Any], path: str | Path) -> Problem:
         """`from_dict(data)` validated, a bad setting named with the file it came from."""
-        scene = data.get("scene") if isinstance(data, dict) else None
-        # A robot or mesh file is named relative to the problem file: where it is, whatever the working folder.
-        for key in ("robot_file", "mesh"):
-            named = scene.get(key) if isinstance(scene, dict) else None
-            if isinstance(named, str):
-                scene = {**scene, key: str((Path(path).parent / Path(named).expanduser()).resolve())}
-                data = {**data, "scene": scene}
         try:
-            return cls.from_dict(data, str(path)).validated()
+            return cls.from_dict(files_resolved(data, Path(path).parent), str(path)).validated()
         except InvalidSetting as err:
             raise err.named(f"{path}: {file_key(err.key)}") from None
 
     def save(self, path: str | Path) -> None:
-        """Write as TOML."""
-        Path(path).write_text(tomli_w.dumps(self.to_dict()))
+        """Write as TOML (the files it names relative to its folder, as `load` reads them)."""
+        Path(path).write_text(tomli_w.dumps(self.to_dict(Path(path).parent)))
 
     @classmethod
     def load(cls, path: str | Path) -> Problem:
         """Read a TOML problem file (or a problem shipped with pushplan, by name: see `problem_path`); validate it."""
         path = problem_path(path)
         return cls.from_file_dict(read_problem_file(path), path)
+
+
+FILE_KEYS = ("mesh", "robot_file")
+"""The scene keys that name a file: in a problem file named relative to that file, in plan.json to the plan's folder."""
+
+
+def files_resolved(data: Any, folder: Path) -> Any:
+    """The problem dict `data` with the files its scene names (`FILE_KEYS`) read relative to `folder`, made absolute:
+    where they are, whatever the working folder."""
+    scene = data.get("scene") if isinstance(data, dict) else None
+    for key in FILE_KEYS:
+        named = scene.get(key) if isinstance(scene, dict) else None
+        if isinstance(named, str):
+            scene = {**scene, key: str((folder / Path(named).expanduser()).resolve())}
+            data = {**data, "scene": scene}
+    return data
+
+
+def relative_path(named: str, folder: str | Path) -> str:
+    """`named` (relative to the working folder, or absolute) as a path relative to `folder`, with `/` between parts."""
+    target, folder = Path(named).expanduser().resolve(), Path(folder).resolve()
+    try:
+        return Path(os.path.relpath(target, folder)).as_posix()
+    except ValueError:  # another drive (Windows): no relative path leads there
+        return target.as_posix()
 
 
 SHIPPED = resources.files("pushplan") / "problems"
@@ -335,11 +364,13 @@ def parse_placement(text: str, name: str) -> Placement:
 
 def validate_scene(scene: SceneConfig) -> None:
     try:
-        make_object(scene)
+        shape = make_object(scene)
     except InvalidSetting:
         raise
     except PushplanError as err:
         raise InvalidSetting("scene.object", f"is refused: {err}") from None
+    if scene.com_offset is not None:
+        _check_com_offset(scene.com_offset, shape)
     if scene.rolling_friction is not None:
         _positive("scene.rolling_friction", scene.rolling_friction, upper=0.1, allow_zero=True)
     _positive("scene.friction", scene.friction, upper=5.0, allow_zero=True)
@@ -395,6 +426,20 @@ def _positive(name: str, value: Any, upper: float, allow_zero: bool = False) -> 
     if not ok or value < 0 or (value == 0 and not allow_zero) or value > upper:
         within = f"from 0 to {upper:g}" if allow_zero else f"above 0 and at most {upper:g}"
         raise InvalidSetting(name, f"must be a number {within}, got {value!r}")
+
+
+def _check_com_offset(offset: Any, shape: ObjectShape) -> None:
+    low, high = shape.hull.min(axis=0), shape.hull.max(axis=0)
+    box = ", ".join(f"{axis} [{lo:.4g}, {hi:.4g}]" for axis, lo, hi in zip("xyz", low, high, strict=True))
+    numbers = isinstance(offset, (tuple, list)) and len(offset) == 3
+    numbers = numbers and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in offset)
+    if not (numbers and all(math.isfinite(v) for v in offset) and all(low <= offset) and all(offset <= high)):
+        shown = list(offset) if isinstance(offset, (tuple, list)) else offset
+        raise InvalidSetting(
+            "scene.com_offset",
+            f"must be 3 finite numbers dx, dy, dz [m] inside the {shape.kind}'s bounding box {box} "
+            f"(its frame), got {shown!r}",
+        )
 
 
 def _check_placement(name: str, place: Placement, scene: SceneConfig, shape: ObjectShape) -> None:
