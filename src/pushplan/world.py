@@ -12,12 +12,12 @@ import dataclasses
 import functools
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import mujoco
 import numpy as np
 
-from pushplan.errors import PushplanError
+from pushplan.errors import InvalidSetting, PushplanError
 from pushplan.poses import Pose, quat_between, quat_mul, rotate, transform_points, yaw_quat
 from pushplan.problem import Placement, SceneConfig
 from pushplan.robots.base import TIP_GEOM, Driver, Robot
@@ -25,6 +25,7 @@ from pushplan.robots.registry import robot_for
 from pushplan.scene.build import build_model, move_com_inplace
 from pushplan.scene.kinds import make_object
 from pushplan.scene.objects import ObjectShape
+from pushplan.scene.obstacles import obstacle_key
 
 STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 REST_SPEED = 2e-3
@@ -132,6 +133,9 @@ class World:
         finger_friction: float = 1.0,
         mass: float = 1.0,
         com_shift: np.ndarray | None = None,
+        *,
+        obstacle_friction: Sequence[float] = (),
+        obstacle_mass: Sequence[float] = (),
     ) -> None:
         """Make this World's physics differ from the nominal model, as a real object's would.
 
@@ -139,6 +143,9 @@ class World:
         inertia, as for a denser material) by the given factors, and moves its centre of
         mass by `com_shift` `(3,)` [m] in its body frame (`move_com_inplace`: this World's
         scene must have a `com_offset`, as `perturbation.real_world` gives it one).
+        `obstacle_friction` and `obstacle_mass` (one factor per movable obstacle, in `movable`'s
+        order, or none) scale each movable obstacle's own friction (that of every contact it
+        makes) and its mass and inertia.
         """
         model = self.model
         model.geom_friction[self._table_geom, 0] *= friction
@@ -147,6 +154,15 @@ class World:
         model.body_inertia[self._object_body] *= mass
         if com_shift is not None:
             move_com_inplace(model, com_shift)
+        for name, factors in (("obstacle_friction", obstacle_friction), ("obstacle_mass", obstacle_mass)):
+            if len(factors) not in (0, len(self.movable)):
+                raise PushplanError(f"{name} needs a factor per movable obstacle ({len(self.movable)}), got {factors}")
+        for i, f in zip(self.movable, obstacle_friction, strict=False):
+            model.geom_friction[self._obstacle_geoms[i], 0] *= f
+        for i, m in zip(self.movable, obstacle_mass, strict=False):
+            body = model.body(f"obstacle{i}").id
+            model.body_mass[body] *= m
+            model.body_inertia[body] *= m
 
     # --- stepping --------------------------------------------------------------------------
     def steps_for(self, duration: float) -> int:
@@ -231,6 +247,22 @@ class World:
             mujoco.mj_setState(self.model, data, state, STATE)
         return np.array([data.qpos[a : a + 7] for a in self._movable_qpos]).reshape(-1, 7)
 
+    def place_obstacles(self, poses: np.ndarray | None) -> None:
+        """Teleport the movable obstacles to `poses` `(m, 7)` (`obstacle_poses`' order) at rest; None: where the
+        scene starts them. Nothing to do without movable obstacles."""
+        if not self.movable:
+            return
+        if poses is not None:
+            poses = np.asarray(poses, dtype=float)
+            if poses.shape != (len(self.movable), 7) or not np.all(np.isfinite(poses)):
+                raise PushplanError(f"movable obstacle poses must be {len(self.movable)} finite 7-number poses")
+        starts = self.model.qpos0
+        for k, adr in enumerate(self._movable_qpos):
+            self.data.qpos[adr : adr + 7] = starts[adr : adr + 7] if poses is None else poses[k]
+        for adr in self._free_dofs[1:]:
+            self.data.qvel[adr : adr + 6] = 0.0
+        mujoco.mj_forward(self.model, self.data)
+
     def obstacles_in_bounds(self) -> bool:
         """Is every movable obstacle on the table, inside the workspace and within its max_displacement of
         where it started?"""
@@ -275,7 +307,7 @@ class World:
                     continue
                 depth = mujoco.mj_geomDistance(self.model, self._probe, self._obstacle_geoms[i], g, 0.01, None)
                 if depth < -OVERLAP_M:
-                    raise PushplanError(f"obstacle {i + 1} is movable and starts inside obstacle {j + 1}")
+                    raise InvalidSetting(obstacle_key(i), f"is movable and starts inside obstacle[{j}]")
 
     def overlaps_static(self, pose: Pose) -> bool:
         """Does the object at `pose` overlap a fixed obstacle (RANDOM STATE draws again if so)?"""
@@ -312,9 +344,10 @@ class World:
         depth, which = self.obstacle_distance(pose)
         if depth < -OVERLAP_M:
             ob = self.obstacles[which]
-            raise PushplanError(
-                f"the object placed at ({place.x}, {place.y}), yaw {place.yaw_deg} deg, on face {face} overlaps "
-                f"obstacle {which + 1} (a {ob.kind} at ({ob.x}, {ob.y})) by {-depth * 1000:.0f} mm"
+            raise InvalidSetting(
+                obstacle_key(which),
+                f"(a {ob.kind} at ({ob.x}, {ob.y})) overlaps the object placed at ({place.x}, {place.y}), "
+                f"yaw {place.yaw_deg} deg, on face {face}, by {-depth * 1000:.0f} mm",
             )
         return pose
 
