@@ -57,5 +57,5 @@ def test_a_standing_cylinder_is_also_pushed_level_along_a_chord_of_its_side():
     pose = world.place_at_rest(Placement(0.0, 0.0, 0.0, "bottom"), 3.0)
     pushes = sample_pushes_inplace(world, pose, np.random.default_rng(0), 100, 0.05, 0.1, 0.05)
     rise = [abs(p.end[2] - p.start[2]) / p.length for p in pushes]
-    level = [p for p, r in zip(pushes, rise) if r < 0.1 and max(p.start[2], p.end[2]) < 0.12]
+    level = [p for p, r in zip(pushes, rise, strict=True) if r < 0.1 and max(p.start[2], p.end[2]) < 0.12]
     assert len(level) >= 10  # chords of the side: level pushes below the top

@@ -129,8 +129,8 @@ def push_at_inplace(
 
     Uniform `u` gives the paper's random push: two points uniform on the free surface
     area, on two different surfaces (u[0] and u[1] pick the surfaces by area, u[2:4] and
-    u[4:6] the points on them; a curved surface, a cylinder's side, may give both: a chord); the line through them, extended by `distance` [m] beyond
-    each (`push_through`), is the push the robot makes of it (`Driver.realise`): the
+    u[4:6] the points on them; a cylinder's side may give both: a chord through it); the
+    line through them, extended by `distance` [m] beyond each (`push_through`), is the push the robot makes of it (`Driver.realise`): the
     free finger starts it where it meets the object, an arm `distance` before the first
     point, as joint motion; None when the robot cannot make it
     (the finger: a line that starts it inside the object or an obstacle, or misses the object).
@@ -145,8 +145,8 @@ def push_at_inplace(
     areas = np.array([surfaces[i].area for i in free])
     first = _pick(u[0], areas)
     others = areas.copy()
-    if not surfaces[free[first]].curved:
-        others[first] = 0.0  # two points of one flat patch give a line along it, not through the object
+    if surfaces[free[first]].faces_one_way:
+        others[first] = 0.0  # two points of it would give a line along it, not through the object
     second = _pick(u[1], others)
     p1 = rot @ surfaces[free[first]].point(u[2:4]) + origin
     p2 = rot @ surfaces[free[second]].point(u[4:6]) + origin

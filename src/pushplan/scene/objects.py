@@ -58,7 +58,8 @@ class Surface:
 
     @property
     def faces_one_way(self) -> bool:
-        """Does the patch face one way, `normal`? (A tube faces every way round its axis.)"""
+        """Does the patch face one way, `normal`? (A tube faces every way round its axis: two points of it
+        span a chord through the object, where two points of a patch facing one way only run along it.)"""
         return self.kind != "tube"
 
     @property
@@ -90,11 +91,6 @@ class Surface:
         if self.kind == "disc":
             return self.center + self.radius * np.sqrt(u[1]) * radial
         return self.center + (-1.0 + 2.0 * u[1]) * self.a + self.radius * radial
-
-    @property
-    def curved(self) -> bool:
-        """Whether two points of it can span a line through the object (a tube's chord); on a flat patch they only run along it."""
-        return self.kind == "tube"
 
     @functools.cached_property
     def _cumulative_areas(self) -> np.ndarray:
