@@ -130,10 +130,11 @@ def push_at_inplace(
     Uniform `u` gives the paper's random push: two points uniform on the free surface
     area, on two different surfaces (u[0] and u[1] pick the surfaces by area, u[2:4] and
     u[4:6] the points on them; a cylinder's side may give both: a chord through it); the
-    line through them, extended by `distance` [m] beyond each (`push_through`), is the push the robot makes of it (`Driver.realise`): the
-    free finger starts it where it meets the object, an arm `distance` before the first
-    point, as joint motion; None when the robot cannot make it
-    (the finger: a line that starts it inside the object or an obstacle, or misses the object).
+    line through them, extended by `distance` [m] beyond each (`push_through`), is the
+    push the robot makes of it (`Driver.realise`): the free finger starts it where it
+    meets the object, an arm `distance` before the first point, as joint motion; None
+    when the robot cannot make it (the finger: a line that starts it inside the object or
+    an obstacle, or misses the object).
     This is the whole push action space: the planners of `pushplan.baselines` search
     the same one through it. `free`: `free_surfaces(world, pose)`, if known.
     """
