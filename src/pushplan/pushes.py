@@ -76,7 +76,7 @@ def free_surfaces(world: World, pose: Pose) -> list[int]:
     rot = quat_to_mat(pose[3:])
     free = []
     for i, surface in enumerate(world.shape.surfaces):
-        if surface.kind != "tube":
+        if surface.faces_one_way:  # down and low, it lies on the table (a tube always has a free side)
             normal_z = rot[2] @ surface.normal
             height = rot[2] @ surface.center + pose[2]
             if normal_z < CONTACT_NORMAL_Z and height < CONTACT_HEIGHT:
@@ -129,11 +129,12 @@ def push_at_inplace(
 
     Uniform `u` gives the paper's random push: two points uniform on the free surface
     area, on two different surfaces (u[0] and u[1] pick the surfaces by area, u[2:4] and
-    u[4:6] the points on them); the line through them, extended by `distance` [m] beyond
-    each (`push_through`), is the push the robot makes of it (`Driver.realise`): the
-    free finger starts it where it meets the object, an arm `distance` before the first
-    point, as joint motion; None when the robot cannot make it
-    (the finger: a line that starts it inside the object or an obstacle, or misses the object).
+    u[4:6] the points on them; a cylinder's side may give both: a chord through it); the
+    line through them, extended by `distance` [m] beyond each (`push_through`), is the
+    push the robot makes of it (`Driver.realise`): the free finger starts it where it
+    meets the object, an arm `distance` before the first point, as joint motion; None
+    when the robot cannot make it (the finger: a line that starts it inside the object or
+    an obstacle, or misses the object).
     This is the whole push action space: the planners of `pushplan.baselines` search
     the same one through it. `free`: `free_surfaces(world, pose)`, if known.
     """
@@ -145,7 +146,8 @@ def push_at_inplace(
     areas = np.array([surfaces[i].area for i in free])
     first = _pick(u[0], areas)
     others = areas.copy()
-    others[first] = 0.0
+    if surfaces[free[first]].faces_one_way:
+        others[first] = 0.0  # two points of it would give a line along it, not through the object
     second = _pick(u[1], others)
     p1 = rot @ surfaces[free[first]].point(u[2:4]) + origin
     p2 = rot @ surfaces[free[second]].point(u[4:6]) + origin

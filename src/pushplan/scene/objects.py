@@ -57,6 +57,12 @@ class Surface:
     triangles: np.ndarray | None = None
 
     @property
+    def faces_one_way(self) -> bool:
+        """Does the patch face one way, `normal`? (A tube faces every way round its axis: two points of it
+        span a chord through the object, where two points of a patch facing one way only run along it.)"""
+        return self.kind != "tube"
+
+    @property
     def area(self) -> float:
         if self.kind == "mesh":
             return float(self._cumulative_areas[-1])
