@@ -62,8 +62,8 @@ def test_the_commented_clutter_example_loads():
 
 
 BAD = {
-    "overlaps the start": ("kind = 'box'\nx = 0.0\ny = -0.1", "obstacle[0] (a box at (0.0, -0.1)) overlaps the object"),
-    "overlaps the goal": ("kind = 'wall'\nx = 0.0\ny = 0.1", "obstacle[0] (a wall at (0.0, 0.1)) overlaps the object"),
+    "overlaps the start": ("kind = 'box'\nx = 0.0\ny = -0.1", "obstacle[0] (a box at (0.0, -0.1)) overlaps the start"),
+    "overlaps the goal": ("kind = 'wall'\nx = 0.0\ny = 0.1", "obstacle[0] (a wall at (0.0, 0.1)) overlaps the goal"),
     "off the table": ("kind = 'box'\nx = 0.6\ny = 0.0", "obstacle[0] at (0.6, 0.0) is off the table"),
     "negative size": ("kind = 'box'\nsize = [0.1, -0.1, 0.1]\nx = 0.2\ny = 0.0", "obstacle[0].size must be"),
     "nan size": ("kind = 'box'\nsize = [nan, 0.1, 0.1]\nx = 0.2\ny = 0.0", "obstacle[0].size must be"),

@@ -124,8 +124,8 @@ class Greedy:
         problem, workers = self.problem, self.workers
         cfg = problem.planner
         world = World(problem.scene, problem.symmetry)
-        goal = world.placement_pose(problem.goal)
-        start = world.place_at_rest(problem.start, cfg.settle_time)
+        goal = world.placement_pose(problem.goal, "goal")
+        start = world.place_at_rest(problem.start, cfg.settle_time, "start")
         local = LocalPushPlanner(world, cfg, np.random.default_rng(problem.seed), workers)
         state, pose = world.snapshot(), start
         chain: list[Link] = []
@@ -185,8 +185,8 @@ class OmplControl:
         problem = self.problem
         cfg = problem.planner
         world = World(problem.scene, problem.symmetry)
-        goal = world.placement_pose(problem.goal)
-        start = world.place_at_rest(problem.start, cfg.settle_time)
+        goal = world.placement_pose(problem.goal, "goal")
+        start = world.place_at_rest(problem.start, cfg.settle_time, "start")
         steps, caps = world.sim_steps, world.settle_cap_hits  # the start's settling is not the planner's
         with quiet(ou):
             # OMPL draws from one process-wide seed (0 is not allowed): set it again before each plan's

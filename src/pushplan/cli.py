@@ -368,7 +368,7 @@ def simulate(
         raise PushplanError(f"--push must keep the finger centre at least {push_ops.TABLE_CLEARANCE} m above the table")
     with _naming({}, problem):  # an obstacle over the start is found once the model is built
         world = World(scene)
-        before = world.place_at_rest(prob.start, cfg.settle_time)
+        before = world.place_at_rest(prob.start, cfg.settle_time, "start")
     if not push_ops.begin(world, line):
         inside = f"the {object} or an obstacle" if scene.obstacles else f"the {object}"
         raise PushplanError(f"--push starts with the finger inside {inside}")

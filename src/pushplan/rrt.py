@@ -76,7 +76,7 @@ class TwoLevelRRT:
         if not isinstance(self.workers, int) or self.workers < 1:
             raise PushplanError(f"workers must be a positive integer, got {workers!r}")
         self.world = World(problem.scene, problem.symmetry)
-        self.goal = self.world.placement_pose(problem.goal)
+        self.goal = self.world.placement_pose(problem.goal, "goal")
         """The goal pose, `(7,)`."""
         self.free_rotation = free_rotation(problem.planner)
         """The goal leaves the orientation free: nearest means nearest in position, and every target
@@ -129,7 +129,7 @@ class TwoLevelRRT:
         """
         problem, cfg, world = self.problem, self.problem.planner, self.world
         rng = np.random.default_rng(problem.seed)
-        world.place_object(world.placement_pose(problem.start) if self.start_pose is None else self.start_pose)
+        world.place_object(world.placement_pose(problem.start, "start") if self.start_pose is None else self.start_pose)
         if self.start_obstacles is not None:
             world.place_obstacles(self.start_obstacles)
         if self.start_configuration is not None:

@@ -327,12 +327,15 @@ class World:
         """The name of the face on the table at `pose` (now, if None), or None if none is."""
         return resting_face(self.shape, self.object_pose() if pose is None else pose)
 
-    def place_at_rest(self, place: Placement, settle_time: float) -> Pose:
+    def place_at_rest(self, place: Placement, settle_time: float, role: str = "object") -> Pose:
         """Put the object down on the table at `place` and let it settle; the settled pose."""
-        return self.settle_at(self.placement_pose(place), settle_time)
+        return self.settle_at(self.placement_pose(place, role), settle_time)
 
-    def placement_pose(self, place: Placement) -> Pose:
-        """The resting pose of a placement: the face's stable orientation turned by yaw."""
+    def placement_pose(self, place: Placement, role: str = "object") -> Pose:
+        """The resting pose of a placement: the face's stable orientation turned by yaw.
+
+        `role` names the placement in the error when an obstacle overlaps it (`start`, `goal`).
+        """
         # The first stable face, if none is named.
         face = next(iter(self.rest)) if place.face is None else self.shape.face_name(place.face)
         if face not in self.rest:
@@ -346,7 +349,7 @@ class World:
             ob = self.obstacles[which]
             raise InvalidSetting(
                 obstacle_key(which),
-                f"(a {ob.kind} at ({ob.x}, {ob.y})) overlaps the object placed at ({place.x}, {place.y}), "
+                f"(a {ob.kind} at ({ob.x}, {ob.y})) overlaps the {role} placed at ({place.x}, {place.y}), "
                 f"yaw {place.yaw_deg} deg, on face {face}, by {-depth * 1000:.0f} mm",
             )
         return pose

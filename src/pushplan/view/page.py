@@ -295,9 +295,9 @@ class LivePage:
         self.server, self.problem, self.period = server, problem, period
         world = World(problem.scene)
         self.world = world
-        start = world.placement_pose(problem.start)
+        start = world.placement_pose(problem.start, "start")
         world.place_object(start)
-        self.goal = world.placement_pose(problem.goal)
+        self.goal = world.placement_pose(problem.goal, "goal")
         self.scene = SceneNodes(server, world.model, body_poses(world))
         self._object = world.model.body(OBJECT_BODY).id
         add_phantom(server, world.model, self.goal)
