@@ -334,8 +334,14 @@ def test_a_perturbed_world_scales_each_movable_obstacles_friction_and_mass_by_dr
     assert {k: v for k, v in factors.items() if k != "obstacles"} == bare_factors
     # Unperturbed: the nominal model, obstacles and all.
     same = drawn_world(problem, Perturbation(), 0, 0)[0]
-    for array in ("geom_friction", "body_mass", "body_inertia"):
+    for array in ("geom_friction", "body_mass", "body_inertia", "body_simple"):
         assert np.array_equal(getattr(same.model, array), getattr(nominal.model, array))
+    # The obstacles' factors come from a stream of their own: the caller's generator (a robust
+    # planner's, which goes on to draw its next copy and its targets) goes on as without them.
+    with_them, without = np.random.default_rng(0), np.random.default_rng(0)
+    drawn = [ranges.draw(with_them, 2) for _ in range(2)]
+    assert [{k: v for k, v in f.items() if k != "obstacles"} for f in drawn] == [ranges.draw(without) for _ in range(2)]
+    assert with_them.random() == without.random()
     # Robust planning's copies are perturbed the same way.
     robust = dataclasses.replace(problem.planner, robust=2, robust_friction=0.3, robust_mass=0.2)
     local = LocalPushPlanner(World(problem.scene), robust, np.random.default_rng(0))

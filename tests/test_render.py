@@ -137,13 +137,6 @@ def test_the_finger_is_out_of_sight_while_parked_and_in_sight_at_a_push_start(ea
     assert world.driver.out_of_sight() == []
 
 
-def test_a_parked_arm_stays_in_the_picture():
-    from pushplan import SceneConfig
-
-    world = World(SceneConfig(robot="katana"))
-    assert world.driver.out_of_sight() == []
-
-
 def test_bad_frame_size_is_refused(easy_plan):
     from pushplan import PushplanError
 

@@ -400,7 +400,8 @@ def test_a_plan_keeps_a_standalone_mjcf_file_beside_it_and_names_one_with_meshes
     (arms / "arm.xml").write_text(SMALL_ARM)
     (arms / "cube.obj").write_bytes((Path(__file__).parents[1] / "examples" / "objects" / "cube.obj").read_bytes())
     looks = '<geom type="mesh" mesh="looks" contype="0" conaffinity="0"/>'
-    meshy = SMALL_ARM.replace("<worldbody>", '<asset><mesh name="looks" file="cube.obj"/></asset><worldbody>')
+    # `file = "..."`, spaced: valid XML, and the file still names a mesh.
+    meshy = SMALL_ARM.replace("<worldbody>", '<asset><mesh name="looks" file = "cube.obj"/></asset><worldbody>')
     (arms / "meshy.xml").write_text(meshy.replace('<body name="base">', f'<body name="base">{looks}'))
     pose = np.array([0.0, 0.0, 0.05, 1.0, 0.0, 0.0, 0.0])
     for name, named in (("arm.xml", "arm.xml"), ("meshy.xml", "../arms/meshy.xml")):

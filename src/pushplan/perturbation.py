@@ -65,8 +65,9 @@ class Perturbation:
 
         A movable obstacle is another object, of a material as uncertain as the pushed one's: each
         gets factors of its own (`obstacles`: one {friction, mass} per movable obstacle, in the scene's
-        order; the key left out where there are none), drawn after the object's, so that the object's
-        factors are the same with or without them.
+        order; the key left out where there are none), from a generator spawned off `rng`
+        (`Generator.spawn`), which does not advance it: the object's factors, and every later draw
+        from `rng` (a robust planner's next copy, its next target), are the same with or without them.
         """
         direction = rng.normal(size=3)
         direction /= np.linalg.norm(direction)
@@ -82,10 +83,11 @@ class Perturbation:
             "start_yaw": float(rng.uniform(-self.pose, self.pose)),
         }
         if movable:
+            own = rng.spawn(1)[0]
             factors["obstacles"] = [
                 {
-                    "friction": float(rng.uniform(1 - self.friction, 1 + self.friction)),
-                    "mass": float(rng.uniform(1 - self.mass, 1 + self.mass)),
+                    "friction": float(own.uniform(1 - self.friction, 1 + self.friction)),
+                    "mass": float(own.uniform(1 - self.mass, 1 + self.mass)),
                 }
                 for _ in range(movable)
             ]
@@ -99,7 +101,7 @@ def movable_com(scene: SceneConfig) -> SceneConfig:
 
 def real_world(scene: SceneConfig, factors: dict[str, Any]) -> World:
     """A World whose physics is perturbed by `factors` (from `Perturbation.draw`)."""
-    world = World(movable_com(scene))
+    world = World(movable_com(scene) if np.any(factors["com_shift"]) else scene)  # no shift: the model itself
     obstacles = factors.get("obstacles", [])
     world.perturb_inplace(
         factors["friction"],

@@ -6,6 +6,7 @@ import dataclasses
 import hashlib
 import json
 import os
+import re
 import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass, field, fields
@@ -282,7 +283,7 @@ class Plan:
 
 BUNDLED: dict[str, Callable[[bytes], bool]] = {
     "mesh": lambda content: True,  # an OBJ's materials are for looks: its geometry stands alone
-    "robot_file": lambda content: b"file=" not in content,  # an MJCF file that names no meshes or includes
+    "robot_file": lambda content: re.search(rb"\bfile\s*=", content) is None,  # names no meshes nor includes
 }
 """The files that `Plan.save` copies beside plan.json, where their content stands alone; an arm's MJCF file that
 names its links' meshes (relative to itself) stays where it is, and the plan names it there."""

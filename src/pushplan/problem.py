@@ -215,10 +215,6 @@ class Problem:
             raise InvalidSetting("seed", f"must be a non-negative integer, got {self.seed!r}")
         return self
 
-    def digest(self) -> str:
-        """SHA-256 of the problem's dict form (keys sorted): what a plan file checks its problem against."""
-        return dict_digest(self.to_dict())
-
     def to_dict(self, folder: str | Path | None = None) -> dict[str, Any]:
         """Plain nested dict (the TOML and plan.json form); None fields are left out.
 
