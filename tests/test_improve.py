@@ -74,6 +74,7 @@ def test_improvement_shortens_a_plan_that_still_reaches_the_goal_and_replays_exa
     assert paper.success and better.success
     assert len(better.pushes) < len(paper.pushes)
     assert better.stats.pushes_before_improve == len(paper.pushes) and better.stats.improve_tries == 30
+    assert better.stats.physics_s > paper.stats.physics_s  # the time improvement spent in MuJoCo is counted
     again = replay(Plan.from_dict(better.to_dict()))
     assert again.agrees
     assert all(np.array_equal(a, p.pose) for a, p in zip(again.poses, better.pushes, strict=True))

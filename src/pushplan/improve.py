@@ -117,6 +117,14 @@ def improve(plan: Plan, *, workers: int = 1, budget_s: float | None = None) -> P
         sim_steps=stats.sim_steps + local.sim_steps + world.sim_steps - steps,
         pushes_simulated=stats.pushes_simulated + local.pushes_simulated,
     )
+    if stats.physics_s is not None:  # a planner that times its physics: the improvement's counts too
+        spent, resimulated = local.times(), world.driver.times()
+        stats = dataclasses.replace(
+            stats,
+            physics_s=stats.physics_s + spent["physics"] + world.physics_s,
+            ik_s=(stats.ik_s or 0.0) + spent["ik"] + resimulated["ik"],
+            ompl_s=(stats.ompl_s or 0.0) + spent["ompl"] + resimulated["ompl"],
+        )
     return _grafted(plan, route.pushes, stats)
 
 
