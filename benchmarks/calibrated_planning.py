@@ -28,7 +28,7 @@ import tyro
 from calibration import recorded
 from pushplan import Plan, Problem
 from pushplan.baselines import plan_with
-from pushplan.calibrate import calibrate
+from pushplan.calibrate import calibrate, fitted_scene
 from pushplan.execution import ExecutionConfig, execute_live
 from pushplan.live import SimulatedRobot
 from pushplan.perturbation import drawn_world
@@ -67,13 +67,7 @@ def one_problem(path: Path, draws: int, pushes: int, max_evaluations: int, time_
     for trial in range(draws):
         records, factors = recorded(problem, trial, pushes)
         fit = calibrate(problem, records, max_evaluations=max_evaluations)
-        scene = dataclasses.replace(
-            problem.scene,
-            friction=fit["friction"],
-            finger_friction=fit["finger_friction"],
-            mass=fit["mass_kg"],
-            com_offset=tuple(fit["com_offset"]),
-        )
+        scene = fitted_scene(problem.scene, fit)
         calibrated = plan_with(PLANNER, dataclasses.replace(problem, scene=scene), workers=1)
         true = (factors["friction"], factors["finger_friction"], factors["mass"])
         found = tuple(fit["factors"][k] for k in ("friction", "finger_friction", "mass"))

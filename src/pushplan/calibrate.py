@@ -13,6 +13,7 @@ agree with it.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from dataclasses import dataclass
@@ -28,7 +29,7 @@ from pushplan.errors import PushplanError
 from pushplan.live import Observation, observation_of, push_of
 from pushplan.perturbation import movable_com
 from pushplan.poses import rotation_error_deg, translation_error
-from pushplan.problem import Problem
+from pushplan.problem import Problem, SceneConfig
 from pushplan.pushes import Push
 from pushplan.world import World
 
@@ -163,6 +164,17 @@ def calibrate(problem: Problem, pushes: list[RecordedPush], *, max_evaluations: 
         "before": _residual(before),
         "after": _residual(after),
     }
+
+
+def fitted_scene(scene: SceneConfig, fit: dict[str, Any]) -> SceneConfig:
+    """`scene` with the physical parameters of a `calibrate` result: the model a calibrated problem plans on."""
+    return dataclasses.replace(
+        scene,
+        friction=fit["friction"],
+        finger_friction=fit["finger_friction"],
+        mass=fit["mass_kg"],
+        com_offset=tuple(fit["com_offset"]),
+    )
 
 
 def _inside(offset: np.ndarray, hull: np.ndarray) -> list[float]:

@@ -704,7 +704,7 @@ def calibrate(
         max_evaluations: Most simulations of the whole record the optimiser (Nelder-Mead) may run.
     """
     from pushplan.calibrate import calibrate as fit
-    from pushplan.calibrate import read_records
+    from pushplan.calibrate import fitted_scene, read_records
 
     loaded = Problem.load(problem) if problem.suffix == ".toml" else Plan.load(problem).problem
     if max_evaluations < 1:
@@ -729,13 +729,7 @@ def calibrate(
         f"(x{f['finger_friction']:.3f}), mass {fitted['mass_kg']:.4f} kg (x{f['mass']:.3f}), "
         f"centre of mass shifted ({shift}) mm: com_offset ({offset}) mm"
     )
-    scene = dataclasses.replace(
-        loaded.scene,
-        friction=fitted["friction"],
-        finger_friction=fitted["finger_friction"],
-        mass=fitted["mass_kg"],
-        com_offset=tuple(fitted["com_offset"]),
-    )
+    scene = fitted_scene(loaded.scene, fitted)
     partial = out.with_name(out.name + ".part")
     dataclasses.replace(loaded, scene=scene).save(partial)
     partial.replace(out)
