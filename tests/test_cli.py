@@ -176,6 +176,7 @@ BAD_PROBLEMS = {
     "nan com offset": "[scene]\nobject = 'box'\ncom_offset = [nan, 0.0, 0.0]\n",
     "com offset outside the box": "[scene]\nobject = 'box'\ncom_offset = [0.0, 0.051, 0.0]\n",
     "two-number com offset": "[scene]\ncom_offset = [0.01, 0.0]\n",
+    "zero improve patience": "[planner]\nimprove_patience = 0\n",
 }
 
 

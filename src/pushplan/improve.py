@@ -9,11 +9,14 @@ exactly as `replay` runs them (open loop, from the settled start):
 - **drop**: push k left out, the pushes after it run from where push k - 1 left the object.
 
 A change is kept only if the plan still ends within the goal tolerance and is shorter:
-fewer pushes. It stops after `improve_tries` tries, after PATIENCE x n tries in a row that
-changed nothing (n: the plan's pushes), or after `improve` seconds. Change a draws from
-its own generator, seeded by (the problem's seed, a), so the same plan, seed and
-`improve_tries` give the same improved plan, byte for byte (stopped by `improve`, the
-result depends on the clock, as the search's does under its time limit).
+fewer pushes, or as many and less motion (an arm's joint-motion time, the finger's path;
+`cost_key`), so a shortcut's chain may have as many pushes as it replaces. It stops
+after `improve_tries` tries, after P x n tries in a row that changed nothing (n: the
+plan's pushes, P: `improve_patience`), or after `improve` seconds.
+Change a draws from its own generator, seeded by (the problem's seed, a), so the same
+plan, seed, `improve_tries` and `improve_patience` give the same improved plan, byte for
+byte (stopped by `improve`, the result depends on the clock, as the search's does under
+its time limit).
 
 The improved pushes are grafted onto the plan's tree: the pushes before the first
 change keep their nodes, every later push gets a node of its own, so that `path` is
@@ -30,9 +33,9 @@ import numpy as np
 
 from pushplan import pushes as push_ops
 from pushplan.local_planner import LocalPushPlanner, Outcome
-from pushplan.plan import Plan, PlannedPush, PlanStats, obstacle_prediction
+from pushplan.plan import Plan, PlannedPush, PlanStats, cost_of, obstacle_prediction
 from pushplan.poses import Pose, rotation_error_deg, translation_error
-from pushplan.problem import PlannerConfig
+from pushplan.problem import PlannerConfig, Problem
 from pushplan.rrt import greedy_step, within_tolerance
 from pushplan.world import World
 
@@ -44,12 +47,10 @@ NEAR_M = 0.005
 """A shortcut towards an intermediate pose has got there within this [m] ..."""
 NEAR_DEG = 2.5
 """... and this [deg]."""
-GOAL_SHARE = 0.5
+GOAL_SHARE = 0.85
 """Share of the shortcuts aimed at the goal (the rest at a later pose of the plan)."""
 DROP_SHARE = 0.25
 """Share of the changes that drop one push instead of shortcutting."""
-PATIENCE = 2
-"""A plan of n pushes is taken as short as it gets after PATIENCE x n tries in a row (at least 5) change nothing."""
 
 
 @dataclasses.dataclass
@@ -98,13 +99,13 @@ def improve(plan: Plan, *, workers: int = 1, budget_s: float | None = None) -> P
     tries = idle = 0
     try:
         while tries < cfg.improve_tries and len(route.pushes) > 1 and time.perf_counter() - clock < budget:
-            if idle >= max(5, PATIENCE * len(route.pushes)):
+            if idle >= max(5, cfg.improve_patience * len(route.pushes)):
                 break
             rng = np.random.default_rng([plan.problem.seed, STREAM, tries])
             tries += 1
             idle += 1
             changed = _try_change(world, local, route, rng, plan.goal_pose, done, cfg)
-            if changed is not None:
+            if changed is not None and cost_key(changed.pushes, plan.problem) < cost_key(route.pushes, plan.problem):
                 route, idle = changed, 0
     except KeyboardInterrupt:
         pass  # Ctrl-C: the plan as far as it has been improved (every kept change is whole)
@@ -126,6 +127,13 @@ def improve(plan: Plan, *, workers: int = 1, budget_s: float | None = None) -> P
             ompl_s=(stats.ompl_s or 0.0) + spent["ompl"] + resimulated["ompl"],
         )
     return _grafted(plan, route.pushes, stats)
+
+
+def cost_key(pushes: list[PlannedPush], problem: Problem) -> tuple[int, float]:
+    """What improvement lowers: pushes, then motion (an arm's joint-motion time [s], else the finger's path [m])."""
+    cost = cost_of(pushes, problem)
+    motion = cost["finger_path_m"] if cost["arm_motion_s"] is None else cost["arm_motion_s"]
+    return cost["pushes"], round(motion, 9)
 
 
 def run(world: World, state: np.ndarray, pushes: list[PlannedPush], cfg: PlannerConfig) -> list | None:
@@ -170,7 +178,7 @@ def _try_change(
     local.rng = rng
     target = goal if to_goal else route.pushes[j - 1].pose
     reached = done if to_goal else (lambda pose: within(pose, target, NEAR_M, NEAR_DEG))
-    edge = _edge(local, world, route.states[i], target, reached, j - i - 1, cfg)
+    edge = _edge(local, world, route.states[i], target, reached, j - i, cfg)
     if edge is None:
         return None
     return _rerouted(world, route, i, edge, route.pushes[j:], done, cfg)

@@ -172,16 +172,8 @@ class Plan:
         return float(rotation_error_deg(self.final_pose, self.goal_pose, self.problem.symmetry))
 
     def cost(self) -> dict[str, Any]:
-        """What the plan costs to execute: `pushes`; `finger_path_m`, the distance the finger travels along its
-        lines while pushing (control periods x dt x speed, summed); with an arm `arm_motion_s`, the duration of
-        every push's approach, push and retreat trajectories, summed [s] (None without an arm)."""
-        dt, robot = self.problem.planner.dt, robot_for(self.problem.scene)
-        times = [robot.motion_time(p.push.motion, p.periods) for p in self.pushes]
-        return {
-            "pushes": len(self.pushes),
-            "finger_path_m": sum(p.periods * dt * p.push.speed for p in self.pushes),
-            "arm_motion_s": None if None in times else sum(times),
-        }
+        """What the plan costs to execute (`cost_of`)."""
+        return cost_of(self.pushes, self.problem)
 
     def to_dict(self, folder: str | Path | None = None) -> dict[str, Any]:
         """The plan.json form; with `folder` (where it is written), the files its problem names relative to it."""
@@ -413,6 +405,19 @@ def replay(plan: Plan) -> Replay:
         obstacle_diff_m=float(np.max(translation_error(obstacles, expected), initial=0.0)),
         obstacle_diff_deg=float(np.max(rotation_error_deg(obstacles, expected), initial=0.0)),
     )
+
+
+def cost_of(pushes: list[PlannedPush], problem: Problem) -> dict[str, Any]:
+    """What `pushes` cost to execute: `pushes`; `finger_path_m`, the distance the finger travels along its
+    lines while pushing (control periods x dt x speed, summed); with an arm `arm_motion_s`, the duration of
+    every push's approach, push and retreat trajectories, summed [s] (None without an arm)."""
+    dt, robot = problem.planner.dt, robot_for(problem.scene)
+    times = [robot.motion_time(p.push.motion, p.periods) for p in pushes]
+    return {
+        "pushes": len(pushes),
+        "finger_path_m": sum(p.periods * dt * p.push.speed for p in pushes),
+        "arm_motion_s": None if None in times else sum(times),
+    }
 
 
 def obstacle_prediction(world: World, state: np.ndarray) -> np.ndarray | None:

@@ -133,8 +133,12 @@ class PlannerConfig:
     """Longest simulated time allowed for the object to come to rest after a push [s]."""
     improve: float = 60.0
     """Most wall time spent improving (shortening) a solution once found [s], within the time limit; 0: none."""
-    improve_tries: int = 100
+    improve_tries: int = 400
     """Most candidate changes tried while improving (a count budget: the same seed, the same improved plan)."""
+    improve_patience: int = 8
+    """Improving a plan of n pushes stops after this x n candidate changes in a row (at least 5) change nothing.
+
+    (Plans improved before 2026-12-19, by commit a9829f7 and earlier, used 2 and `improve_tries` 100.)"""
     robust: int = 0
     """K: score every candidate push also on K perturbed copies of the model (0: on the model alone)."""
     robust_mode: Literal["expected", "worst"] = "expected"
@@ -410,6 +414,9 @@ def validate_planner(cfg: PlannerConfig) -> None:
     _positive("planner.improve", cfg.improve, upper=1e7, allow_zero=True)
     if not isinstance(cfg.improve_tries, int) or isinstance(cfg.improve_tries, bool) or cfg.improve_tries < 0:
         raise InvalidSetting("planner.improve_tries", f"must be a non-negative integer, got {cfg.improve_tries!r}")
+    patience = cfg.improve_patience
+    if not isinstance(patience, int) or isinstance(patience, bool) or patience < 1:
+        raise InvalidSetting("planner.improve_patience", f"must be a positive integer, got {patience!r}")
     backoff = cfg.goal_backoff
     if not isinstance(backoff, int) or isinstance(backoff, bool) or backoff < 0:
         raise InvalidSetting("planner.goal_backoff", f"must be a non-negative integer (0: off), got {backoff!r}")
