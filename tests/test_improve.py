@@ -10,7 +10,7 @@ from conftest import easy_problem, without_timings
 from pushplan import Placement, Plan, Problem, SceneConfig, replay
 from pushplan import pushes as push_ops
 from pushplan.baselines import plan_with
-from pushplan.improve import improve
+from pushplan.improve import cost_key, improve
 from pushplan.local_planner import RHO_FALL, RHO_RISE, simulate_action
 from pushplan.poses import rho_to
 from pushplan.problem import PlannerConfig
@@ -91,13 +91,30 @@ def test_the_same_seed_and_count_budget_give_the_same_improved_plan(flip_plans):
     assert without_timings(serial.to_dict()) == without_timings(better.to_dict())
 
 
+def test_improvement_stops_after_patience_x_n_candidates_in_a_row_change_nothing(flip_plans):
+    paper, _ = flip_plans
+
+    def improved(tries: int) -> Plan:
+        cfg = dataclasses.replace(paper.problem.planner, improve_tries=tries, improve_patience=1)
+        return improve(dataclasses.replace(paper, problem=dataclasses.replace(paper.problem, planner=cfg)), workers=2)
+
+    done = improved(400)
+    n, tries = len(done.pushes), done.stats.improve_tries
+    assert n > 1 and tries < 400  # stopped by its patience, not by the count
+    last_kept = tries - max(5, n)  # the candidate after which P x n = n (at least 5) changed nothing
+    same, fewer = improved(last_kept), improved(last_kept - 1)
+    assert same.to_dict()["pushes"] == done.to_dict()["pushes"]
+    assert cost_key(fewer.pushes, fewer.problem) > cost_key(done.pushes, done.problem)
+
+
 @pytest.mark.parametrize("seed", [1, 2, 3])
 def test_improvement_never_lengthens_a_plan_nor_loses_the_goal(seed):
     for name in ("two-level-paper", "greedy"):
         found = plan_with(name, easy_problem(seed, improve=0.0), workers=1)
         better = improve(dataclasses.replace(found, problem=easy_problem(seed, improve_tries=10)), workers=1)
         assert found.success and better.success
-        assert len(better.pushes) <= len(found.pushes)
+        # Never longer: fewer pushes, or as many and no more motion (a kept change of as many has less).
+        assert cost_key(better.pushes, better.problem) <= cost_key(found.pushes, found.problem)
         assert replay(better).agrees
 
 
@@ -121,8 +138,8 @@ def test_plan_cost_is_the_finger_travel_along_its_lines(easy_plan):
 def test_improvement_judges_the_goal_with_the_problems_symmetry_not_the_objects():
     """A standing cylinder slid 10 cm, its spin counted (goal symmetry none, the cylinder's own: axis).
 
-    Shortening judged with the object's symmetry accepted a route that ends spun 26 degrees (seed 2,
-    20 tries: 5 pushes instead of 7) and kept `success`; the improved plan must meet the goal as the
+    Shortening judged with the object's symmetry accepts a route that ends spun 10.5 degrees (seed 12,
+    20 tries: 1 push instead of 3) and keeps `success`; the improved plan must meet the goal as the
     problem counts it.
     """
     cfg = dataclasses.replace(PlannerConfig(), max_iterations=200, improve_tries=20)
@@ -131,7 +148,7 @@ def test_improvement_judges_the_goal_with_the_problems_symmetry_not_the_objects(
         start=Placement(0.0, -0.05, 0.0),
         goal=Placement(0.0, 0.05, 0.0, symmetry="none"),
         planner=cfg,
-        seed=2,
+        seed=12,
     )
     better = plan_with("two-level", problem, workers=1)
     assert better.success and better.stats.improve_tries > 0

@@ -162,7 +162,7 @@ def _try_change(
     done: Callable[[Pose], bool],
     cfg: PlannerConfig,
 ) -> Route | None:
-    """One candidate change drawn from `rng`: the shorter route, or None."""
+    """One candidate change drawn from `rng`: a route that still reaches the goal, no longer in pushes, or None."""
     n = len(route.pushes)
     if rng.random() < DROP_SHARE:
         k = int(rng.integers(n))  # push k left out

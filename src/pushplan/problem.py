@@ -134,11 +134,13 @@ class PlannerConfig:
     improve: float = 60.0
     """Most wall time spent improving (shortening) a solution once found [s], within the time limit; 0: none."""
     improve_tries: int = 400
-    """Most candidate changes tried while improving (a count budget: the same seed, the same improved plan)."""
+    """Most candidate changes tried while improving (with `improve_patience`, a count budget: the same seed, the
+    same improved plan)."""
     improve_patience: int = 8
     """Improving a plan of n pushes stops after this x n candidate changes in a row (at least 5) change nothing.
 
-    (Plans improved before 2026-12-19, by commit a9829f7 and earlier, used 2 and `improve_tries` 100.)"""
+    (Plans improved by commit a9829f7 and earlier came from another improvement: 100 tries, patience 2, half
+    the shortcuts aimed at the goal, only changes with fewer pushes kept; that commit reproduces them.)"""
     robust: int = 0
     """K: score every candidate push also on K perturbed copies of the model (0: on the model alone)."""
     robust_mode: Literal["expected", "worst"] = "expected"
