@@ -13,6 +13,7 @@ import time
 import numpy as np
 import pytest
 
+from conftest import easy_problem
 from pushplan.execution import ExecutionConfig, execute_live, execute_plan, execute_remote
 from pushplan.live import SimulatedRobot
 from pushplan.perturbation import Perturbation, drawn_world
@@ -92,7 +93,7 @@ class Faulty(SimulatedRobot):
 REASONS = {
     "timeout": ["no observation within 1.5 s", "no answer from the robot to 'observe' within 1.5 s"],
     "push": ["push 2 failed: gripper stalled", "the robot failed 'perform': gripper stalled"],
-    "jump": ["the observed pose jumped 0.5"] * 2,
+    "jump": ["the observed pose jumped"] * 2,  # by about the 0.5 m added (the object moved too)
     "nan": ["an observed pose is 7 finite numbers", "the robot failed 'observe': an observed pose is 7 finite numbers"],
 }
 
@@ -124,6 +125,8 @@ def test_a_failing_robot_stops_execution_with_its_reason_and_a_complete_record(e
         remote.close()
     reason = REASONS[fault][link == "socket"]
     assert result["stopped"].startswith(reason), result["stopped"]
+    if fault == "jump":
+        assert float(result["stopped"].split()[4]) == pytest.approx(0.5, abs=0.05)
     assert not result["success"]
     # The first push recorded in full, the second as failed (its outcome unseen), nothing after it.
     assert result["pushes_executed"] == (1 if fault == "push" else 2)
@@ -191,15 +194,16 @@ def test_calibration_on_records_of_the_model_itself_returns_the_nominal_paramete
     assert np.linalg.norm(fit["com_shift_m"]) < 0.003
 
 
-def test_calibrate_writes_a_perturbed_worlds_centre_of_mass_and_the_calibrated_file_plans(easy_plan, tmp_path):
-    from pushplan import Problem
+def test_calibrate_writes_a_perturbed_worlds_centre_of_mass_and_the_calibrated_file_plans(tmp_path):
+    from pushplan import Problem, plan
     from pushplan.cli import main
 
     plan_file, record, out = tmp_path / "plan.json", tmp_path / "pushes.jsonl", tmp_path / "calibrated.toml"
-    easy_plan.save(plan_file)
+    found = plan(easy_problem(improve=0.0), workers=1)  # as found: three pushes, enough to see the centre of mass
+    found.save(plan_file)
     with record.open("w") as rows:
         done = execute_plan(
-            easy_plan,
+            found,
             Perturbation(com=0.02),
             ExecutionConfig(trials=1, seed=3),
             record=lambda row: rows.write(json.dumps(row) + "\n"),
