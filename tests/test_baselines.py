@@ -14,6 +14,7 @@ import pytest
 
 from pushplan import Placement, PlannerConfig, Problem, baselines, replay
 from pushplan.baselines import PLANNERS, plan_with
+from pushplan.bench import solved
 from pushplan.cli import main
 from pushplan.planner_base import TerminationCondition
 from pushplan.poses import rho, rotation_error_deg, translation_error
@@ -169,3 +170,10 @@ def test_bench_refuses_bad_options_with_one_line(tmp_path, capsys, args, message
     assert main(["bench", "--out", str(tmp_path / "b"), *args]) == 2
     err = capsys.readouterr().err
     assert message in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+def test_a_run_counts_as_solved_by_its_first_solution_even_if_improving_it_overran():
+    row = {"success": True, "first_solution_s": 84.0, "wall_time_s": 121.5}
+    assert solved(row, 120.0)
+    assert not solved({**row, "first_solution_s": 120.5}, 120.0)
+    assert solved({"success": True, "wall_time_s": 100.0}, 120.0)  # a row from before improvement: its wall time

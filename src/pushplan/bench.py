@@ -153,8 +153,11 @@ def solution_time(row: dict[str, Any]) -> float:
 
 
 def solved(row: dict[str, Any], time_limit: float) -> bool:
-    """Did this run reach the goal within the budget? (A planner checks its clock between iterations.)"""
-    return not failed(row) and row["success"] and row["wall_time_s"] <= time_limit
+    """Did this run reach the goal within the budget? (A planner checks its clock between iterations.)
+
+    Judged by its first solution: an improvement that overran the budget by its last candidate does not undo it.
+    """
+    return not failed(row) and row["success"] and solution_time(row) <= time_limit
 
 
 def planner_of(row: dict[str, Any]) -> str:
