@@ -20,7 +20,8 @@ def test_experiment_writes_a_line_per_trial_and_resumes(tmp_path):
     row = json.loads(lines[0])
     assert {"key", "success", "wall_time_s", "path", "plan_pushes", "seed"} <= set(row)
     assert {"rho", "rotation_error_deg", "translation_error_m", "time_s"} <= set(row["path"][0])
-    assert (tmp_path / "plans" / f"{row['key']}.json").exists()
+    saved = json.loads((tmp_path / "plans" / f"{row['key']}.json").read_text())
+    assert saved["stats"]["planner"] == "two-level-paper"  # the experiment runs the paper's planner, and says so
 
     # Drop the last line and leave half of it, as a kill mid-write would: only that trial runs again.
     (tmp_path / "results.jsonl").write_text(lines[0] + "\n" + lines[1][: len(lines[1]) // 2])

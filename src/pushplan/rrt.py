@@ -271,7 +271,9 @@ def plan(problem: Problem, progress: Callable[[Progress], None] | None = None, w
 
     `workers` simulate candidates (default: all cores); `pushplan.plan` is the default planner, which improves it.
     """
-    return TwoLevelRRT(paper(problem), progress, workers).plan()
+    result = TwoLevelRRT(paper(problem), progress, workers).plan()
+    result.stats = dataclasses.replace(result.stats, planner="two-level-paper")  # stats.planner says how it was made
+    return result
 
 
 def paper(problem: Problem) -> Problem:
