@@ -49,7 +49,9 @@ def test_every_registered_planner_solves_a_short_slide_through_one_interface_and
     ],
 )
 def test_a_planner_stops_where_its_termination_condition_says(name, limits, reason):
-    result = PLANNERS[name](slide(dy=0.15), workers=1).solve(TerminationCondition(**limits))
+    problem = slide(dy=0.15)  # with a 2 mm tolerance: no planner is there within two iterations
+    problem = dataclasses.replace(problem, planner=dataclasses.replace(problem.planner, goal_tolerance_m=0.002))
+    result = PLANNERS[name](problem, workers=1).solve(TerminationCondition(**limits))
     assert not result.success and result.stats.stop_reason == reason
     assert result.stats.iterations == {"max_iterations": 2, "max_nodes": 0, "time_limit": 0}[reason]
 
@@ -78,7 +80,9 @@ def test_an_ompl_planner_stops_where_the_same_termination_condition_says(name, m
 
 def test_a_planner_stops_at_the_goal_or_when_interrupted():
     stop = TerminationCondition(max_iterations=50)
-    result = PLANNERS["two-level"](slide(dy=0.15), progress=lambda p: p.iteration == 3 and stop.interrupt()).solve(stop)
+    far = slide(dy=0.15)  # with a 2 mm tolerance: not reached within three iterations
+    far = dataclasses.replace(far, planner=dataclasses.replace(far.planner, goal_tolerance_m=0.002))
+    result = PLANNERS["two-level"](far, progress=lambda p: p.iteration == 3 and stop.interrupt()).solve(stop)
     assert result.stats.stop_reason == "interrupted" and result.stats.iterations == 3
     # At the goal already: no iteration runs.
     at_goal = dataclasses.replace(slide(), start=slide().goal)
@@ -177,3 +181,25 @@ def test_a_run_counts_as_solved_by_its_first_solution_even_if_improving_it_overr
     assert solved(row, 120.0)
     assert not solved({**row, "first_solution_s": 120.5}, 120.0)
     assert solved({"success": True, "wall_time_s": 100.0}, 120.0)  # a row from before improvement: its wall time
+
+
+def test_the_default_planners_first_solution_is_greedys_chain_and_its_plan_is_the_trees():
+    problem = slide(seed=4, dy=0.08)
+    problem = dataclasses.replace(problem, planner=dataclasses.replace(problem.planner, improve=0.0))
+    no_start = dataclasses.replace(problem, planner=dataclasses.replace(problem.planner, greedy_start=0))
+    greedy, ours, tree = plan_with("greedy", problem), plan_with("two-level", problem), plan_with("two-level", no_start)
+    assert greedy.success and ours.success and tree.success
+
+    def pushes(plan):
+        return [p.push.to_dict() for p in plan.pushes]
+
+    # The first solution is greedy's chain: found with exactly greedy's simulated steps, before the tree's.
+    assert ours.stats.first_solution_sim_steps == greedy.stats.sim_steps
+    assert ours.stats.sim_steps == greedy.stats.sim_steps + tree.stats.sim_steps
+    assert ours.stats.first_solution_s < ours.stats.wall_time_s
+    # The plan is the tree's, push for push, as without the greedy start.
+    assert pushes(ours) == pushes(tree) != pushes(greedy)
+    # Stopped before the tree reaches the goal, the chain is the plan.
+    stop = TerminationCondition(time_limit=60)
+    early = PLANNERS["two-level"](problem, progress=lambda p: stop.interrupt()).solve(stop)
+    assert early.success and pushes(early) == pushes(greedy) and early.stats.stop_reason == "interrupted"

@@ -38,7 +38,8 @@ def test_plan_then_replay(easy_file, tmp_path):
 
 
 def test_budget_ran_out_exits_1_and_still_writes_the_plan(easy_file, tmp_path):
-    result = run("plan", "--problem", str(easy_file), "--max-nodes", "2", "--out", str(tmp_path))
+    no_greedy = ("--planner.greedy-start", "0")  # greedy's first push alone might reach the goal
+    result = run("plan", "--problem", str(easy_file), "--max-nodes", "2", *no_greedy, "--out", str(tmp_path))
     assert result.returncode == 1
     assert json.loads((tmp_path / "plan.json").read_text())["success"] is False
     assert "did not reach the goal" in result.stdout and "tolerance 2 cm and 10 deg" in result.stdout
@@ -177,6 +178,7 @@ BAD_PROBLEMS = {
     "com offset outside the box": "[scene]\nobject = 'box'\ncom_offset = [0.0, 0.051, 0.0]\n",
     "two-number com offset": "[scene]\ncom_offset = [0.01, 0.0]\n",
     "zero improve patience": "[planner]\nimprove_patience = 0\n",
+    "fractional greedy start": "[planner]\ngreedy_start = 2.5\n",
 }
 
 

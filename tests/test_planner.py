@@ -179,7 +179,7 @@ def test_a_flip_goal_is_reached_by_tipping_the_polyflap():
 
 
 def test_budget_exhausted_returns_the_best_plan_so_far():
-    problem = easy_problem(seed=1, max_iterations=5)
+    problem = easy_problem(seed=1, max_iterations=5, greedy_start=0)  # greedy's chain alone may reach it in 5
     result = plan(problem)
     assert not result.success and result.stats.stop_reason == "max_iterations"
     distances = rho(np.array(result.tree["poses"]), result.goal_pose, problem.scene.diameter)

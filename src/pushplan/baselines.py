@@ -1,7 +1,8 @@
 """Every planner behind one interface, `plan_with(name, problem, budget) -> Plan`, on the same push action space.
 
-- `two-level`: the paper's planner (`pushplan.rrt`), its first solution then shortened
-  (`pushplan.improve`), as every planner's here is unless `improve` is 0.
+- `two-level`: greedy's chain first (`greedy_start`: where greedy reaches the goal, the first
+  solution), then the paper's planner (`pushplan.rrt`), whose plan replaces the chain; then
+  shortened (`pushplan.improve`), as every planner's plan here is unless `improve` is 0.
 - `two-level-paper`: the paper's planner as published: no improvement.
 - `single-level`: the same RRT with one best-of-N push per edge (the paper's section
   II-B: without the local search the tree clusters near what it has explored).
@@ -78,17 +79,52 @@ def plan_with(
     planner = kind(problem, progress=progress, workers=workers)
     result = planner.solve(TerminationCondition.of(problem.planner))
     result.problem = problem  # the plan keeps the problem as given; stats.planner says how it was made
-    wall = result.stats.wall_time_s
+    wall, s = result.stats.wall_time_s, result.stats
+    found = s.first_solution_s is not None  # a planner that found an earlier solution says when
     result.stats = dataclasses.replace(
-        result.stats,
+        s,
         planner=name,
-        first_solution_s=wall if result.success else None,
-        first_solution_sim_steps=result.stats.sim_steps,
+        first_solution_s=s.first_solution_s if found else wall if result.success else None,
+        first_solution_sim_steps=s.first_solution_sim_steps if found else s.sim_steps,
     )
     if kind.improves:
         result = improve(result, workers=workers, budget_s=problem.planner.time_limit - wall)
         result.stats = dataclasses.replace(result.stats, wall_time_s=wall + (result.stats.improve_s or 0.0))
     return result
+
+
+class TwoLevel(TwoLevelRRT):
+    """`two-level`, the default: greedy's chain first, then the tree.
+
+    With `greedy_start` P > 0, the greedy planner (patience P) runs first: where it reaches the goal, its chain
+    is the first solution, found as fast as greedy finds it. The tree then searches from the start as
+    `greedy_start = 0` would (the same plan, seed for seed), and its plan, which improvement shortens far more
+    than a greedy chain (on the default flip 8 pushes against about 20), replaces the chain once found; if the
+    budget runs out (or Ctrl-C comes) before it does, the chain is the plan.
+    """
+
+    def solve(self, termination: TerminationCondition) -> Plan:
+        patience = self.problem.planner.greedy_start
+        if not patience:
+            return super().solve(termination)
+        chain = Greedy(self.problem, workers=self.workers, patience=patience).solve(termination)
+        tree = super().solve(termination)
+        result = tree if tree.success or not chain.success else chain
+        counted = {k: getattr(chain.stats, k) + getattr(tree.stats, k) for k in SUMMED}
+        wall = termination.elapsed()
+        first = {"first_solution_s": chain.stats.wall_time_s, "first_solution_sim_steps": chain.stats.sim_steps}
+        result.stats = dataclasses.replace(
+            tree.stats,  # the tree's nodes and iterations, and why it stopped
+            **counted,
+            **(first if chain.success else {}),
+            wall_time_s=wall,
+            sim_steps_per_s=counted["sim_steps"] / wall if wall > 0 else 0.0,
+        )
+        return result
+
+
+SUMMED = ("sim_steps", "pushes_simulated", "settle_cap_hits")
+"""What `TwoLevel` counts over both its searches."""
 
 
 class PaperRRT(TwoLevelRRT):
@@ -106,7 +142,9 @@ class SingleLevelRRT(TwoLevelRRT):
     reports_progress = False
 
     def __init__(self, problem: Problem, progress: Callable[[Progress], None] | None = None, workers: int = 1) -> None:
-        single = dataclasses.replace(problem.planner, max_pushes_per_edge=1, max_failures=1, max_pushes_to_goal=1)
+        single = dataclasses.replace(
+            problem.planner, max_pushes_per_edge=1, max_failures=1, max_pushes_to_goal=1, greedy_start=0
+        )
         super().__init__(dataclasses.replace(problem, planner=single), workers=workers)
 
 
@@ -117,8 +155,14 @@ class Greedy:
     draws_n: ClassVar[bool] = True
     reports_progress: ClassVar[bool] = False
 
-    def __init__(self, problem: Problem, progress: Callable[[Progress], None] | None = None, workers: int = 1) -> None:
-        self.problem, self.workers = problem, workers
+    def __init__(
+        self,
+        problem: Problem,
+        progress: Callable[[Progress], None] | None = None,
+        workers: int = 1,
+        patience: int = GREEDY_PATIENCE,
+    ) -> None:
+        self.problem, self.workers, self.patience = problem, workers, patience
 
     def solve(self, termination: TerminationCondition) -> Plan:
         problem, workers = self.problem, self.workers
@@ -134,7 +178,7 @@ class Greedy:
             while True:
                 reached = within_tolerance(pose, goal, cfg, problem.symmetry)
                 stop_reason = termination.reason(iterations, len(chain) + 1, reached)
-                if stop_reason is None and failures >= GREEDY_PATIENCE:
+                if stop_reason is None and failures >= self.patience:
                     stop_reason = "local_minimum"
                 if stop_reason is not None:
                     break
@@ -269,7 +313,7 @@ class OmplEST(OmplControl):
 
 
 PLANNERS: dict[str, type[Planner]] = {
-    "two-level": TwoLevelRRT,
+    "two-level": TwoLevel,
     "two-level-paper": PaperRRT,
     "single-level": SingleLevelRRT,
     "greedy": Greedy,

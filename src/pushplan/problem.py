@@ -111,6 +111,10 @@ class PlannerConfig:
     max_pushes_to_goal: int = 100
     """Most pushes chained into an edge towards the goal: it runs on like greedy while rho falls (the paper's
     planner, `two-level-paper`: `max_pushes_per_edge`, as towards any other target)."""
+    greedy_start: int = 20
+    """The default planner (`two-level`) first runs the greedy planner, giving up after this many rounds of N pushes
+    in a row lower rho no further: where it reaches the goal its chain is the first solution, and the tree's plan,
+    searched for as with 0 (off), replaces it once found (see `baselines.TwoLevel`)."""
     goal_bias: float = 0.5
     """Probability that RANDOM STATE returns the goal."""
     goal_backoff: int = 0
@@ -419,9 +423,10 @@ def validate_planner(cfg: PlannerConfig) -> None:
     patience = cfg.improve_patience
     if not isinstance(patience, int) or isinstance(patience, bool) or patience < 1:
         raise InvalidSetting("planner.improve_patience", f"must be a positive integer, got {patience!r}")
-    backoff = cfg.goal_backoff
-    if not isinstance(backoff, int) or isinstance(backoff, bool) or backoff < 0:
-        raise InvalidSetting("planner.goal_backoff", f"must be a non-negative integer (0: off), got {backoff!r}")
+    for name in ("goal_backoff", "greedy_start"):
+        value = getattr(cfg, name)
+        if not isinstance(value, int) or isinstance(value, bool) or value < 0:
+            raise InvalidSetting(f"planner.{name}", f"must be a non-negative integer (0: off), got {value!r}")
     if cfg.sampling not in ("stable", "uniform"):
         raise InvalidSetting("planner.sampling", f"must be stable or uniform, got {cfg.sampling!r}")
 
