@@ -64,8 +64,9 @@ def plan_with(
     draw N at a time (the plan does not depend on it); OMPL's planners run on one.
     `progress` is told after every iteration of the two-level planners. The first
     solution is then improved (`pushplan.improve`) within what is left of the budget,
-    except by `two-level-paper`; `stats` has `first_solution_s` (None if none was found)
-    and `improve_s`, and `wall_time_s` is their sum.
+    except by `two-level-paper`; `stats` has `first_solution_s` (when the first plan that
+    reaches the goal was found, `two-level`'s greedy chain where greedy got there; None if
+    none was) and `improve_s`, and `wall_time_s` is the search's and the improvement's.
     """
     workers = default_workers() if workers is None else workers
     if name not in PLANNERS:
