@@ -203,3 +203,22 @@ def test_the_default_planners_first_solution_is_greedys_chain_and_its_plan_is_th
     stop = TerminationCondition(time_limit=60)
     early = PLANNERS["two-level"](problem, progress=lambda p: stop.interrupt()).solve(stop)
     assert early.success and pushes(early) == pushes(greedy) and early.stats.stop_reason == "interrupted"
+    assert early.stats.nodes == len(early.tree["poses"]) == len(greedy.pushes) + 1  # its tree is the chain
+
+
+def test_ctrl_c_while_greedy_runs_stops_the_default_planner_without_the_tree(monkeypatch):
+    from pushplan.rrt import TwoLevelRRT
+
+    calls = []
+    real = baselines.greedy_step
+
+    def step(*args):
+        calls.append(1)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real(*args)
+
+    monkeypatch.setattr(baselines, "greedy_step", step)
+    monkeypatch.setattr(TwoLevelRRT, "solve", lambda self, termination: pytest.fail("the tree ran after Ctrl-C"))
+    result = PLANNERS["two-level"](slide(dy=0.15), workers=1).solve(TerminationCondition(time_limit=60))
+    assert result.stats.stop_reason == "interrupted" and len(calls) == 2 and len(result.pushes) <= 1

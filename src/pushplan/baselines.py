@@ -101,7 +101,10 @@ class TwoLevel(TwoLevelRRT):
     is the first solution, found as fast as greedy finds it. The tree then searches from the start as
     `greedy_start = 0` would (the same plan, seed for seed), and its plan, which improvement shortens far more
     than a greedy chain (on the default flip 8 pushes against about 20), replaces the chain once found; if the
-    budget runs out (or Ctrl-C comes) before it does, the chain is the plan.
+    budget runs out (or Ctrl-C comes) before it does, the chain is the plan (its stop reason "goal", or
+    "interrupted"). Both searches share the time limit; an iteration or node limit applies to each on its own.
+    Ctrl-C while greedy runs stops there. `start_pose` and the like are the tree's alone: replanning from an
+    observed state (`pushplan.execution`) runs `TwoLevelRRT` itself.
     """
 
     def solve(self, termination: TerminationCondition) -> Plan:
@@ -109,17 +112,23 @@ class TwoLevel(TwoLevelRRT):
         if not patience:
             return super().solve(termination)
         chain = Greedy(self.problem, workers=self.workers, patience=patience).solve(termination)
+        if chain.stats.stop_reason == "interrupted":
+            return chain  # Ctrl-C while greedy ran: no tree
         tree = super().solve(termination)
         result = tree if tree.success or not chain.success else chain
         counted = {k: getattr(chain.stats, k) + getattr(tree.stats, k) for k in SUMMED}
         wall = termination.elapsed()
         first = {"first_solution_s": chain.stats.wall_time_s, "first_solution_sim_steps": chain.stats.sim_steps}
         result.stats = dataclasses.replace(
-            tree.stats,  # the tree's nodes and iterations, and why it stopped
+            result.stats,  # its nodes (the tree's, or the chain's), iterations and stop reason
             **counted,
             **(first if chain.success else {}),
+            stop_reason="interrupted" if tree.stats.stop_reason == "interrupted" else result.stats.stop_reason,
             wall_time_s=wall,
             sim_steps_per_s=counted["sim_steps"] / wall if wall > 0 else 0.0,
+            physics_s=tree.stats.physics_s,  # the tree's (greedy does not time its physics)
+            ik_s=tree.stats.ik_s,
+            ompl_s=tree.stats.ompl_s,
         )
         return result
 
