@@ -152,9 +152,7 @@ class SingleLevelRRT(TwoLevelRRT):
     reports_progress = False
 
     def __init__(self, problem: Problem, progress: Callable[[Progress], None] | None = None, workers: int = 1) -> None:
-        single = dataclasses.replace(
-            problem.planner, max_pushes_per_edge=1, max_failures=1, max_pushes_to_goal=1, greedy_start=0
-        )
+        single = dataclasses.replace(problem.planner, max_pushes_per_edge=1, max_failures=1, max_pushes_to_goal=1)
         super().__init__(dataclasses.replace(problem, planner=single), workers=workers)
 
 
