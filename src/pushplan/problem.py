@@ -402,7 +402,8 @@ def validate_planner(cfg: PlannerConfig) -> None:
         raise InvalidSetting("planner.robust_mode", f"must be expected or worst, got {cfg.robust_mode!r}")
     for name, upper in (("robust_friction", 0.9), ("robust_mass", 0.9), ("robust_com", 0.05), ("robust_pose", 0.05)):
         _positive(f"planner.{name}", getattr(cfg, name), upper=upper, allow_zero=True)
-    for name in ("pushes", "max_pushes_per_edge", "max_failures", "max_pushes_to_goal", "max_nodes", "max_iterations"):
+    positive = ("pushes", "max_pushes_per_edge", "max_failures", "max_pushes_to_goal", "max_nodes", "max_iterations")
+    for name in (*positive, "improve_patience"):
         value = getattr(cfg, name)
         if not isinstance(value, int) or isinstance(value, bool) or value < 1:
             raise InvalidSetting(f"planner.{name}", f"must be a positive integer, got {value!r}")
@@ -418,12 +419,7 @@ def validate_planner(cfg: PlannerConfig) -> None:
     _positive("planner.settle_time", cfg.settle_time, upper=60.0)
     _positive("planner.goal_bias", cfg.goal_bias, upper=1.0, allow_zero=True)
     _positive("planner.improve", cfg.improve, upper=1e7, allow_zero=True)
-    if not isinstance(cfg.improve_tries, int) or isinstance(cfg.improve_tries, bool) or cfg.improve_tries < 0:
-        raise InvalidSetting("planner.improve_tries", f"must be a non-negative integer, got {cfg.improve_tries!r}")
-    patience = cfg.improve_patience
-    if not isinstance(patience, int) or isinstance(patience, bool) or patience < 1:
-        raise InvalidSetting("planner.improve_patience", f"must be a positive integer, got {patience!r}")
-    for name in ("goal_backoff", "greedy_start"):
+    for name in ("improve_tries", "goal_backoff", "greedy_start"):
         value = getattr(cfg, name)
         if not isinstance(value, int) or isinstance(value, bool) or value < 0:
             raise InvalidSetting(f"planner.{name}", f"must be a non-negative integer (0: off), got {value!r}")
