@@ -15,6 +15,7 @@ from pushplan.errors import PushplanError
 from pushplan.live import observed_in
 from pushplan.problem import dict_digest
 from pushplan.pushes import execute
+from pushplan.robots.arm import RETREAT_STRIDE, ArmMotion
 from pushplan.robots.ik import ArmIK
 from pushplan.robots.katana import (
     KATANA_L0,
@@ -155,6 +156,21 @@ def test_a_plan_with_broken_arm_trajectories_is_refused(katana_plan, tmp_path, e
     (tmp_path / "plan.json").write_text(json.dumps(data))
     with pytest.raises(PushplanError, match=message):
         Plan.load(tmp_path / "plan.json")
+
+
+def test_a_plan_whose_arm_retreats_at_the_push_speed_as_older_plans_do_loads_with_that_retreat(katana_plan, tmp_path):
+    """Plans made before RETREAT_STRIDE retreat along every waypoint of the line: read back as they are."""
+    mine = katana_plan.pushes[0]
+    assert mine.push.motion.stride == RETREAT_STRIDE  # the planner's retreats take every other waypoint
+    data = katana_plan.to_dict()
+    joints = data["pushes"][0]["joints"]
+    slow = ArmMotion(np.array(joints["approach"]), np.array(joints["push"]), 10).retreat(mine.periods)
+    assert len(slow) > len(mine.push.motion.retreat(mine.periods))
+    joints["retreat"] = slow.tolist()
+    (tmp_path / "plan.json").write_text(json.dumps(data))
+    motion = Plan.load(tmp_path / "plan.json").pushes[0].push.motion
+    assert motion.stride == 1
+    np.testing.assert_array_equal(motion.retreat(mine.periods), slow)
 
 
 @pytest.mark.parametrize(("which", "where"), [("start", "0.2,0.25,0"), ("goal", "0.2,0.25,0"), ("goal", "-0.2,0,0")])

@@ -15,7 +15,9 @@ import tomli_w
 
 from conftest import easy_problem, without_timings
 from pushplan import Placement, Plan, PlannerConfig, Problem, SceneConfig, plan, replay
+from pushplan import pushes as push_ops
 from pushplan.errors import PushplanError
+from pushplan.robots.arm import NEAR_GAP, STANDOFF
 from pushplan.robots.base import TIP_RADIUS
 from pushplan.robots.ik import LINE_TOLERANCE, REACH_TOLERANCE, ArmIK
 from pushplan.robots.motion import ApproachPlanner
@@ -158,6 +160,41 @@ def test_the_approach_checker_sees_every_body_that_is_not_the_arm():
 
     assert checker(obstacle=False).valid(q)
     assert not checker(obstacle=True).valid(q)
+
+
+@pytest.mark.parametrize("name", ARMS)
+def test_an_arms_push_starts_just_short_of_the_object_and_first_touches_it_pushing(name):
+    """The approach ends NEAR_GAP short of where the tip first meets the object, one joint segment on from
+    a standoff STANDOFF behind on the line: the tip comes to rest clear of the object, and touches it pushing."""
+    world = World(SceneConfig(robot=name))
+    cfg = PlannerConfig()
+    pose = world.place_at_rest(Placement(-0.05, 0.0, 30.0, "a"), cfg.settle_time)
+    state = world.snapshot()
+    pushes = push_ops.sample_pushes_inplace(
+        world, pose, np.random.default_rng(0), 8, cfg.push_distance, cfg.push_speed, cfg.dt
+    )
+    assert len(pushes) == 8
+    ik, approach = ArmIK(world.robot), world.driver.approach
+    for push in pushes:
+        world.restore(state)
+        approach.set_scene(world.data.qpos)
+        assert approach.tip_clearance(push.start) <= NEAR_GAP
+        direction = (push.end - push.start) / push.length
+        behind = push.start - ik.tip(push.motion.approach[-2, 1:])  # where the approach planner's path ends
+        assert 0.0 < behind @ direction <= STANDOFF + 1e-3
+        assert np.linalg.norm(behind - (behind @ direction) * direction) < 2e-3  # on the line
+        assert push_ops.begin(world, push)
+        world.step(world.steps_for(0.2))  # the arm at rest where the approach ends
+        assert not world.tip_touches_object() and world.tip_clearance() > 0.0
+        touched = next(
+            (
+                k
+                for k in range(push.periods(cfg.dt))
+                if push_ops.advance(world, push, k, cfg.dt) or world.tip_touches_object()
+            ),
+            None,
+        )
+        assert touched is not None
 
 
 @pytest.mark.parametrize("name", ARMS)

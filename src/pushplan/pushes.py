@@ -17,17 +17,15 @@ from typing import Any
 import numpy as np
 
 from pushplan.poses import Pose, quat_to_mat
-from pushplan.robots.base import TIP_RADIUS
+from pushplan.robots.base import TABLE_GAP, TIP_RADIUS
 from pushplan.world import World
 
 CONTACT_NORMAL_Z = -0.9
 """A flat surface whose outward normal has a z below this ..."""
 CONTACT_HEIGHT = 0.003
 """... and that lies this close to the table top [m] is in contact with the table."""
-TABLE_GAP = 0.001
-"""The finger's lowest point keeps at least this high above the table top along a push [m] ..."""
 TABLE_CLEARANCE = TIP_RADIUS + TABLE_GAP
-"""... so the centre of a tip of radius 0.015 m this high [m]."""
+"""The centre of a tip of radius 0.015 m keeps this high above the table along a push [m]."""
 PUSH_UNIFORMS = 6
 """A push is picked by this many numbers in [0, 1] (`push_at_inplace`)."""
 
@@ -131,10 +129,10 @@ def push_at_inplace(
     area, on two different surfaces (u[0] and u[1] pick the surfaces by area, u[2:4] and
     u[4:6] the points on them; a cylinder's side may give both: a chord through it); the
     line through them, extended by `distance` [m] beyond each (`push_through`), is the
-    push the robot makes of it (`Driver.realise`): the free finger starts it where it
-    meets the object, an arm `distance` before the first point, as joint motion; None
-    when the robot cannot make it (the finger: a line that starts it inside the object or
-    an obstacle, or misses the object).
+    push the robot makes of it (`Driver.realise`): started just short of where the tip
+    first meets the object (an arm's as joint motion); None when the robot cannot make it
+    (a line that starts the tip inside the object or misses it; the finger's, one that
+    starts it in an obstacle; an arm's, one it cannot follow or approach).
     This is the whole push action space: the planners of `pushplan.baselines` search
     the same one through it. `free`: `free_surfaces(world, pose)`, if known.
     """

@@ -3,12 +3,15 @@
 An `Arm` describes one (its joints, limits, speeds, where it waits, where it stands and
 reaches, how it adds itself to a scene); `ArmDriver` is that arm in one World.
 
-A straight tip line becomes an `ArmMotion` before it is ever simulated: the pre-push
-configuration at the line's start (IK), the line followed by differential IK at the
-control rate, and a collision-free approach path from wherever the arm holds now
-(OMPL; first lifting the tip clear of the object, if the last push left it close). A
-line the tip cannot follow, or an approach with no free path, gives no motion and the
-push is never simulated. After the push the tip retreats back along its line.
+A straight tip line becomes an `ArmMotion` before it is ever simulated: the line starts
+NEAR_GAP short of where the tip first meets the object (sphere tracing, as the free
+finger's starts just short of it); the pre-push configuration there (IK); the line
+followed by differential IK at the control rate; and a collision-free approach path
+from wherever the arm holds now to STANDOFF behind the start on the line (OMPL; first
+lifting the tip clear of the object, if the last push left it close), from where one
+joint segment takes the tip on to the start. A line that misses the object, a line
+the tip cannot follow, or an approach with no free path gives no motion, and the push
+is never simulated. After the push the tip retreats back along its line.
 
 A joint trajectory is an array `(k, n + 1)` of rows [t, q1..qn] (time [s], joint angles
 [rad]); between rows the servos' set-points move at constant joint velocity. The
@@ -31,14 +34,23 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from pushplan.robots.base import Line, Sim, span
+from pushplan.robots.base import TABLE_GAP, Line, Sim, near_start, span
 from pushplan.robots.ik import ArmIK
 from pushplan.robots.motion import ApproachPlanner, timed
 
 RETREAT = 0.05
-"""After a push the tip goes back along its line by this much (or to its start, if nearer) [m]."""
+"""After a push the tip goes back along its line by this much (or to its start, if nearer) [m] ..."""
+RETREAT_STRIDE = 2
+"""... at this many times the push's speed (one in so many of the line's waypoints each control period), where
+no joint then moves faster than its speed limit (else at the push's speed)."""
 REACH_MARGIN = 0.005
 """A line end further than the arm's length less this from the shoulder is out of reach [m]."""
+NEAR_GAP = 0.01
+"""A push starts with the tip this close to the object [m] (as the free finger's starts just short of it) ..."""
+STANDOFF = 0.03
+"""... where the approach planner's path ends this far behind on the line [m] ..."""
+LEAD_SPEED = 0.2
+"""... and one joint segment takes it on, at most at this speed [m/s] (faster, the Panda's tip overshoots)."""
 LIFT = 0.10
 """An arm left closer to the object than the clearance first lifts its tip straight up, at most this far [m]."""
 LIFT_SPEED = 0.1
@@ -131,11 +143,15 @@ class ArmMotion:
     line: np.ndarray
     """Along the push line, one row per control period, `(periods + 1, n + 1)`."""
     back: int
-    """Control periods the tip retreats along the line after the push (fewer if it stopped sooner)."""
+    """Control periods of the line the tip retreats along after the push (fewer if it stopped sooner) ..."""
+    stride: int = 1
+    """... taking this many of them in each control period (1: at the push's speed, as plans made before
+    RETREAT_STRIDE did)."""
 
     def retreat(self, periods: int) -> np.ndarray:
         """Back along the line from where the push stopped after `periods` control periods, `(r + 1, n + 1)`."""
-        rows = self.line[max(0, periods - self.back) : periods + 1, 1:][::-1]
+        first = max(0, periods - self.back)
+        rows = self.line[[*range(periods, first, -self.stride), first], 1:]
         return np.column_stack([self.line[: len(rows), 0], rows])
 
     def duration(self, periods: int) -> float:
@@ -156,12 +172,22 @@ class ArmMotion:
     @classmethod
     def from_dict(cls, data: dict[str, Any], arm: Arm) -> ArmMotion:
         approach, line, retreat = (_trajectory(data[key], key, arm) for key in ("approach", "push", "retreat"))
-        motion = cls(approach, line, len(retreat) - 1)
+        # The line's rows the retreat passes, counted back from the end: its first step, and where it ends.
+        steps = [
+            len(line) - 1 - k for row in retreat[[1, -1], 1:] for k in np.flatnonzero((line[:, 1:] == row).all(1))[-1:]
+        ]
+        motion = cls(approach, line, steps[-1], steps[0]) if len(steps) == 2 and steps[0] > 0 else None
         if not np.array_equal(approach[-1, 1:], line[0, 1:]):
             raise ValueError("an arm push's approach must end where its push trajectory starts")
-        if not np.array_equal(motion.retreat(len(line) - 1), retreat):
+        if motion is None or not np.array_equal(motion.retreat(len(line) - 1), retreat):
             raise ValueError("an arm push's retreat must be its push trajectory run backwards")
         return motion
+
+
+def _rows_back(line: np.ndarray, q: np.ndarray) -> int | None:
+    """How many rows before the end of trajectory `line` its last row at configuration `q` is; None if none is."""
+    rows = np.flatnonzero(np.all(line[:, 1:] == q, axis=1))
+    return len(line) - 1 - int(rows[-1]) if len(rows) else None
 
 
 def _trajectory(value: Any, name: str, arm: Arm) -> np.ndarray:
@@ -239,10 +265,16 @@ class ArmDriver:
 
     # --- pushes ----------------------------------------------------------------------------
     def realise(self, push: Line, u: np.ndarray, dt: float) -> Line | None:
+        """The push started NEAR_GAP short of where the tip first meets the object, as joint motion; None if it
+        never meets it (or starts inside it), or the arm cannot make it."""
         # The approach planner's seed comes from the draw itself: the same u, the same push.
         seed = int.from_bytes(hashlib.blake2b(np.asarray(u, dtype=float).tobytes(), digest_size=8).digest(), "little")
-        motion = self.motion(push.start, push.end, push.speed, dt, seed)
-        return None if motion is None else dataclasses.replace(push, motion=motion)
+        self.approach.set_scene(self.world.data.qpos)
+        start = near_start(push, self.approach.tip_clearance, NEAR_GAP)
+        if start is None:
+            return None
+        motion = self.motion(start, push.end, push.speed, dt, seed)
+        return None if motion is None else dataclasses.replace(push, start=start, motion=motion)
 
     def anchor(self, push: Line, line: Line, dt: float) -> Line:
         motion = self.motion(line.start, line.end, line.speed, dt, seed=0)
@@ -283,18 +315,29 @@ class ArmDriver:
     def motion(self, start: np.ndarray, end: np.ndarray, speed: float, dt: float, seed: int) -> ArmMotion | None:
         """The motion that pushes the tip from `start` to `end` `(3,)` at `speed` [m/s], or None if the arm cannot.
 
-        The approach starts where the arm holds now, around the object where it is now;
-        `seed` seeds the approach planner. Reads the World's state, changes nothing in it.
+        The approach starts where the arm holds now, around the object where it is now, and
+        ends STANDOFF behind `start` on the line (less where the tip would come within
+        TABLE_GAP of the table), clear of the object; one joint segment at up to LEAD_SPEED
+        takes the tip on to `start`. `seed` seeds the approach planner. Reads the World's
+        state, changes nothing in it.
         """
         arm = self.arm
         reach = arm.length - REACH_MARGIN
-        if max(np.linalg.norm(start - arm.shoulder), np.linalg.norm(end - arm.shoulder)) > reach:
+        direction = (end - start) / np.linalg.norm(end - start)
+        rise = (start[2] - arm.tip_radius - TABLE_GAP) / direction[2] if direction[2] > 0 else STANDOFF
+        back = min(STANDOFF, max(0.0, rise))
+        standoff = start - back * direction
+        if max(np.linalg.norm(p - arm.shoulder) for p in (standoff, start, end)) > reach:
             return None
         with self._timer("ik"):
             pre = self.ik.solve(start)
+            if pre is not None and back > 1e-6:
+                lead = self.ik.track_line(pre, start, standoff, speed, dt)  # back from the start: where to approach
+            else:
+                lead = None if pre is None else pre[None]
         self.approach.set_scene(self.world.data.qpos)
         # Most lines start the arm in the object (the tip behind another face, a link on it): cheap to see.
-        if pre is None or not self.approach.valid(pre):
+        if lead is None or not self.approach.valid(lead[-1]):
             return None
         with self._timer("ik"):
             path = self.ik.track_line(pre, start, end, speed, dt)
@@ -304,12 +347,18 @@ class ArmDriver:
         if escape is None:
             return None
         with self._timer("ompl"):
-            joints = self.approach.plan(escape[-1], pre, seed)
+            joints = self.approach.plan(escape[-1], lead[-1], seed)
         if joints is None:
             return None
         line = np.column_stack([np.arange(len(path)) * dt, path])
         approach = timed(np.vstack([escape[:-1], joints]), dt, arm.speeds)
-        return ArmMotion(approach, line, int(np.ceil(RETREAT / (speed * dt))))
+        if len(lead) > 1:  # the last stretch, from the standoff on to the start
+            stretch = max(timed(lead[[-1, 0]], dt, arm.speeds)[-1, 0], np.ceil(back / (LEAD_SPEED * dt)) * dt)
+            approach = np.vstack([approach, np.concatenate([[approach[-1, 0] + stretch], pre])])
+        stride = (
+            RETREAT_STRIDE if np.all(np.abs(path[RETREAT_STRIDE:] - path[:-RETREAT_STRIDE]) <= arm.speeds * dt) else 1
+        )
+        return ArmMotion(approach, line, int(np.ceil(RETREAT / (speed * dt))), stride)
 
     def escape(self, q: np.ndarray, dt: float) -> np.ndarray | None:
         """How the arm gets clear of the object from `q` `(n,)`: waypoints `(k, n)` ending clear, or None.

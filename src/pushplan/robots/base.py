@@ -16,6 +16,7 @@ integrated-velocity servo.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any, Protocol
 
 import mujoco
@@ -35,8 +36,12 @@ TIP_RADIUS = 0.015
 """Radius of the spherical finger tip [m] (the paper's set-up)."""
 FINGER_ROD = 0.10
 """Length of the finger's rod, from the tool flange to the centre of its tip sphere [m]."""
+TABLE_GAP = 0.001
+"""The finger's lowest point keeps at least this high above the table top along a push [m]."""
 TIP_GEOM = "finger_tip"
 """Every robot's tip sphere has this name: the World finds the pusher's contact geom by it."""
+TRACE_ITERATIONS = 32
+"""`near_start` finds where a line comes near the object within this many sphere-tracing steps, else it misses."""
 
 
 class SceneLike(Protocol):
@@ -225,3 +230,24 @@ def span(indices: list[int] | np.ndarray) -> slice | np.ndarray:
     if len(indices) and np.array_equal(indices, np.arange(indices[0], indices[0] + len(indices))):
         return slice(int(indices[0]), int(indices[0]) + len(indices))
     return indices
+
+
+def near_start(push: Line, clearance: Callable[[np.ndarray], float], gap: float) -> np.ndarray | None:
+    """Where along `push` the tip first comes within `gap` [m] of the object `(3,)`; None if it starts
+    inside the object or never comes that close.
+
+    `clearance(point)` is the signed distance [m] from the tip, centred at `point`, to the
+    object. Found by sphere tracing: the tip can always advance by its clearance without touching.
+    """
+    direction = (push.end - push.start) / push.length
+    travelled = 0.0
+    for _ in range(TRACE_ITERATIONS):
+        distance = clearance(push.start + travelled * direction)
+        if distance < 0.0 and travelled == 0.0:
+            return None  # it would start inside the object
+        if distance <= gap:
+            return push.start + travelled * direction
+        travelled += distance - gap / 2
+        if travelled >= push.length:
+            return None
+    return None

@@ -24,6 +24,7 @@ from pushplan.robots.base import (
     add_servo,
     add_tip,
     add_touch_sensor,
+    near_start,
     span,
 )
 
@@ -38,8 +39,6 @@ FINGER_PARK = np.array([0.0, 0.0, 0.8])
 SLIDES = ("finger_x", "finger_y", "finger_z")
 APPROACH_GAP = 0.002
 """A push starts with the finger this close to the object [m] ..."""
-APPROACH_ITERATIONS = 32
-"""... found within this many sphere-tracing steps, else the line is taken to miss it."""
 OBSTACLE_GAP = 0.001
 """A push whose finger would start this close to an obstacle [m], or closer, is drawn again."""
 BACK_OFF_STEP = 0.005
@@ -151,26 +150,15 @@ class FingerDriver:
 
         None too where that start puts the finger in or against an obstacle (within OBSTACLE_GAP).
 
-        Found by sphere tracing: the finger can always advance by its clearance without
-        touching. The finger is parked afterwards.
+        The finger is parked afterwards.
         """
         try:
-            direction = (push.end - push.start) / push.length
-            travelled = 0.0
-            for _ in range(APPROACH_ITERATIONS):
-                clearance = self.clearance(push.start + travelled * direction)
-                if clearance < 0.0 and travelled == 0.0:
-                    return None  # it would start inside the object
-                if clearance <= APPROACH_GAP:
-                    break
-                travelled += clearance - APPROACH_GAP / 2
-                if travelled >= push.length:
-                    return None
-            else:
+            start = near_start(push, self.clearance, APPROACH_GAP)
+            if start is None:
                 return None
             if self.world.obstacles and self.world.tip_obstacle_clearance() <= OBSTACLE_GAP:
                 return None  # it would start in or against an obstacle
-            return dataclasses.replace(push, start=push.start + travelled * direction)
+            return dataclasses.replace(push, start=start)
         finally:
             self.park()
 

@@ -57,6 +57,7 @@ class ApproachPlanner:
         robot, moving = _arm_bodies(self.model, arm)
         self._tip = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, TIP_GEOM)
         self._table = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, "table")
+        self._object = np.flatnonzero(self.model.geom_bodyid == self.model.body("object").id)
         self._arm = np.zeros(self.model.ngeom, dtype=bool)
         # Links turned only by a vertical pan joint keep their height: their clearance to the table never changes,
         # and is not checked (a shoulder that sits low on its base would otherwise rule out every configuration).
@@ -83,6 +84,12 @@ class ApproachPlanner:
     def set_scene(self, qpos: np.ndarray) -> None:
         """Put the object (and anything else in `qpos`) where the scene has it now."""
         self.data.qpos[:] = qpos
+
+    def tip_clearance(self, point: np.ndarray) -> float:
+        """Signed distance [m] from the finger's tip sphere, centred at `point` `(3,)`, to the object."""
+        mujoco.mj_kinematics(self.model, self.data)
+        self.data.geom_xpos[self._tip] = point  # the sphere alone, moved: its distances need only its centre
+        return min(mujoco.mj_geomDistance(self.model, self.data, self._tip, int(g), 1.0, None) for g in self._object)
 
     def valid(self, q: np.ndarray) -> bool:
         """Is arm configuration `q` `(n,)` clear of the table, the object, anything else, and the arm's own base?"""
