@@ -10,9 +10,9 @@ from conftest import easy_problem, without_timings
 from pushplan import Placement, Plan, Problem, SceneConfig, replay
 from pushplan import pushes as push_ops
 from pushplan.baselines import plan_with
-from pushplan.improve import cost_key, improve
+from pushplan.improve import cost_key, improve, run
 from pushplan.local_planner import RHO_FALL, RHO_RISE, simulate_action
-from pushplan.poses import rho_to
+from pushplan.poses import quat_mul, rho_to, yaw_quat
 from pushplan.problem import PlannerConfig
 from pushplan.world import World
 
@@ -83,6 +83,32 @@ def test_improvement_shortens_a_plan_that_still_reaches_the_goal_and_replays_exa
     assert path[0] == 0 and all(tree["parents"][b] == a for a, b in itertools.pairwise(path))
     assert [p.node for p in better.pushes][-1] == path[-1] and len(tree["poses"]) == better.stats.nodes
     assert np.allclose(tree["poses"][path[-1]], better.final_pose)
+
+
+def test_pushes_rerun_after_a_change_move_with_the_object_from_the_pose_they_were_planned_from(flip_plans):
+    """Rerouted, the object meets a later push off the pose that push was planned from: run with `anchor`,
+    the push is turned and shifted with the object (in the plane), and the push kept is the one that ran."""
+    paper, _ = flip_plans
+    cfg = paper.problem.planner
+    world = World(paper.problem.scene)
+    world.place_at_rest(paper.problem.start, cfg.settle_time)
+    as_planned = run(world, world.snapshot(), paper.pushes[:3], cfg)  # without `anchor`: the pushes themselves
+    assert as_planned is not None
+    assert all(push is p.push for (_, _, push), p in zip(as_planned, paper.pushes, strict=False))
+
+    planned = paper.pushes[0].pose  # where push 1 was planned from
+    off = planned.copy()
+    off[:2] += [0.01, -0.005]
+    off[3:] = quat_mul(yaw_quat(np.radians(5.0)), planned[3:])
+    observed = world.settle_at(off, cfg.settle_time)
+    rest = paper.pushes[1:2]
+    moved = run(world, world.snapshot(), rest, cfg, anchor=[planned])
+    assert moved is not None
+    ran, meant = moved[0][2], rest[0].push
+    assert not np.allclose(ran.start, meant.start, atol=5e-3)
+    for a, b in ((ran.start, meant.start), (ran.end, meant.end)):  # the same place relative to the object
+        assert np.linalg.norm(a[:2] - observed[:2]) == pytest.approx(np.linalg.norm(b[:2] - planned[:2]), abs=1e-9)
+        assert a[2] == b[2]
 
 
 def test_the_same_seed_and_count_budget_give_the_same_improved_plan(flip_plans):

@@ -8,6 +8,11 @@ exactly as `replay` runs them (open loop, from the settled start):
   the pushes after j then run from wherever the edge left the object;
 - **drop**: push k left out, the pushes after it run from where push k - 1 left the object.
 
+Either way the object meets each later push a little off the pose it was planned from:
+each is first moved with the object, as a closed loop would (`pushes.anchored`), and the
+moved push is what the plan then keeps (among walls, the pushes as they were rarely
+still end at the goal from there).
+
 A change is kept only if the plan still ends within the goal tolerance and is shorter:
 fewer pushes, or as many and less motion (an arm's joint-motion time, the finger's path;
 `cost_key`), so a shortcut's chain may have as many pushes as it replaces. It stops
@@ -87,7 +92,7 @@ def improve(plan: Plan, *, workers: int = 1, budget_s: float | None = None) -> P
     after = run(world, start, plan.pushes, cfg)
     if after is None or not within(after[-1][1], plan.final_pose, AGREE_M, AGREE_DEG):
         return dataclasses.replace(plan, stats=stats)  # it does not replay as it is: nothing to build on
-    route = Route(list(plan.pushes), [start] + [state for state, _ in after])
+    route = Route(list(plan.pushes), [start] + [state for state, _, _ in after])
     done = lambda pose: within_tolerance(pose, plan.goal_pose, cfg, world.symmetry)  # noqa: E731
     # The candidates run on Worlds of their own: `world` re-simulates, and counts only that.
     local = LocalPushPlanner(
@@ -136,20 +141,29 @@ def cost_key(pushes: list[PlannedPush], problem: Problem) -> tuple[int, float]:
     return cost["pushes"], round(motion, 9)
 
 
-def run(world: World, state: np.ndarray, pushes: list[PlannedPush], cfg: PlannerConfig) -> list | None:
-    """The pushes executed open loop from `state`, as `replay` does: (state, pose) after each, or None if one fails.
+def run(
+    world: World, state: np.ndarray, pushes: list[PlannedPush], cfg: PlannerConfig, anchor: list[Pose] | None = None
+) -> list[tuple[np.ndarray, Pose, push_ops.Push]] | None:
+    """The pushes executed open loop from `state`, as `replay` does: (state, pose, push run) after each, or None
+    if one fails.
 
+    With `anchor`, the pose each push was planned from, every push is first moved with the
+    object to where it is now (`pushes.anchored`, as a closed loop does): rerouted, the
+    object meets each later push a little off the pose it was planned from.
     A push fails when its finger would start inside the object, the object does not come to rest, or a
     movable obstacle leaves its bounds (as no node of a search may).
     """
     world.restore(state)
     after = []
-    for planned in pushes:
-        if not push_ops.execute(world, planned.push, planned.periods, cfg.dt, cfg.settle_time):
+    for k, planned in enumerate(pushes):
+        push = planned.push
+        if anchor is not None:
+            push = push_ops.anchored(world, push, anchor[k], world.object_pose(), cfg.dt)
+        if not push_ops.execute(world, push, planned.periods, cfg.dt, cfg.settle_time):
             return None
         if not world.obstacles_in_bounds():
             return None
-        after.append((world.snapshot(), world.object_pose()))
+        after.append((world.snapshot(), world.object_pose(), push))
     return after
 
 
@@ -226,7 +240,8 @@ def _rerouted(
 ) -> Route | None:
     """The route's first `i` pushes, then `edge`, then `rest` re-simulated from there, if that ends at the goal."""
     state = edge[-1].state if edge else route.states[i]
-    after = run(world, state, rest, cfg)
+    first = len(route.pushes) - len(rest)  # where the rest starts in the route: each push planned from the pose before
+    after = run(world, state, rest, cfg, anchor=[p.pose for p in route.pushes[first - 1 : -1]] if rest else None)
     if after is None or not done(world.object_pose()):
         return None
     node = -1  # a new node, numbered when grafted
@@ -235,10 +250,12 @@ def _rerouted(
         for o in edge
     ]
     pushes += [
-        dataclasses.replace(p, pose=pose, face=world.resting_face(pose), obstacles=obstacle_prediction(world, state))
-        for p, (state, pose) in zip(rest, after, strict=True)
+        dataclasses.replace(
+            p, push=push, pose=pose, face=world.resting_face(pose), obstacles=obstacle_prediction(world, state)
+        )
+        for p, (state, pose, push) in zip(rest, after, strict=True)
     ]
-    states = route.states[: i + 1] + [o.state for o in edge] + [s for s, _ in after]
+    states = route.states[: i + 1] + [o.state for o in edge] + [s for s, _, _ in after]
     return Route(pushes, states)
 
 
