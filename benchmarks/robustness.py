@@ -34,9 +34,9 @@ import numpy as np
 import tyro
 
 from pushplan import Plan, Problem, plan
-from pushplan.execution import ExecutionConfig, closed_push, execute_plan, near
+from pushplan.execution import ExecutionConfig, execute_plan, near
 from pushplan.perturbation import Perturbation, displaced, real_world
-from pushplan.pushes import run_planned
+from pushplan.pushes import closed_loop, run_planned
 
 PERTURBATION = Perturbation(friction=0.3, mass=0.2, com=0.01, pose=0.005)
 MODES = ("open loop", "closed loop", "robust + closed loop")
@@ -70,7 +70,7 @@ def drifts(planned: Plan, draws: int) -> tuple[int, int]:
             factors = PERTURBATION.draw(rng)
             world = real_world(planned.problem.scene, factors)
             world.settle_at(displaced(before, factors), cfg.settle_time)
-            run_planned(world, closed_push(world, push, before, cfg.dt), push.periods, cfg.dt, cfg.settle_time)
+            run_planned(world, closed_loop(world, push.push, before, cfg.dt), push.periods, cfg.dt, cfg.settle_time)
             drifted += not near(world.object_pose(), push.pose, ExecutionConfig())
         before = push.pose
     return drifted, draws * len(planned.pushes)

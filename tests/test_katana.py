@@ -173,6 +173,19 @@ def test_a_plan_whose_arm_retreats_at_the_push_speed_as_older_plans_do_loads_wit
     np.testing.assert_array_equal(motion.retreat(mine.periods), slow)
 
 
+def test_an_arm_push_read_back_runs_the_same_retreat_whatever_its_stride_and_where_the_line_holds_still(katana_plan):
+    """A line whose tip holds still for a period (IK had nothing to do: two equal rows) reads back as written."""
+    motion, periods = katana_plan.pushes[0].push.motion, katana_plan.pushes[0].periods
+    line = motion.line[: periods + 1]
+    still = np.vstack([line, np.concatenate([[line[-1, 0] + 0.05], line[-1, 1:]])])
+    for rows in (line, still):
+        for stride in (1, RETREAT_STRIDE):
+            for back in (3, 10, 100):
+                written = ArmMotion(motion.approach, rows, back, stride)
+                read = ArmMotion.from_dict(written.to_dict(len(rows) - 1), ARM)
+                np.testing.assert_array_equal(read.retreat(len(rows) - 1), written.retreat(len(rows) - 1))
+
+
 @pytest.mark.parametrize(("which", "where"), [("start", "0.2,0.25,0"), ("goal", "0.2,0.25,0"), ("goal", "-0.2,0,0")])
 def test_a_start_or_goal_out_of_the_arms_reach_is_refused_with_exit_2(which, where, tmp_path):
     """Too far from the arm's base, or so near that the object would stand in it."""

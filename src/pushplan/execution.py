@@ -179,17 +179,9 @@ def still_reaches(
     observe_on(model, seen)
     for planned, before in zip(pushes, befores, strict=True):
         push_ops.run_planned(
-            model, closed_push(model, planned, before, cfg.dt), planned.periods, cfg.dt, cfg.settle_time
+            model, push_ops.closed_loop(model, planned.push, before, cfg.dt), planned.periods, cfg.dt, cfg.settle_time
         )
     return within_tolerance(model.object_pose(), goal, cfg, model.symmetry)
-
-
-def closed_push(world: World, planned: PlannedPush, before: Pose, dt: float) -> push_ops.Push:
-    """The push a closed loop runs for `planned` (planned from `before`): `anchored` to the object, on the same face."""
-    observed, face = world.object_pose(), world.resting_face()
-    if np.array_equal(observed, before) or face is None or face != world.resting_face(before):
-        return planned.push
-    return push_ops.anchored(world, planned.push, before, observed, dt)
 
 
 def befores_of(start: Pose, pushes: list[PlannedPush]) -> list[Pose]:
@@ -282,7 +274,11 @@ def execute_live(
         while True:
             if i < len(pushes):
                 observe_on(model, seen)
-                push = closed_push(model, pushes[i], befores[i], pcfg.dt) if cfg.closed_loop else pushes[i].push
+                push = (
+                    push_ops.closed_loop(model, pushes[i].push, befores[i], pcfg.dt)
+                    if cfg.closed_loop
+                    else pushes[i].push
+                )
                 started = model.driver.start_displaced(push, pcfg.dt)
                 if started is None:
                     skipped += 1

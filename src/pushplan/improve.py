@@ -147,9 +147,10 @@ def run(
     """The pushes executed open loop from `state`, as `replay` does: (state, pose, push run) after each, or None
     if one fails.
 
-    With `anchor`, the pose each push was planned from, every push is first moved with the
-    object to where it is now (`pushes.anchored`, as a closed loop does): rerouted, the
-    object meets each later push a little off the pose it was planned from.
+    With `anchor`, the pose each push was planned from, each push runs as a closed loop
+    would run it (`pushes.closed_loop`: moved with the object to where it is now, if it
+    rests on the same face): rerouted, the object meets each later push a little off the
+    pose it was planned from.
     A push fails when its finger would start inside the object, the object does not come to rest, or a
     movable obstacle leaves its bounds (as no node of a search may).
     """
@@ -158,7 +159,7 @@ def run(
     for k, planned in enumerate(pushes):
         push = planned.push
         if anchor is not None:
-            push = push_ops.anchored(world, push, anchor[k], world.object_pose(), cfg.dt)
+            push = push_ops.closed_loop(world, push, anchor[k], cfg.dt)
         if not push_ops.execute(world, push, planned.periods, cfg.dt, cfg.settle_time):
             return None
         if not world.obstacles_in_bounds():

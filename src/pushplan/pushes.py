@@ -211,6 +211,15 @@ def anchored(world: World, push: Push, planned: Pose, observed: Pose, dt: float)
     return world.driver.anchor(push, Push(moved(push.start), moved(push.end), push.speed), dt)
 
 
+def closed_loop(world: World, push: Push, planned: Pose, dt: float) -> Push:
+    """The push a closed loop runs for `push`, planned from the object at `planned`: `anchored` to the object
+    where `world` has it now, if it rests on the same face; as planned if it is exactly there, or on another face."""
+    observed, face = world.object_pose(), world.resting_face()
+    if np.array_equal(observed, planned) or face is None or face != world.resting_face(planned):
+        return push
+    return anchored(world, push, planned, observed, dt)
+
+
 def _pick(u: float, weights: np.ndarray) -> int:
     """The index that `u` in [0, 1] picks with probability proportional to `weights` (for uniform `u`)."""
     cumulative = np.cumsum(weights)

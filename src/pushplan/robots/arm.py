@@ -172,22 +172,16 @@ class ArmMotion:
     @classmethod
     def from_dict(cls, data: dict[str, Any], arm: Arm) -> ArmMotion:
         approach, line, retreat = (_trajectory(data[key], key, arm) for key in ("approach", "push", "retreat"))
-        # The line's rows the retreat passes, counted back from the end: its first step, and where it ends.
-        steps = [
-            len(line) - 1 - k for row in retreat[[1, -1], 1:] for k in np.flatnonzero((line[:, 1:] == row).all(1))[-1:]
-        ]
-        motion = cls(approach, line, steps[-1], steps[0]) if len(steps) == 2 and steps[0] > 0 else None
         if not np.array_equal(approach[-1, 1:], line[0, 1:]):
             raise ValueError("an arm push's approach must end where its push trajectory starts")
-        if motion is None or not np.array_equal(motion.retreat(len(line) - 1), retreat):
-            raise ValueError("an arm push's retreat must be its push trajectory run backwards")
-        return motion
-
-
-def _rows_back(line: np.ndarray, q: np.ndarray) -> int | None:
-    """How many rows before the end of trajectory `line` its last row at configuration `q` is; None if none is."""
-    rows = np.flatnonzero(np.all(line[:, 1:] == q, axis=1))
-    return len(line) - 1 - int(rows[-1]) if len(rows) else None
+        # The retreat's stride is 1 or RETREAT_STRIDE, and its rows say how far back it went (to within a stride).
+        steps, periods = len(retreat) - 1, len(line) - 1
+        for stride in (1, RETREAT_STRIDE):
+            for back in range((steps - 1) * stride + 1, steps * stride + 1):
+                motion = cls(approach, line, back, stride)
+                if np.array_equal(motion.retreat(periods), retreat):
+                    return motion
+        raise ValueError("an arm push's retreat must be its push trajectory run backwards")
 
 
 def _trajectory(value: Any, name: str, arm: Arm) -> np.ndarray:
@@ -337,7 +331,7 @@ class ArmDriver:
                 lead = None if pre is None else pre[None]
         self.approach.set_scene(self.world.data.qpos)
         # Most lines start the arm in the object (the tip behind another face, a link on it): cheap to see.
-        if lead is None or not self.approach.valid(lead[-1]):
+        if lead is None or not (self.approach.valid(pre) and self.approach.valid(lead[-1])):
             return None
         with self._timer("ik"):
             path = self.ik.track_line(pre, start, end, speed, dt)
