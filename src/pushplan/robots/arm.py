@@ -331,7 +331,9 @@ class ArmDriver:
                 lead = None if pre is None else pre[None]
         self.approach.set_scene(self.world.data.qpos)
         # Most lines start the arm in the object (the tip behind another face, a link on it): cheap to see.
-        if lead is None or not (self.approach.valid(pre) and self.approach.valid(lead[-1])):
+        # The last stretch, from the standoff to the start, is not checked: like the push, it runs in the
+        # simulator (the finger's rod there comes nearer the object than LINK_CLEARANCE lets an approach).
+        if lead is None or not self.approach.valid(lead[-1]):
             return None
         with self._timer("ik"):
             path = self.ik.track_line(pre, start, end, speed, dt)
