@@ -137,7 +137,7 @@ class PlannerConfig:
     """Longest simulated time allowed for the object to come to rest after a push [s]."""
     improve: float = 60.0
     """Most wall time spent improving (shortening) a solution once found [s], within the time limit; 0: none."""
-    improve_tries: int = 1000
+    improve_tries: int = 400
     """Most candidate changes tried while improving (with `improve_patience`, a count budget: the same seed, the
     same improved plan)."""
     improve_patience: int = 8
