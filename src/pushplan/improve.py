@@ -9,9 +9,9 @@ exactly as `replay` runs them (open loop, from the settled start):
 - **drop**: push k left out, the pushes after it run from where push k - 1 left the object.
 
 Either way the object meets each later push a little off the pose it was planned from:
-each is first moved with the object, as a closed loop would (`pushes.anchored`), and the
-moved push is what the plan then keeps (among walls, the pushes as they were rarely
-still end at the goal from there).
+each is first moved with the object where it rests on the same face, as the closed loop
+of `execute` moves a push (`pushes.closed_loop`), and the moved push is what the plan then
+keeps (among walls, the pushes as they were rarely still end at the goal from there).
 
 A change is kept only if the plan still ends within the goal tolerance and is shorter:
 fewer pushes, or as many and less motion (an arm's joint-motion time, the finger's path;
