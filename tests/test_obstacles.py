@@ -39,6 +39,14 @@ def can_problem(seed: int = 1, **changes: object) -> Problem:
     return Problem(scene=cube_scene(can(**changes)), start=start, goal=goal, planner=cfg, seed=seed)
 
 
+def wall_problem(seed: int = 1, **changes: object) -> Problem:
+    """The cube pushed 14 cm along y, position only, past a wall 16 cm wide across its way."""
+    wall = Obstacle("wall", size=(0.16, 0.02, 0.08), x=0.0, y=0.0)
+    cfg = dataclasses.replace(PlannerConfig(), goal_tolerance_deg=180.0, max_iterations=200, improve=0.0, **changes)
+    start, goal = Placement(0.0, -0.07, 0.0, "-z"), Placement(0.0, 0.07, 0.0, "-z")
+    return Problem(scene=cube_scene(wall), start=start, goal=goal, planner=cfg, seed=seed)
+
+
 def straight_push(world: World, y0: float, y1: float) -> bool:
     line = push_ops.Push(np.array([0.0, y0, 0.03]), np.array([0.0, y1, 0.03]), 0.1)
     return push_ops.execute(world, line, line.periods(0.05), 0.05, 3.0)
@@ -172,16 +180,15 @@ def test_a_push_that_moves_an_obstacle_past_max_displacement_is_no_outcome():
 
 
 def test_a_small_trap_that_the_rrt_solves_and_greedy_cannot():
-    # The can may move 3 cm at most: the cube cannot shove it out of the way and must go round it.
-    # Pushing straight at the goal is a local minimum; a tree that did not explore (RANDOM STATE
-    # always the goal) fails here too, within the same 200 iterations.
-    problem = can_problem(seed=1, max_displacement=0.03)
-    problem = dataclasses.replace(problem, planner=dataclasses.replace(problem.planner, max_iterations=200))
+    # Every way round the wall first takes the cube further from the goal, so pushing at the goal is a
+    # local minimum (round a narrower wall, or a can it may push aside 3 cm, greedy gets: towards a
+    # position-only goal the turns on the way cost it nothing).
+    problem = wall_problem()
     greedy = plan_with("greedy", problem, workers=1)
     assert not greedy.success and greedy.stats.stop_reason == "local_minimum"
     result = plan_with("two-level", problem, workers=1)
     assert result.success and replay(result).agrees
-    assert np.linalg.norm(result.final_obstacle_poses[0, :2]) <= 0.03
+    assert result.final_pose[1] > 0.04  # on the far side of the wall
 
 
 # --- search --------------------------------------------------------------------------------
@@ -271,8 +278,7 @@ def test_a_movable_obstacle_inside_another_is_refused():
 
 
 def test_the_goal_bias_backs_off_while_goal_directed_extensions_bring_the_tree_no_closer(monkeypatch):
-    problem = can_problem(seed=1, max_displacement=0.03)
-    problem = dataclasses.replace(problem, planner=dataclasses.replace(problem.planner, goal_backoff=1))
+    problem = wall_problem(goal_backoff=1)
     seen = []
     original = TwoLevelRRT.random_state
 
@@ -473,8 +479,8 @@ def test_a_repairs_pushes_predict_the_movable_obstacles_as_a_plans_do():
 
     plan = plan_with("greedy", can_problem(), workers=1)
     model = World(plan.problem.scene)
-    off = plan.start_pose.copy()
-    off[0] += 0.015  # the object seen 1.5 cm off its planned start
+    off = plan.pushes[0].pose.copy()
+    off[0] += 0.015  # the object seen 1.5 cm off where the first push should have left it
     model.settle_at(off, 3.0)
     fix = repair(
         model, observed_in(model), plan.pushes[0], plan.problem.planner, np.random.default_rng(0), ExecutionConfig()

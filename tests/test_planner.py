@@ -9,8 +9,10 @@ import numpy as np
 import pytest
 
 from conftest import easy_problem, without_timings
-from pushplan import LocalPushPlanner, Plan, PlanStats, World, plan, replay
+from pushplan import LocalPushPlanner, Placement, Plan, PlannerConfig, PlanStats, SceneConfig, World, plan, replay
+from pushplan import pushes as push_ops
 from pushplan.errors import PushplanError
+from pushplan.local_planner import simulate_action
 from pushplan.poses import rho, rotation_error_deg, translation_error
 
 
@@ -215,6 +217,23 @@ def test_local_planner_chain_brings_the_object_closer_to_its_target():
     distances = [rho(start, target, world.diameter)] + [o.rho for o in chain]
     assert all(b < a for a, b in itertools.pairwise(distances))  # each push improves on the last
     local.close()
+
+
+def test_towards_a_position_only_goal_a_push_that_turns_the_object_runs_on_while_it_brings_it_nearer():
+    # A cube pushed along +y 5 mm off its centre line turns as it goes. Judged by the whole of rho, the turn
+    # soon outweighs the approach and cuts the push; towards a goal that leaves the orientation free
+    # (a 180-degree tolerance), only the distance counts, and the push carries the cube much nearer.
+    world = World(SceneConfig(object="box", size=(0.06, 0.06, 0.06)))
+    start = world.place_at_rest(Placement(0.0, 0.0, 0.0, "-z"), 3.0)
+    state, target = world.snapshot(), world.placement_pose(Placement(0.0, 0.15, 0.0, "-z"))
+    line = push_ops.Push(np.array([0.005, -0.06, 0.03]), np.array([0.005, 0.2, 0.03]), 0.1)
+    whole = simulate_action(world, PlannerConfig(), state, line, target)
+    free = simulate_action(world, PlannerConfig(goal_tolerance_deg=180.0), state, line, target)
+    assert whole is not None and free is not None
+    assert free.periods > 2 * whole.periods
+    assert translation_error(free.pose, target) < 0.5 * translation_error(whole.pose, target)
+    assert rotation_error_deg(free.pose, start) > 20.0  # it turned, and that did not count against it
+    assert free.rho == pytest.approx(0.5 * float(translation_error(free.pose, target)) / world.diameter)
 
 
 def _patch_try_candidate(monkeypatch, before):

@@ -405,7 +405,7 @@ def _tolerance_goal(ob: Any, si: Any, goal: Pose, problem: Problem) -> Any:
 
     Sampleable (it samples the goal pose itself), so that the planners' goal bias works.
     """
-    distance = rho_to(goal, problem.scene.diameter, problem.symmetry)
+    distance = rho_to(goal, problem.scene.diameter, problem.symmetry, problem.planner.free_rotation)
 
     class ToleranceGoal(ob.GoalSampleableRegion):
         def __init__(self) -> None:

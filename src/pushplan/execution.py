@@ -209,11 +209,19 @@ def repair(
     One edge of the local push planner (scoring on the model alone) towards the missed
     pose, stopping once it is `near` it by `tolerance` (not at the planner's epsilon,
     which is coarser), with REPAIR_WIDTH times the pushes per iteration and the failures
-    allowed; [] if it does not get there.
+    allowed; [] if it does not get there. Its goal is that pose within the drift tolerance,
+    its orientation too (the plan's later pushes were planned from it), whatever the
+    plan's goal leaves free.
     """
     observe_on(model, seen)
     wide = dataclasses.replace(
-        cfg, robust=0, epsilon=0.0, pushes=REPAIR_WIDTH * cfg.pushes, max_failures=REPAIR_WIDTH * cfg.max_failures
+        cfg,
+        robust=0,
+        epsilon=0.0,
+        pushes=REPAIR_WIDTH * cfg.pushes,
+        max_failures=REPAIR_WIDTH * cfg.max_failures,
+        goal_tolerance_m=tolerance.drift_m,
+        goal_tolerance_deg=tolerance.drift_deg,
     )
     local = LocalPushPlanner(model, wide, rng)
     try:

@@ -208,8 +208,8 @@ def _edge(
     most: int,
     cfg: PlannerConfig,
 ) -> list[Outcome] | None:
-    """At most `most` best-of-N pushes from `state` towards `target` (aimed as the planners aim at the goal:
-    `rrt.aimed_at`), until `reached`; None if it does not get there.
+    """At most `most` best-of-N pushes from `state` towards `target`, until `reached`; None if it does not get
+    there.
 
     (Not `LocalPushPlanner.extend`: that stops once rho < epsilon, short of a goal tolerance, and keeps
     a chain that does not get there.)

@@ -114,7 +114,7 @@ class LocalPushPlanner:
         `time.perf_counter()` `deadline` has passed (between iterations: the chain so far).
         """
         cfg = self.config
-        zeta = rho_to(target, self.world.diameter, self.world.symmetry)(pose)
+        zeta = rho_to(target, self.world.diameter, self.world.symmetry, cfg.free_rotation)(pose)
         chain: list[Outcome] = []
         failures = 0
         while len(chain) < (cfg.max_pushes_per_edge if most is None else most) and failures < cfg.max_failures:
@@ -332,8 +332,8 @@ def robust_score(bench: Bench, cfg: PlannerConfig, state: np.ndarray, outcome: O
     model's settled pose (how far the outcome lands from the plan's prediction, which is
     what a closed loop compares against); the model adds its rho and no spread.
     """
-    distance = rho_to(target, bench.world.diameter, bench.world.symmetry)
-    spread = rho_to(outcome.pose, bench.world.diameter, bench.world.symmetry)
+    distance = rho_to(target, bench.world.diameter, bench.world.symmetry, cfg.free_rotation)
+    spread = rho_to(outcome.pose, bench.world.diameter, bench.world.symmetry, cfg.free_rotation)
     rhos, spreads = [outcome.rho], [0.0]
     for copy, factors in bench.copies:
         copy.restore(state)
@@ -356,7 +356,7 @@ def simulate_action(world: World, cfg: PlannerConfig, state: np.ndarray, push: P
     start = world.object_pose()
     if not push_ops.begin(world, push):
         return None
-    distance = rho_to(target, world.diameter, world.symmetry)
+    distance = rho_to(target, world.diameter, world.symmetry, cfg.free_rotation)
     initial = best = distance(start)
     kept, periods, touched, interrupted = state, 0, False, False
     for period in range(push.periods(cfg.dt)):

@@ -157,14 +157,26 @@ def rho(x1: Pose, x2: Pose, diameter: float, symmetry: str = "none") -> np.ndarr
     return 0.5 * rotation_distance(x1[..., 3:], x2[..., 3:], symmetry) + 0.5 * trans / diameter
 
 
-def rho_to(target: Pose, diameter: float, symmetry: str = "none") -> Callable[[Sequence[float]], float]:
+def rho_to(
+    target: Pose, diameter: float, symmetry: str = "none", position_only: bool = False
+) -> Callable[[Sequence[float]], float]:
     """rho(pose, target) of eq. (4) as a fast scalar function of one pose.
 
     The same formula as `rho`, in plain floats: it runs once per control period
     inside the push loop, where numpy's per-call overhead would dominate.
+    `position_only` (a goal that leaves the orientation free): the position half alone,
+    so that a push is judged by how much nearer it brings the object, not by how it turns it.
     """
     tx, ty, tz, tw, ti, tj, tk = (float(v) for v in target)
     half_over_l = 0.5 / diameter
+
+    if position_only:
+
+        def position_distance(pose: Sequence[float]) -> float:
+            x, y, z = pose[0], pose[1], pose[2]
+            return half_over_l * math.sqrt((x - tx) ** 2 + (y - ty) ** 2 + (z - tz) ** 2)
+
+        return position_distance
 
     if symmetry == "none":
 

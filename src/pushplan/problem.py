@@ -158,6 +158,13 @@ class PlannerConfig:
     robust_pose: float = 0.005
     """Copies' object is moved by up to this [m] and turned by up to this [rad] before the push."""
 
+    @property
+    def free_rotation(self) -> bool:
+        """Does the goal leave the orientation free (a rotation tolerance of 180 degrees: position only)?
+
+        Then every planner judges pushes by the position half of rho alone (`poses.rho_to`)."""
+        return self.goal_tolerance_deg >= 180.0
+
 
 @dataclass(frozen=True)
 class Placement:

@@ -78,9 +78,9 @@ class TwoLevelRRT:
         self.world = World(problem.scene, problem.symmetry)
         self.goal = self.world.placement_pose(problem.goal, "goal")
         """The goal pose, `(7,)`."""
-        self.free_rotation = free_rotation(problem.planner)
-        """The goal leaves the orientation free: nearest means nearest in position, and every target
-        takes the orientation of the node it is sought from (see `plan`)."""
+        self.free_rotation = problem.planner.free_rotation
+        """The goal leaves the orientation free: nearest means nearest in position (and pushes are judged by
+        the position half of rho)."""
 
     def distance(self, poses: np.ndarray, target: Pose) -> np.ndarray:
         """What nearest-neighbour selection and the best node minimise: rho, or without rotation the distance [m]."""
@@ -159,7 +159,6 @@ class TwoLevelRRT:
                 # closer): after GOAL_PATIENCE failures the goal is sought from the next nearest.
                 patient = to_goal and min(goal_failures) < GOAL_PATIENCE
                 near = tree.nearest(target, self.distance, np.array(goal_failures) < GOAL_PATIENCE if patient else None)
-                target = aimed_at(target, tree.poses[near], cfg)
                 chain = local.extend(
                     states[near],
                     tree.poses[near],
@@ -231,25 +230,13 @@ class TwoLevelRRT:
         return Plan(problem, start, self.goal, planned, stop_reason == "goal", tree.to_dict(), path, stats)
 
 
-def free_rotation(cfg: PlannerConfig) -> bool:
-    """Does the goal leave the orientation free (a rotation tolerance of 180 degrees: position only)?"""
-    return cfg.goal_tolerance_deg >= 180.0
-
-
-def aimed_at(target: Pose, pose: Pose, cfg: PlannerConfig) -> Pose:
-    """What the local planner is asked for from `pose`: `target`, or where the goal leaves the orientation free,
-    `target`'s position with `pose`'s orientation (the move alone, not a turn that nothing asks for)."""
-    return np.concatenate([target[:3], pose[3:]]) if free_rotation(cfg) else target
-
-
 def greedy_step(
     local: LocalPushPlanner, world: World, state: np.ndarray, pose: Pose, target: Pose, cfg: PlannerConfig
 ) -> Outcome | None:
-    """The best of N pushes from `state` towards `target` (aimed as `aimed_at` aims), or None when none lowers
-    rho to it: one step of a greedy chain (the greedy baseline, and path improvement's shortcuts)."""
-    aim = aimed_at(target, pose, cfg)
-    zeta = rho_to(aim, world.diameter, world.symmetry)(pose.tolist())
-    best = local.select_action(state, pose, aim)
+    """The best of N pushes from `state` towards `target`, or None when none lowers rho to it: one step of a
+    greedy chain (the greedy baseline, and path improvement's shortcuts)."""
+    zeta = rho_to(target, world.diameter, world.symmetry, cfg.free_rotation)(pose.tolist())
+    best = local.select_action(state, pose, target)
     return None if best is None or best.rho >= zeta else best
 
 
