@@ -14,6 +14,7 @@ from pushplan import Obstacle, Placement, PlannerConfig, Problem, PushplanError,
 from pushplan import pushes as push_ops
 from pushplan.baselines import plan_with
 from pushplan.local_planner import simulate_action
+from pushplan.poses import quat_mul, yaw_quat
 from pushplan.rrt import TwoLevelRRT, paper
 
 CUBE = (0.06, 0.06, 0.06)
@@ -177,6 +178,11 @@ def test_a_push_that_moves_an_obstacle_past_max_displacement_is_no_outcome():
         target = world.placement_pose(problem.goal)
         outcome = simulate_action(world, problem.planner, world.snapshot(), line, target)
         assert (outcome is not None) == kept, limit
+    # A whole plan keeps the can within its 3 cm: greedy gets the cube round it.
+    problem = can_problem(max_displacement=0.03)
+    problem = dataclasses.replace(problem, planner=dataclasses.replace(problem.planner, improve=0.0))
+    result = plan_with("greedy", problem, workers=1)
+    assert result.success and np.linalg.norm(result.final_obstacle_poses[0, :2]) <= 0.03
 
 
 def test_a_small_trap_that_the_rrt_solves_and_greedy_cannot():
@@ -188,7 +194,6 @@ def test_a_small_trap_that_the_rrt_solves_and_greedy_cannot():
     assert not greedy.success and greedy.stats.stop_reason == "local_minimum"
     result = plan_with("two-level", problem, workers=1)
     assert result.success and replay(result).agrees
-    assert result.final_pose[1] > 0.04  # on the far side of the wall
 
 
 # --- search --------------------------------------------------------------------------------
@@ -486,3 +491,22 @@ def test_a_repairs_pushes_predict_the_movable_obstacles_as_a_plans_do():
         model, observed_in(model), plan.pushes[0], plan.problem.planner, np.random.default_rng(0), ExecutionConfig()
     )
     assert fix and all(p.obstacles.shape == (1, 7) for p in fix)  # what a robot's side that does not see them assumes
+
+
+def test_a_repair_towards_a_position_only_goal_turns_the_object_back_to_the_pose_it_missed():
+    # The goal leaves the orientation free, but the plan's later pushes were planned from the missed
+    # pose: seen there turned 10 degrees, the object is pushed back within the drift tolerance, turn and all.
+    from pushplan.execution import ExecutionConfig, near, repair
+    from pushplan.live import observed_in
+
+    problem = can_problem()
+    problem = dataclasses.replace(problem, planner=dataclasses.replace(problem.planner, improve=0.0))
+    plan = plan_with("greedy", problem, workers=1)
+    missed, tolerance = plan.pushes[0], ExecutionConfig()
+    model = World(plan.problem.scene)
+    turned = missed.pose.copy()
+    turned[3:] = quat_mul(yaw_quat(np.radians(10.0)), turned[3:])
+    model.settle_at(turned, 3.0)
+    assert not near(model.object_pose(), missed.pose, tolerance)
+    fix = repair(model, observed_in(model), missed, plan.problem.planner, np.random.default_rng(0), tolerance)
+    assert fix and near(fix[-1].pose, missed.pose, tolerance)

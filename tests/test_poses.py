@@ -68,6 +68,15 @@ def test_scalar_rho_matches_vectorised(poses):
     assert np.allclose([fast(p) for p in poses], rho(poses, target, L), atol=1e-12)
 
 
+@pytest.mark.parametrize("symmetry", ["none", "yaw", "box"])
+def test_position_only_rho_is_the_position_half_whatever_the_turn(poses, symmetry):
+    target = poses[0]
+    position = rho_to(target, L, symmetry, position_only=True)
+    assert np.allclose([position(p) for p in poses], 0.5 * translation_error(poses, target) / L, atol=1e-12)
+    turned = np.r_[target[:3], quat_mul(quat_from_axis_angle([0, 1, 0], 2.0), target[3:])]
+    assert position(turned) == 0.0 and rho_to(target, L, symmetry)(turned) > 0.1  # the turn alone counts for nothing
+
+
 def test_quaternion_round_trips():
     rng = np.random.default_rng(1)
     q = random_quat(rng, 100)
