@@ -333,8 +333,8 @@ def robust_score(bench: Bench, cfg: PlannerConfig, state: np.ndarray, outcome: O
     what a closed loop compares against); the model adds its rho and no spread.
     """
     distance = rho_to(target, bench.world.diameter, bench.world.symmetry, cfg.free_rotation)
-    spread = rho_to(outcome.pose, bench.world.diameter, bench.world.symmetry)  # the whole of rho: a closed loop
-    # checks the turn too (`execution.near`), whatever the goal leaves free
+    # The spread is the whole of rho, whatever the goal leaves free: a closed loop checks the turn too.
+    spread = rho_to(outcome.pose, bench.world.diameter, bench.world.symmetry)
     rhos, spreads = [outcome.rho], [0.0]
     for copy, factors in bench.copies:
         copy.restore(state)

@@ -78,13 +78,11 @@ class TwoLevelRRT:
         self.world = World(problem.scene, problem.symmetry)
         self.goal = self.world.placement_pose(problem.goal, "goal")
         """The goal pose, `(7,)`."""
-        self.free_rotation = problem.planner.free_rotation
-        """The goal leaves the orientation free: nearest means nearest in position (and pushes are judged by
-        the position half of rho)."""
 
     def distance(self, poses: np.ndarray, target: Pose) -> np.ndarray:
-        """What nearest-neighbour selection and the best node minimise: rho, or without rotation the distance [m]."""
-        if self.free_rotation:
+        """What nearest-neighbour selection and the best node minimise: rho, or where the goal leaves the
+        orientation free (`PlannerConfig.free_rotation`) the distance [m]."""
+        if self.problem.planner.free_rotation:
             return translation_error(poses, target)
         return rho(poses, target, self.world.diameter, self.world.symmetry)
 
