@@ -36,6 +36,11 @@ FACE_TOLERANCE_DEG = 15.0
 """A face rests on the table when its normal is within this angle of straight down."""
 OVERLAP_M = 1e-3
 """A start or goal placement overlaps an obstacle when the object goes this far into it [m] (touching is fine)."""
+STEP_OVER_M = 0.01
+"""A fixture lower than this [m] is no obstacle to a straight slide (`World.way_blocked`): the object tips or rides
+over it (the clutter suite's 4 mm sill)."""
+WAY_STEP_M = 0.005
+"""`World.way_blocked` checks the slide at poses this far apart [m] (walls are 2 cm thick, objects wider)."""
 OFF_TABLE_Z = -0.01
 """A body whose centre is below this height [m] has fallen off the table."""
 
@@ -312,6 +317,21 @@ class World:
     def overlaps_static(self, pose: Pose) -> bool:
         """Does the object at `pose` overlap a fixed obstacle (RANDOM STATE draws again if so)?"""
         return bool(self._static_geoms) and self.obstacle_distance(pose, static_only=True)[0] < 0.0
+
+    def way_blocked(self, start: Pose, goal: Pose) -> bool:
+        """Does a fixture stand in the way of the object slid straight from `start` to `goal`'s position (turned
+        as at `start`, lifted STEP_OVER_M off the table)? A chain of pushes straight at the goal (greedy) would
+        run into it."""
+        if not self._static_geoms:
+            return False
+        start, goal = np.asarray(start, float), np.asarray(goal, float)
+        pose = start + np.array([0.0, 0.0, STEP_OVER_M, 0.0, 0.0, 0.0, 0.0])
+        count = math.ceil(np.linalg.norm(goal[:2] - start[:2]) / WAY_STEP_M) + 1
+        for t in np.linspace(0.0, 1.0, max(count, 2)):
+            pose[:2] = (1.0 - t) * start[:2] + t * goal[:2]
+            if self.obstacle_distance(pose, static_only=True)[0] < -OVERLAP_M:
+                return True
+        return False
 
     # --- geometry --------------------------------------------------------------------------
     def lowest_point(self, pose: Pose) -> float:
