@@ -185,15 +185,37 @@ def test_a_push_that_moves_an_obstacle_past_max_displacement_is_no_outcome():
     assert result.success and np.linalg.norm(result.final_obstacle_poses[0, :2]) <= 0.03
 
 
-def test_a_small_trap_that_the_rrt_solves_and_greedy_cannot():
+def test_a_small_trap_that_the_rrt_solves_and_greedy_cannot(monkeypatch):
     # Every way round the wall first takes the cube further from the goal, so pushing at the goal is a
     # local minimum (round a narrower wall, or a can it may push aside 3 cm, greedy gets: towards a
     # position-only goal the turns on the way cost it nothing).
+    from pushplan import baselines
+
     problem = wall_problem()
+    steps, real = [], baselines.greedy_step
+    monkeypatch.setattr(baselines, "greedy_step", lambda *args: steps.append(1) or real(*args))
     greedy = plan_with("greedy", problem, workers=1)
-    assert not greedy.success and greedy.stats.stop_reason == "local_minimum"
+    assert not greedy.success and greedy.stats.stop_reason == "local_minimum" and steps
+    # The wall stands in the straight way, so the default planner does not try greedy first: the tree alone.
+    steps.clear()
     result = plan_with("two-level", problem, workers=1)
-    assert result.success and replay(result).agrees
+    assert result.success and replay(result).agrees and not steps
+
+
+def test_a_fixture_across_the_straight_way_blocks_it_a_low_sill_or_one_beside_it_does_not():
+    start, goal = np.array([0.0, -0.07, 0.03, 1.0, 0.0, 0.0, 0.0]), np.array([0.0, 0.07, 0.03, 1.0, 0.0, 0.0, 0.0])
+    wall = Obstacle("wall", size=(0.16, 0.02, 0.08), x=0.0, y=0.0)
+
+    def blocked(*obstacles: Obstacle, a: np.ndarray = start, b: np.ndarray = goal) -> bool:
+        return World(cube_scene(*obstacles)).way_blocked(a, b)
+
+    assert blocked(wall)
+    assert blocked(dataclasses.replace(wall, size=(0.02, 0.02, 0.08), x=0.035))  # a post just clipping the cube
+    assert not blocked(dataclasses.replace(wall, x=0.135))  # beside the way, 2.5 cm clear of the cube
+    assert not blocked(dataclasses.replace(wall, size=(0.16, 0.02, 0.004)))  # a 4 mm sill, below STEP_OVER_M
+    assert not blocked(Obstacle("box", size=(0.16, 0.02, 0.08), x=0.0, y=0.0, movable=True))  # movable: pushed aside
+    assert not blocked()
+    assert not blocked(wall, b=start + [0.05, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])  # a way along the wall, not across it
 
 
 # --- search --------------------------------------------------------------------------------
