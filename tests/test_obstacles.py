@@ -206,8 +206,8 @@ def test_a_fixture_across_the_straight_way_blocks_it_a_low_sill_or_one_beside_it
     start, goal = np.array([0.0, -0.07, 0.03, 1.0, 0.0, 0.0, 0.0]), np.array([0.0, 0.07, 0.03, 1.0, 0.0, 0.0, 0.0])
     wall = Obstacle("wall", size=(0.16, 0.02, 0.08), x=0.0, y=0.0)
 
-    def blocked(*obstacles: Obstacle, a: np.ndarray = start, b: np.ndarray = goal) -> bool:
-        return World(cube_scene(*obstacles)).way_blocked(a, b)
+    def blocked(*obstacles: Obstacle, to: np.ndarray = goal) -> bool:
+        return World(cube_scene(*obstacles)).way_blocked(start, to)
 
     assert blocked(wall)
     assert blocked(dataclasses.replace(wall, size=(0.02, 0.02, 0.08), x=0.035))  # a post just clipping the cube
@@ -215,7 +215,7 @@ def test_a_fixture_across_the_straight_way_blocks_it_a_low_sill_or_one_beside_it
     assert not blocked(dataclasses.replace(wall, size=(0.16, 0.02, 0.004)))  # a 4 mm sill, below STEP_OVER_M
     assert not blocked(Obstacle("box", size=(0.16, 0.02, 0.08), x=0.0, y=0.0, movable=True))  # movable: pushed aside
     assert not blocked()
-    assert not blocked(wall, b=start + [0.05, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])  # a way along the wall, not across it
+    assert not blocked(wall, to=start + [0.05, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])  # a way along the wall, not across it
 
 
 # --- search --------------------------------------------------------------------------------

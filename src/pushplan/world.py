@@ -320,8 +320,8 @@ class World:
 
     def way_blocked(self, start: Pose, goal: Pose) -> bool:
         """Does a fixture stand in the way of the object slid straight from `start` to `goal`'s position (turned
-        as at `start`, lifted STEP_OVER_M off the table)? A chain of pushes straight at the goal (greedy) would
-        run into it."""
+        as at `start`, lifted STEP_OVER_M off the table; touching one is fine, as at a start in a corner)? A chain
+        of pushes straight at the goal (greedy) would run into it."""
         if not self._static_geoms:
             return False
         start, goal = np.asarray(start, float), np.asarray(goal, float)
