@@ -210,10 +210,13 @@ def test_a_fixture_across_the_straight_way_blocks_it_a_low_sill_or_one_beside_it
         return World(cube_scene(*obstacles)).way_blocked(start, to)
 
     assert blocked(wall)
-    assert blocked(dataclasses.replace(wall, size=(0.02, 0.02, 0.08), x=0.035))  # a post just clipping the cube
-    assert not blocked(dataclasses.replace(wall, x=0.135))  # beside the way, 2.5 cm clear of the cube
+    assert blocked(dataclasses.replace(wall, size=(0.02, 0.02, 0.08), x=0.005))  # a post across the centre line
+    assert blocked(dataclasses.replace(wall, size=(0.16, 0.02, 0.02)))  # a 2 cm curb
+    assert blocked(Obstacle("cylinder", size=(0.03, 0.03, 0.08), x=0.0, y=0.05))  # a round post near the goal
+    assert not blocked(dataclasses.replace(wall, size=(0.02, 0.02, 0.08), x=0.035))  # a post clipping one side
     assert not blocked(dataclasses.replace(wall, size=(0.16, 0.02, 0.004)))  # a 4 mm sill, below STEP_OVER_M
     assert not blocked(Obstacle("box", size=(0.16, 0.02, 0.08), x=0.0, y=0.0, movable=True))  # movable: pushed aside
+    assert not blocked(Obstacle("cylinder", size=(0.03, 0.03, 0.08), x=0.0, y=0.1))  # beyond the goal
     assert not blocked()
     assert not blocked(wall, to=start + [0.05, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])  # a way along the wall, not across it
 

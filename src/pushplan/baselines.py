@@ -1,7 +1,7 @@
 """Every planner behind one interface, `plan_with(name, problem, budget) -> Plan`, on the same push action space.
 
 - `two-level`: greedy's chain first (`greedy_start`: where greedy reaches the goal, the first
-  solution; not where a fixture stands in the straight way), then the paper's planner
+  solution; not where a fixture crosses the straight way), then the paper's planner
   (`pushplan.rrt`), whose plan replaces the chain; then shortened (`pushplan.improve`), as
   every planner's plan here is unless `improve` is 0.
 - `two-level-paper`: the paper's planner as published: no improvement.
@@ -98,9 +98,9 @@ def plan_with(
 class TwoLevel(TwoLevelRRT):
     """`two-level`, the default: greedy's chain first, then the tree.
 
-    With `greedy_start` P > 0, the greedy planner (patience P) runs first, unless a fixture stands in the straight
-    way from start to goal (`World.way_blocked`: greedy would push the object into it and wait out its patience
-    there, as on every trap of the clutter suite); where it reaches the goal, its chain
+    With `greedy_start` P > 0, the greedy planner (patience P) runs first, unless a fixture crosses the straight
+    way from start to goal (`World.way_blocked`: on every such trap of the clutter suite greedy pushed the object
+    into it and waited out its patience there); where it reaches the goal, its chain
     is the first solution, found as fast as greedy finds it. The tree then searches from the start as
     `greedy_start = 0` would (the same plan, seed for seed), and its plan, which improvement shortens far more
     than a greedy chain (on the default flip 8 pushes against about 20), replaces the chain once found; if the

@@ -113,7 +113,7 @@ class PlannerConfig:
     planner, `two-level-paper`: `max_pushes_per_edge`, as towards any other target)."""
     greedy_start: int = 20
     """The default planner (`two-level`) first runs the greedy planner, giving up after this many rounds of N pushes
-    in a row lower rho no further, unless a fixture stands in the straight way from start to goal: where it reaches
+    in a row lower rho no further, unless a fixture crosses the straight way from start to goal: where it reaches
     the goal its chain is the first solution, and the tree's plan, searched for as with 0 (off), replaces it once
     found (see `baselines.TwoLevel`)."""
     goal_bias: float = 0.5

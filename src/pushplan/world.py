@@ -39,8 +39,6 @@ OVERLAP_M = 1e-3
 STEP_OVER_M = 0.01
 """A fixture lower than this [m] is no obstacle to a straight slide (`World.way_blocked`): the object tips or rides
 over it (the clutter suite's 4 mm sill)."""
-WAY_STEP_M = 0.005
-"""`World.way_blocked` checks the slide at poses this far apart [m] (walls are 2 cm thick, objects wider)."""
 OFF_TABLE_Z = -0.01
 """A body whose centre is below this height [m] has fallen off the table."""
 
@@ -319,17 +317,19 @@ class World:
         return bool(self._static_geoms) and self.obstacle_distance(pose, static_only=True)[0] < 0.0
 
     def way_blocked(self, start: Pose, goal: Pose) -> bool:
-        """Does a fixture stand in the way of the object slid straight from `start` to `goal`'s position (turned
-        as at `start`, lifted STEP_OVER_M off the table; touching one is fine, as at a start in a corner)? A chain
-        of pushes straight at the goal (greedy) would run into it."""
+        """Does a fixture cross the straight line from the object's centre at `start` to its centre at `goal`,
+        STEP_OVER_M above the table? A chain of pushes straight at the goal (greedy) would run into it."""
         if not self._static_geoms:
             return False
-        start, goal = np.asarray(start, float), np.asarray(goal, float)
-        pose = start + np.array([0.0, 0.0, STEP_OVER_M, 0.0, 0.0, 0.0, 0.0])
-        count = math.ceil(np.linalg.norm(goal[:2] - start[:2]) / WAY_STEP_M) + 1
-        for t in np.linspace(0.0, 1.0, max(count, 2)):
-            pose[:2] = (1.0 - t) * start[:2] + t * goal[:2]
-            if self.obstacle_distance(pose, static_only=True)[0] < -OVERLAP_M:
+        model, probe = self.model, self._probe
+        mujoco.mj_kinematics(model, probe)  # where the fixtures are (they never move)
+        point = np.array([start[0], start[1], STEP_OVER_M])
+        line = np.array([goal[0] - start[0], goal[1] - start[1], 0.0])  # a hit at distance 1 is at the goal
+        for g in self._static_geoms:
+            hit = mujoco.mju_rayGeom(
+                probe.geom_xpos[g], probe.geom_xmat[g], model.geom_size[g], point, line, model.geom_type[g]
+            )
+            if 0.0 <= hit <= 1.0:
                 return True
         return False
 
