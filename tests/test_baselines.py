@@ -18,6 +18,7 @@ from pushplan.bench import solved
 from pushplan.cli import main
 from pushplan.planner_base import TerminationCondition
 from pushplan.poses import rho, rotation_error_deg, translation_error
+from pushplan.rrt import Progress
 
 
 def slide(seed: int = 3, dy: float = 0.04) -> Problem:
@@ -187,7 +188,9 @@ def test_the_default_planners_first_solution_is_greedys_chain_and_its_plan_is_th
     problem = slide(seed=4, dy=0.08)
     problem = dataclasses.replace(problem, planner=dataclasses.replace(problem.planner, improve=0.0))
     no_start = dataclasses.replace(problem, planner=dataclasses.replace(problem.planner, greedy_start=0))
-    greedy, ours, tree = plan_with("greedy", problem), plan_with("two-level", problem), plan_with("two-level", no_start)
+    told = []
+    greedy, tree = plan_with("greedy", problem), plan_with("two-level", no_start)
+    ours = plan_with("two-level", problem, progress=told.append)
     assert greedy.success and ours.success and tree.success
 
     def pushes(plan):
@@ -199,9 +202,23 @@ def test_the_default_planners_first_solution_is_greedys_chain_and_its_plan_is_th
     assert ours.stats.first_solution_s < ours.stats.wall_time_s
     # The plan is the tree's, push for push, as without the greedy start.
     assert pushes(ours) == pushes(tree) != pushes(greedy)
-    # Stopped before the tree reaches the goal, the chain is the plan.
-    stop = TerminationCondition(time_limit=60)
-    early = PLANNERS["two-level"](problem, progress=lambda p: stop.interrupt()).solve(stop)
+    # The progress told (what `--view` draws): greedy's chain, node i the parent of node i + 1, then the tree
+    # from the same start, its nodes numbered after the chain's.
+    added = [(p.node_pose, p.node_parent) for p in told if p.node_pose is not None]
+    n = len(greedy.pushes)
+    assert [parent for _, parent in added[:n]] == list(range(n))
+    assert np.array_equal([pose for pose, _ in added[:n]], [p.pose for p in greedy.pushes])
+    assert np.array_equal([pose for pose, _ in added[n:]], ours.tree["poses"][1:])
+    assert [parent for _, parent in added[n:]] == [k + n if k > 0 else k for k in ours.tree["parents"][1:]]
+    assert told[-1].nodes == len(ours.tree["poses"])
+    # Stopped before the tree reaches the goal (at its first report, after greedy's one a round), the chain is the plan.
+    stop, reports = TerminationCondition(time_limit=60), itertools.count(1)
+
+    def interrupt(p: Progress) -> None:
+        if next(reports) > greedy.stats.iterations:
+            stop.interrupt()
+
+    early = PLANNERS["two-level"](problem, progress=interrupt).solve(stop)
     assert early.success and pushes(early) == pushes(greedy) and early.stats.stop_reason == "interrupted"
     assert early.stats.nodes == len(early.tree["poses"]) == len(greedy.pushes) + 1  # its tree is the chain
 

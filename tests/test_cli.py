@@ -244,6 +244,7 @@ def test_bad_arguments_are_one_line_exit_2(args, tmp_path):
         ),
         (["plan", "--foo"], "unknown option --foo"),
         (["plan", "--pushes", "many"], "--pushes must be an integer, got 'many'"),
+        (["plan", "--planner", "ompl-rrt", "--view"], "--view cannot watch the ompl-rrt planner"),
         (["simulate", "--push=-0.2,0,0.03:0.1,0,0.03", "--speed", "-0.1"], "--speed must be a number above 0"),
         (["simulate", "--push=-0.2,0,0.03:0.1,0,0.03", "--object", "box", "--face", "a"], "--face 'a' is not a face"),
     ],

@@ -114,10 +114,19 @@ class TwoLevel(TwoLevelRRT):
         patience, world = self.problem.planner.greedy_start, self.world
         if not patience or world.way_blocked(world.placement_pose(self.problem.start, "start"), self.goal):
             return super().solve(termination)
-        chain = Greedy(self.problem, workers=self.workers, patience=patience).solve(termination)
+        chain = Greedy(self.problem, self.progress, self.workers, patience).solve(termination)
         if chain.stats.stop_reason == "interrupted":
             return chain  # Ctrl-C while greedy ran: no tree
-        tree = super().solve(termination)
+        report, shift = self.progress, chain.stats.nodes - 1
+
+        def after_greedy(p: Progress) -> None:  # told after greedy's nodes, the tree's node k > 0 is node k + shift
+            report(dataclasses.replace(p, node_parent=p.node_parent + shift if p.node_parent > 0 else p.node_parent))
+
+        self.progress = None if report is None else after_greedy
+        try:
+            tree = super().solve(termination)
+        finally:
+            self.progress = report
         result = tree if tree.success or not chain.success else chain
         counted = {k: getattr(chain.stats, k) + getattr(tree.stats, k) for k in SUMMED}
         wall = termination.elapsed()
@@ -164,7 +173,7 @@ class Greedy:
 
     improves: ClassVar[bool] = True
     draws_n: ClassVar[bool] = True
-    reports_progress: ClassVar[bool] = False
+    reports_progress: ClassVar[bool] = True
 
     def __init__(
         self,
@@ -173,7 +182,9 @@ class Greedy:
         workers: int = 1,
         patience: int = GREEDY_PATIENCE,
     ) -> None:
-        self.problem, self.workers, self.patience = problem, workers, patience
+        """`progress` is told after every round, as the tree's is after every iteration: its chain is a tree
+        whose node i is the parent of node i + 1 (the start is node 0)."""
+        self.problem, self.progress, self.workers, self.patience = problem, progress, workers, patience
 
     def solve(self, termination: TerminationCondition) -> Plan:
         problem, workers = self.problem, self.workers
@@ -197,11 +208,14 @@ class Greedy:
                 best = greedy_step(local, world, state, pose, goal, cfg)
                 if best is None:
                     failures += 1
-                    continue
-                failures = 0
-                obstacles = obstacle_prediction(world, best.state)
-                chain.append(Link(best.push, best.periods, best.pose, iterations, termination.elapsed(), obstacles))
-                state, pose = best.state, best.pose
+                else:
+                    failures = 0
+                    obstacles = obstacle_prediction(world, best.state)
+                    chain.append(Link(best.push, best.periods, best.pose, iterations, termination.elapsed(), obstacles))
+                    state, pose = best.state, best.pose
+                if self.progress is not None:
+                    added, now = (pose, len(chain) - 1) if best is not None else (None, -1), termination.elapsed()
+                    self.progress(Progress.at(pose, goal, world, iterations, len(chain) + 1, now, *added))
         except KeyboardInterrupt:
             stop_reason = "interrupted"
         finally:

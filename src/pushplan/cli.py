@@ -142,7 +142,7 @@ def plan(args: list[str]) -> int:
     if command.workers < 0:
         raise PushplanError(f"--workers must be 0 (all cores) or more, got {command.workers}")
     if command.view and not PLANNERS[command.planner].reports_progress:
-        raise PushplanError(f"--view watches the two-level planner; view a {command.planner} plan with `pushplan view`")
+        raise PushplanError(f"--view cannot watch the {command.planner} planner; view its plan with `pushplan view`")
     # Some settings are found bad only once the model is built (an obstacle over the start): named the same way.
     with _output_folder(command.out) as out, _naming(flags, command.problem):
         return _plan(command, prob, out / "plan.json")

@@ -50,6 +50,23 @@ class Progress:
     node_parent: int = -1
     """That node's parent in the tree (the root is node 0)."""
 
+    @classmethod
+    def at(
+        cls,
+        best: Pose,
+        goal: Pose,
+        world: World,
+        iteration: int,
+        nodes: int,
+        elapsed_s: float,
+        node_pose: Pose | None = None,
+        node_parent: int = -1,
+    ) -> Progress:
+        """The report of a search whose node nearest the goal is at `best` (rho up to `world`'s symmetry)."""
+        rho_best = float(rho(best, goal, world.diameter, world.symmetry))
+        off_m, off_deg = float(translation_error(best, goal)), float(rotation_error_deg(best, goal, world.symmetry))
+        return cls(iteration, nodes, rho_best, off_m, off_deg, elapsed_s, node_pose, node_parent)
+
 
 class TwoLevelRRT:
     """The paper's two-level planner on one problem; `plan()` runs it."""
@@ -182,19 +199,8 @@ class TwoLevelRRT:
                 # Goal-directed extensions that stop bringing the tree closer back the goal bias off.
                 stalls = 0 if distances[best] < closest else stalls + to_goal
                 if self.progress is not None:
-                    b = tree.poses[best]
-                    self.progress(
-                        Progress(
-                            iteration,
-                            len(tree),
-                            float(rho(b, self.goal, world.diameter, world.symmetry)),
-                            float(translation_error(b, self.goal)),
-                            float(rotation_error_deg(b, self.goal, world.symmetry)),
-                            termination.elapsed(),
-                            chain[-1].pose if chain else None,
-                            near if chain else -1,
-                        )
-                    )
+                    added, now = (chain[-1].pose, near) if chain else (None, -1), termination.elapsed()
+                    self.progress(Progress.at(tree.poses[best], self.goal, world, iteration, len(tree), now, *added))
         except KeyboardInterrupt:
             stop_reason = "interrupted"
         finally:
