@@ -78,7 +78,7 @@ def main(
     print(f"success: {len(solved)}/{len(rows)}")
     print(f"time to the first solution: median {statistics.median(firsts):.1f} s, max {max(firsts):.1f} s")
     print(f"wall time in all: median {statistics.median(times):.1f} s, max {max(times):.1f} s")
-    print(f"pushes in plan: median {statistics.median(r[2] for r in rows):.0f}")
+    print(f"pushes in plan: median {statistics.median(r[2] for r in rows):g}")
     print(f"finger path: median {statistics.median(r[4] for r in rows):.2f} m")
     print(f"motion time of the plan: median {statistics.median(r[5] for r in rows):.1f} s")
     print(f"simulated steps/s: median {statistics.median(r[6] for r in rows):.0f}")

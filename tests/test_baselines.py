@@ -80,11 +80,14 @@ def test_an_ompl_planner_stops_where_the_same_termination_condition_says(name, m
 
 
 def test_a_planner_stops_at_the_goal_or_when_interrupted():
-    stop = TerminationCondition(max_iterations=50)
     far = slide(dy=0.15)  # with a 2 mm tolerance: not reached within three iterations
     far = dataclasses.replace(far, planner=dataclasses.replace(far.planner, goal_tolerance_m=0.002))
-    result = PLANNERS["two-level"](far, progress=lambda p: p.iteration == 3 and stop.interrupt()).solve(stop)
-    assert result.stats.stop_reason == "interrupted" and result.stats.iterations == 3
+    for greedy_start in (0, 20):  # stopped in the tree, and in greedy's start
+        far = dataclasses.replace(far, planner=dataclasses.replace(far.planner, greedy_start=greedy_start))
+        stop = TerminationCondition(max_iterations=50)
+        interrupt = lambda p, stop=stop: p.iteration == 3 and stop.interrupt()  # noqa: E731
+        result = PLANNERS["two-level"](far, progress=interrupt).solve(stop)
+        assert result.stats.stop_reason == "interrupted" and result.stats.iterations == 3
     # At the goal already: no iteration runs.
     at_goal = dataclasses.replace(slide(), start=slide().goal)
     result = PLANNERS["two-level"](at_goal).solve(TerminationCondition(max_iterations=50))
@@ -210,7 +213,8 @@ def test_the_default_planners_first_solution_is_greedys_chain_and_its_plan_is_th
     assert np.array_equal([pose for pose, _ in added[:n]], [p.pose for p in greedy.pushes])
     assert np.array_equal([pose for pose, _ in added[n:]], ours.tree["poses"][1:])
     assert [parent for _, parent in added[n:]] == [k + n if k > 0 else k for k in ours.tree["parents"][1:]]
-    assert told[-1].nodes == len(ours.tree["poses"])
+    assert told[-1].nodes == len(ours.tree["poses"]) + n
+    assert all(b.best_rho <= a.best_rho for a, b in itertools.pairwise(told))  # the best of both, never worse
     # Stopped before the tree reaches the goal (at its first report, after greedy's one a round), the chain is the plan.
     stop, reports = TerminationCondition(time_limit=60), itertools.count(1)
 

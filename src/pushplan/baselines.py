@@ -63,7 +63,8 @@ def plan_with(
 
     `workers` workers (None: all cores) simulate candidate pushes for the planners that
     draw N at a time (the plan does not depend on it); OMPL's planners run on one.
-    `progress` is told after every iteration of the two-level planners. The first
+    `progress` is told after every iteration of the two-level planners and every round of
+    greedy (`reports_progress`; the default planner tells greedy's start, then the tree). The first
     solution is then improved (`pushplan.improve`) within what is left of the budget,
     except by `two-level-paper`; `stats` has `first_solution_s` (when the first plan that
     reaches the goal was found, `two-level`'s greedy chain where greedy got there; None if
@@ -118,9 +119,14 @@ class TwoLevel(TwoLevelRRT):
         if chain.stats.stop_reason == "interrupted":
             return chain  # Ctrl-C while greedy ran: no tree
         report, shift = self.progress, chain.stats.nodes - 1
+        end = Progress.at(chain.final_pose, self.goal, world, 0, 0, 0.0)  # greedy's best: where its chain ends
 
-        def after_greedy(p: Progress) -> None:  # told after greedy's nodes, the tree's node k > 0 is node k + shift
-            report(dataclasses.replace(p, node_parent=p.node_parent + shift if p.node_parent > 0 else p.node_parent))
+        def after_greedy(p: Progress) -> None:
+            """Told after greedy's nodes: the tree's node k > 0 is node k + shift of both, the best the better one."""
+            best = p if p.best_rho <= end.best_rho else end
+            rest = {"best_translation_m": best.best_translation_m, "best_rotation_deg": best.best_rotation_deg}
+            parent = p.node_parent + shift if p.node_parent > 0 else p.node_parent
+            report(dataclasses.replace(p, nodes=p.nodes + shift, node_parent=parent, best_rho=best.best_rho, **rest))
 
         self.progress = None if report is None else after_greedy
         try:

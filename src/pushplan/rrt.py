@@ -37,7 +37,7 @@ GOAL_PATIENCE = 3
 
 @dataclass(frozen=True)
 class Progress:
-    """What the planner reports after every iteration."""
+    """What a planner reports after every iteration (greedy: every round), about the nodes it has told so far."""
 
     iteration: int
     nodes: int
@@ -46,9 +46,9 @@ class Progress:
     best_rotation_deg: float
     elapsed_s: float
     node_pose: Pose | None = None
-    """The node this iteration added to the tree, `(7,)`, or None if it added none."""
+    """The node this iteration added, `(7,)`, or None if it added none."""
     node_parent: int = -1
-    """That node's parent in the tree (the root is node 0)."""
+    """That node's parent, numbered in the order the nodes were told (the start is node 0)."""
 
     @classmethod
     def at(
