@@ -8,6 +8,7 @@ import json
 import sqlite3
 import subprocess
 import sys
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -79,14 +80,23 @@ def test_an_ompl_planner_stops_where_the_same_termination_condition_says(name, m
     assert result.stats.stop_reason == "interrupted" and 3 <= result.stats.iterations <= 4
 
 
+def stop_at_iteration(n: int, stop: TerminationCondition) -> Callable[[Progress], None]:
+    """A progress callback that interrupts `stop` once iteration `n` is reported."""
+
+    def told(p: Progress) -> None:
+        if p.iteration == n:
+            stop.interrupt()
+
+    return told
+
+
 def test_a_planner_stops_at_the_goal_or_when_interrupted():
     far = slide(dy=0.15)  # with a 2 mm tolerance: not reached within three iterations
     far = dataclasses.replace(far, planner=dataclasses.replace(far.planner, goal_tolerance_m=0.002))
     for greedy_start in (0, 20):  # stopped in the tree, and in greedy's start
         far = dataclasses.replace(far, planner=dataclasses.replace(far.planner, greedy_start=greedy_start))
         stop = TerminationCondition(max_iterations=50)
-        interrupt = lambda p, stop=stop: p.iteration == 3 and stop.interrupt()  # noqa: E731
-        result = PLANNERS["two-level"](far, progress=interrupt).solve(stop)
+        result = PLANNERS["two-level"](far, progress=stop_at_iteration(3, stop)).solve(stop)
         assert result.stats.stop_reason == "interrupted" and result.stats.iterations == 3
     # At the goal already: no iteration runs.
     at_goal = dataclasses.replace(slide(), start=slide().goal)

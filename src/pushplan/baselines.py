@@ -124,9 +124,9 @@ class TwoLevel(TwoLevelRRT):
         def after_greedy(p: Progress) -> None:
             """Told after greedy's nodes: the tree's node k > 0 is node k + shift of both, the best the better one."""
             best = p if p.best_rho <= end.best_rho else end
-            rest = {"best_translation_m": best.best_translation_m, "best_rotation_deg": best.best_rotation_deg}
+            kept = {k: getattr(best, k) for k in ("best_rho", "best_translation_m", "best_rotation_deg")}
             parent = p.node_parent + shift if p.node_parent > 0 else p.node_parent
-            report(dataclasses.replace(p, nodes=p.nodes + shift, node_parent=parent, best_rho=best.best_rho, **rest))
+            report(dataclasses.replace(p, nodes=p.nodes + shift, node_parent=parent, **kept))
 
         self.progress = None if report is None else after_greedy
         try:
