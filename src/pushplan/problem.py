@@ -142,10 +142,7 @@ class PlannerConfig:
     """Most candidate changes tried while improving (with `improve_patience`, a count budget: the same seed, the
     same improved plan)."""
     improve_patience: int = 8
-    """Improving a plan of n pushes stops after this x n candidate changes in a row (at least 5) change nothing.
-
-    (Plans improved by commit a9829f7 and earlier came from another improvement: 100 tries, patience 2, half
-    the shortcuts aimed at the goal, only changes with fewer pushes kept; that commit reproduces them.)"""
+    """Improving a plan of n pushes stops after this x n candidate changes in a row (at least 5) change nothing."""
     robust: int = 0
     """K: score every candidate push also on K perturbed copies of the model (0: on the model alone)."""
     robust_mode: Literal["expected", "worst"] = "expected"
@@ -173,8 +170,11 @@ class Placement:
     by yaw, on a face."""
 
     x: float
+    """Where the object's centre of mass rests on the table, x [m] (required) ..."""
     y: float
+    """... and y [m] (required)."""
     yaw_deg: float = 0.0
+    """Its turn about the vertical [deg]."""
     face: str | int | tuple[float, float, float] | None = None
     """The face on the table: its name (`a` or `b` for the polyflap), its index in the object's list
     (`pushplan faces`), or the body-frame direction that faces the table (`[0, 0, -1]`: the nearest
@@ -206,6 +206,7 @@ class Problem:
     goal: Placement | None = None
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     seed: int = 0
+    """Seed of every random draw (a non-negative integer): the same problem and seed give the same plan."""
 
     def __post_init__(self) -> None:
         faces = DEFAULT_FACES.get(self.scene.object, (None, None))

@@ -1,0 +1,83 @@
+"""The documentation's generated parts: the problem-key reference lists exactly the keys a problem file takes."""
+
+from __future__ import annotations
+
+import importlib.util
+import re
+from pathlib import Path
+
+import pytest
+
+from pushplan import PushplanError
+from pushplan.problem import Problem
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _hooks():
+    spec = importlib.util.spec_from_file_location("docs_hooks", ROOT / "docs" / "hooks.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+REFUSED = {
+    "[scene]": {"obstacles": ({"scene": {"obstacles": []}}, r"write obstacles as \[\[obstacle\]\] tables")},
+    "[start]": {"symmetry": ({"start": {"x": 0.0, "y": -0.14, "symmetry": "none"}}, r"start\.symmetry is the goal's")},
+}
+"""Fields of the config dataclasses that a problem file may not set, with the file that tries and the refusal."""
+
+
+def accepted_keys(table: str) -> set[str]:
+    """The keys `Problem.from_file_dict` accepts in `table` ('' for the top level), read from its own refusal of
+    an unknown key ('...: unknown key 'zzz'; allowed: a, b, ...')."""
+    probe = {"zzz_unknown": 1}
+    data = {
+        "": probe,
+        "[[obstacle]]": {"obstacle": [{"x": 0.0, "y": 0.2, **probe}]},
+    }.get(table, {table.strip("[]"): probe})
+    with pytest.raises(PushplanError, match="unknown key 'zzz_unknown'") as err:
+        Problem.from_file_dict(data, "probe.toml")
+    allowed = set(str(err.value).split("allowed: ")[1].split(", "))
+    for key, (refused, message) in REFUSED.get(table, {}).items():  # named as allowed, then refused with a reason
+        with pytest.raises(PushplanError, match=message):
+            Problem.from_file_dict(refused, "probe.toml")
+        allowed.discard(key)
+    return allowed
+
+
+def documented_keys(markdown: str) -> dict[str, set[str]]:
+    """The keys the reference's tables list, by the table their heading names."""
+    keys: dict[str, set[str]] = {}
+    table = None
+    for line in markdown.splitlines():
+        if heading := re.match(r"### (?:`(.+)`|The top level)$", line):
+            table = heading.group(1) or ""
+            keys[table] = set()
+        elif row := re.match(r"\| `(\w+)` \|", line):
+            keys[table].add(row.group(1))
+    return keys
+
+
+def test_the_problem_key_reference_lists_every_key_a_problem_file_takes_and_no_other():
+    documented = documented_keys(_hooks().problem_keys_markdown())
+    tables = {"[scene]", "[start]", "[goal]", "[planner]", "[[obstacle]]"}
+    assert set(documented) == {"", *tables}
+    top = accepted_keys("")
+    assert {t.strip("[]") for t in tables} <= top  # every table is a key of the top level
+    assert documented[""] == top - {t.strip("[]") for t in tables}
+    for table in tables:
+        assert documented[table] == accepted_keys(table), table
+
+
+def test_every_documented_key_has_a_meaning():
+    for line in _hooks().problem_keys_markdown().splitlines():
+        if line.startswith("| `"):
+            assert line.rstrip("| ").split("|")[-1].strip(), line
+
+
+def test_the_problem_files_page_asks_for_the_generated_reference():
+    hooks = _hooks()
+    page = (ROOT / "docs" / "problems.md").read_text()
+    assert hooks.MARKER.format("problem-keys") in page
+    assert "### `[planner]`" in hooks.on_page_markdown(page)
