@@ -4,7 +4,7 @@
         [--max-evaluations 300] [--time-limit 120] [--closed-loop] [--workers 1] [--only NAME ...]
 
 Problems of the benchmark suite (`--problems` of them, spread over its sorted list as in
-benchmarks/robustness.py), planned with `two-level-paper` (as the README's robustness
+benchmarks/robustness.py), planned with `two-level-paper` (as benchmarks/robustness.py's
 figures). Each is planned once on the nominal model; then, for each draw (friction
 +-30%, mass +-20%, centre of mass within 1 cm, start within 5 mm and 5 mrad; seed 0 and
 the draw's index, as `execute` draws its trials), `--pushes` random finger pushes are

@@ -7,7 +7,7 @@ opens the page in headless Chromium (WebGL drawn on the CPU by SwiftShader: a lo
 bound for a browser with a GPU) and prints: the time to the page's load event, the time
 until the scene is drawn (the object's colour on screen), and while it plays at 1x the
 frames the page drew per second (WebGL frames with draw calls, counted in the page). With
---screenshots, it also writes the README's pictures there: `plan_tree.png` (the plan with
+--screenshots, it also writes the viewer page's pictures there (docs/view): `plan_tree.png` (the plan with
 its tree, at the start) and `middle_push.png` (stepped to the middle push, after it).
 """
 
@@ -61,7 +61,7 @@ def main(
     seed: Seed of the default problem.
     robot: The pusher.
     seconds: How long to count frames while playing.
-    screenshots: Folder for the README's two pictures (none: no pictures).
+    screenshots: Folder for the viewer page's two pictures (none: no pictures).
     width: Browser window width [pixels].
     height: Browser window height [pixels].
     """

@@ -147,7 +147,7 @@ def run_one(key: str, planner: str, problem_name: str, repeat: int, problem: Pro
 
 
 def solution_time(row: dict[str, Any]) -> float:
-    """Time to the first solution [s] (rows written before improvement: the run's wall time)."""
+    """Time to the first solution [s] (a row without one: the run's wall time)."""
     first = row.get("first_solution_s")
     return row["wall_time_s"] if first is None else first
 

@@ -561,7 +561,7 @@ def execute(
         workers: Workers simulating candidate pushes when replanning; 0: all cores.
         out: The report (JSON) to write.
         robot_address: Execute through the robot that serves the protocol there (`pushplan robot-sim`, or
-            yours; README "A real table"): one connection per trial, instead of simulated worlds.
+            yours; docs/real-table.md): one connection per trial, instead of simulated worlds.
         robot_timeout: The most the robot may take to answer, beyond a push's own duration [s].
         record: Write every push as a JSON line: pose before, push as performed, pose after, times.
     """

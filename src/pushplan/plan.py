@@ -72,7 +72,7 @@ class PlannedPush:
 
 @dataclass(frozen=True)
 class PlanStats:
-    """What planning a plan took: plan.json's `stats` (README, "plan.json"), one record for every planner.
+    """What planning a plan took: plan.json's `stats` (docs/plan-json.md), one record for every planner.
 
     Every planner fills the fields up to `workers`; a field that is None was not recorded (`physics_s`, `ik_s`
     and `ompl_s` the two-level planners' own, the `improve` ones there only after improvement) and is left out
@@ -128,7 +128,7 @@ class PlanStats:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> PlanStats:
-        """Read plan.json's stats; what a plan written before a field existed lacks keeps the field's default."""
+        """Read plan.json's stats; a field the file lacks keeps the field's default."""
         names = {f.name for f in fields(cls)} - {"extra"}
         known = {k: v for k, v in data.items() if k in names}
         return cls(**known, extra={k: v for k, v in data.items() if k not in names})
@@ -212,7 +212,7 @@ class Plan:
         """Build from the plan.json form; refuse it if its problem no longer matches its `problem_digest`, or a file
         it names (read relative to `folder`, the plan's) is missing or not the one it was planned with (`file_sha256`).
 
-        (Plans written before the digest or the file hashes have none and load unchecked.)
+        (A plan without a digest or file hashes loads unchecked.)
         """
         if data.get("schema") != SCHEMA:
             raise PushplanError(f"{source} is not a pushplan plan (schema {data.get('schema')!r}, expected {SCHEMA!r})")

@@ -16,8 +16,8 @@ one JSON object on one line, answered by one line: `{"ok": true, ...}`, or
     -> {"op": "bye"}
     <- {"ok": true}
 
-`obstacle_poses` is optional, and version 1 still: a side that leaves it out (an older one, or a
-camera that sees only the object) is understood as before, the obstacles then assumed where the
+`obstacle_poses` is optional, and version 1 still: a side that leaves it out (a side written without it, or a
+camera that sees only the object) works all the same, the obstacles then assumed where the
 plan predicted them; one that sends it must send every movable obstacle's pose, and a client
 that does not know the key ignores it. `robot-sim` sends it when its scene has movable obstacles.
 

@@ -145,8 +145,8 @@ class ArmMotion:
     back: int
     """Control periods of the line the tip retreats along after the push (fewer if it stopped sooner) ..."""
     stride: int = 1
-    """... taking this many of them in each control period (1: at the push's speed, as plans made before
-    RETREAT_STRIDE did)."""
+    """... taking this many of them in each control period (1: at the push's speed, where a joint would
+    outrun its speed limit at RETREAT_STRIDE)."""
 
     def retreat(self, periods: int) -> np.ndarray:
         """Back along the line from where the push stopped after `periods` control periods, `(r + 1, n + 1)`."""
