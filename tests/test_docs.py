@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import importlib.util
 import re
+import shlex
 from pathlib import Path
 
 import pytest
 
 from pushplan import PushplanError
+from pushplan.cli import COMMANDS, main
 from pushplan.problem import Problem
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -81,3 +83,35 @@ def test_the_problem_files_page_asks_for_the_generated_reference():
     page = (ROOT / "docs" / "problems.md").read_text()
     assert hooks.MARKER.format("problem-keys") in page
     assert "### `[planner]`" in hooks.on_page_markdown(page)
+
+
+def documented_commands() -> list[tuple[str, list[str]]]:
+    """Every `pushplan ...` command in the README's and the getting-started page's bash blocks, as words."""
+    found = []
+    for page in (ROOT / "README.md", ROOT / "docs" / "getting-started.md"):
+        for block in re.findall(r"```bash\n(.*?)```", page.read_text(), flags=re.S):
+            for line in block.splitlines():
+                command = line.split("#")[0].split("&&")[-1].strip().rstrip("&").strip()
+                if command.startswith("pushplan"):
+                    found.append((page.name, shlex.split(command)))
+    return found
+
+
+def test_the_readme_and_getting_started_name_only_commands_flags_and_files_that_exist(capsys, monkeypatch):
+    """Cheap half of running them as written: the command exists, each flag is in its --help, each file is there."""
+    monkeypatch.setenv("COLUMNS", "200")  # one flag a line in --help, none cut
+    commands = documented_commands()
+    assert len(commands) >= 10
+    helps: dict[str, str] = {}
+    for page, words in commands:
+        name = words[1] if len(words) > 1 and not words[1].startswith("-") else ""
+        assert name == "" or name in COMMANDS, (page, words)
+        if name not in helps:
+            with pytest.raises(SystemExit):
+                main([name, "--help"] if name else ["--help"])
+            helps[name] = capsys.readouterr().out
+        for word in words[2:]:
+            if word.startswith("--"):
+                assert word.split("=")[0] in helps[name], (page, words, word)
+            elif word.endswith((".toml", ".xml")) and not word.startswith("runs/"):
+                assert (ROOT / word).is_file(), (page, word)
