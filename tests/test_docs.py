@@ -115,3 +115,25 @@ def test_the_readme_and_getting_started_name_only_commands_flags_and_files_that_
                 assert word.split("=")[0] in helps[name], (page, words, word)
             elif word.endswith((".toml", ".xml")) and not word.startswith("runs/"):
                 assert (ROOT / word).is_file(), (page, word)
+
+
+def test_the_mjcf_example_loads_and_without_its_radian_line_is_refused_as_the_robots_page_says(tmp_path):
+    problem = Problem.load(ROOT / "examples" / "mjcf_arm.toml")
+    assert problem.scene.robot == "mjcf" and Path(problem.scene.robot_file).is_file()
+    (tmp_path / "arms").mkdir()
+    arm = (ROOT / "examples" / "arms" / "three_link.xml").read_text()
+    assert '<compiler angle="radian"/>' in arm
+    (tmp_path / "arms" / "three_link.xml").write_text(arm.replace('<compiler angle="radian"/>', ""))
+    (tmp_path / "mjcf_arm.toml").write_text((ROOT / "examples" / "mjcf_arm.toml").read_text())
+    with pytest.raises(PushplanError, match=r"scene\.home .* is outside the joint ranges \[\[-0\.052"):
+        Problem.load(tmp_path / "mjcf_arm.toml")
+    assert "outside the joint ranges" in (ROOT / "docs" / "robots.md").read_text()
+
+
+@pytest.mark.slow
+def test_the_mjcf_example_plans_and_replays():
+    """The robots page's example, as `pushplan plan --problem examples/mjcf_arm.toml` plans it (about 2 minutes)."""
+    from pushplan import plan, replay
+
+    result = plan(Problem.load(ROOT / "examples" / "mjcf_arm.toml"), workers=1)
+    assert result.success and replay(result).agrees
