@@ -16,7 +16,7 @@ one JSON object on one line, answered by one line: `{"ok": true, ...}`, or
     -> {"op": "bye"}
     <- {"ok": true}
 
-`obstacle_poses` is optional, and version 1 still: a side that leaves it out (a side written without it, or a
+`obstacle_poses` is optional, within version 1: a side that leaves it out (one that knows no obstacles, or a
 camera that sees only the object) works all the same, the obstacles then assumed where the
 plan predicted them; one that sends it must send every movable obstacle's pose, and a client
 that does not know the key ignores it. `robot-sim` sends it when its scene has movable obstacles.
