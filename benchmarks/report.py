@@ -280,8 +280,13 @@ def run_section(section: Section, scale: Scale, out: Path) -> str:
             "",
             f"```bash\n{commands}\n```",
             "",
-            f"Made on {when} in {seconds / 60:.1f} min; {where}.",
+            f"Made by `python benchmarks/report.py --scale {scale}` on {when} in {seconds / 60:.1f} min; {where}.",
             "",
+            *(
+                ["!!! warning", "    The smoke scale checks that this section runs: its figures mean nothing.", ""]
+                if scale == "smoke"
+                else []
+            ),
             section.result(done, folder),
             f"<!-- end: {section.name} -->",
         ]
@@ -311,26 +316,26 @@ def main(
     unknown = sorted(set(only) - set(names))
     if unknown:
         raise SystemExit(f"report: unknown section {unknown[0]!r}; sections: {', '.join(names)}")
-    started = time.monotonic()
     sections = kept_sections(page)
     for section in SECTIONS:
         if not only or section.name in only:
             sections[section.name] = run_section(section, scale, out.resolve() / scale)
-    words = ["python", "benchmarks/report.py", "--scale", scale, *(["--only", *only] if only else [])]
-    head = [
-        "# Results",
-        "",
-        f"Made by `{shlex.join(words)}` ({scale} scale) in {(time.monotonic() - started) / 60:.0f} min. Every "
-        "section says the command that made its table, when, and on which commit, MuJoCo version and machine. "
-        "Timings depend on the machine and what else ran on it: compare medians and ratios within a table, and "
-        "success, pushes and simulated steps across tables. [Benchmarks](benchmarks.md) says what each command "
-        "measures and how to run it at other settings.",
-    ]
-    if scale == "smoke":
-        head += ["", "!!! warning", "    The smoke scale checks that every section runs: its figures mean nothing."]
-    body = [sections[n] for n in names if n in sections]
-    page.write_text("\n\n".join([*["\n".join(head)], *body]) + "\n")
-    print(f"wrote {page}")
+            write_page(page, [sections[n] for n in names if n in sections])  # what is done is kept, come what may
+
+
+HEAD = (
+    "# Results\n\n"
+    "Written by `python benchmarks/report.py --scale quick` (or `full`), which reruns the headline benchmarks with the "
+    "code it is run from. Every section says the command that made its table, at which scale, when, and on which "
+    "commit, MuJoCo version and machine. Timings depend on the machine and what else ran on it: compare medians and "
+    "ratios within a table, and success, pushes and simulated steps across tables. [Benchmarks](benchmarks.md) says "
+    "what each command measures and how to run it at other settings."
+)
+
+
+def write_page(page: Path, sections: list[str]) -> None:
+    page.write_text("\n\n".join([HEAD, *sections]) + "\n")
+    print(f"wrote {page}", flush=True)
 
 
 if __name__ == "__main__":
