@@ -19,6 +19,7 @@ at once, the way the planner tries candidates: thousands of pushes per second on
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -92,15 +93,22 @@ class PlanarModel:
         """
         poses = poses.copy()
         mu, c2 = self.params.mu, self.c2
+        rows = np.arange(len(poses))
         for _ in range(2):
-            overlap, cps, normals = self.contact(poses, points)
+            overlap, cps, normals = self.contact(poses[rows], points[rows])
+            touched = np.zeros(len(rows), dtype=bool)
             for p in range(overlap.shape[1]):
                 depth = overlap[:, p]
                 hit = depth > 0.0
                 if not hit.any():
                     continue
-                k = np.flatnonzero(hit)
-                poses[k] = self._clear(poses[k], cps[k, p], normals[k, p], depth[k], moves[k], mu, c2)
+                j = np.flatnonzero(hit)
+                k = rows[j]
+                poses[k] = self._clear(poses[k], cps[j, p], normals[j, p], depth[j], moves[k], mu, c2)
+                touched |= hit
+            rows = rows[touched]
+            if not len(rows):
+                break
         return poses
 
     def _clear(
@@ -158,6 +166,44 @@ class PlanarModel:
             track.append(poses)
             discs.append(point)
         return np.stack(track), np.stack(discs)
+
+    def push_while_falling(
+        self,
+        poses: np.ndarray,
+        starts: np.ndarray,
+        ends: np.ndarray,
+        score: Callable[[np.ndarray], np.ndarray],
+        *,
+        step: float = 1e-3,
+        fall: float = 1e-5,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Discs from `starts` towards `ends` `(K, 2)` against objects at `poses` `(K, 3)`, each interrupted at the
+        first rise of `score(poses) -> (K,)` once it has fallen by `fall` (the paper's closed loop).
+
+        Returns, per push, the pose where its score was lowest `(K, 3)`, the disc's centre there `(K, 2)`, that
+        score `(K,)` and the steps taken to it `(K,)` (0: no step lowered the score).
+        """
+        poses = np.asarray(poses, dtype=float).copy()
+        starts, ends = np.asarray(starts, dtype=float), np.asarray(ends, dtype=float)
+        steps = max(1, int(np.ceil(np.max(np.linalg.norm(ends - starts, axis=1)) / step)))
+        move = (ends - starts) / steps
+        best_score = np.asarray(score(poses), dtype=float).copy()
+        initial = best_score.copy()
+        best_pose, best_disc = poses.copy(), starts.copy()
+        best_step = np.zeros(len(poses), dtype=int)
+        active = np.arange(len(poses))
+        for i in range(1, steps + 1):
+            point = starts[active] + move[active] * i
+            poses[active] = self.resolve(poses[active], point, move[active])
+            now = np.asarray(score(poses[active]), dtype=float)
+            better = now < best_score[active]
+            k = active[better]
+            best_score[k], best_pose[k], best_disc[k], best_step[k] = now[better], poses[k], point[better], i
+            rising = (now > best_score[active] + 1e-9) & (best_score[active] < initial[active] - fall)
+            active = active[~rising]
+            if not len(active):
+                break
+        return best_pose, best_disc, best_score, best_step
 
     def push(self, pose: np.ndarray, path: np.ndarray, *, step: float = 1e-3) -> np.ndarray:
         """The pose after the disc follows the polyline `path` `(n, 2)` from `pose` `(3,)`."""

@@ -23,6 +23,16 @@ from pushplan.planar.model import PlanarModel
 from pushplan.planar.travel import Travel, path_length
 
 
+TRIED_WAYS = 48
+"""The best pushes of a choice whose travel is searched for, in order, until one can be reached."""
+WALL_M = 0.004
+"""The object's outline keeps this far inside the arena [m] (gym-pusht's walls are 2 mm thick)."""
+STUCK_GAIN = 0.2
+"""A choice whose best push takes less than this share off the distance to the goal looks one push ahead ..."""
+LOOKAHEAD = 6
+"""... from each of this many of its best pushes."""
+
+
 @dataclass(frozen=True)
 class PlanarConfig:
     """How planar pushes are chosen; lengths in metres."""
@@ -45,6 +55,8 @@ class PlanarConfig:
     """A plan chains pushes until the model predicts this coverage (margin for the world's differences)."""
     max_pushes: int = 40
     """The longest chain a plan may have."""
+    lookahead_above_m: float = 0.01
+    """Only further from the goal than this [m] (nearer, every push gains little and that is fine)."""
     replan_m: float = 1.0e-3
     """Execution replans when the object ends further than this from where the plan has it [m] ..."""
     replan_deg: float = 0.5
@@ -80,8 +92,13 @@ class PlanarTable(Protocol):
         """The object's planar pose `(3,)` and the disc's centre `(2,)` [m]."""
         ...
 
-    def perform(self, stroke: Stroke) -> bool:
-        """Move the disc along the stroke's travel and line; False once the table will take no more."""
+    def perform(self, stroke: Stroke) -> None:
+        """Move the disc along the stroke's travel, then along its line."""
+        ...
+
+    @property
+    def done(self) -> bool:
+        """The table takes no more strokes (its goal test held, or its time is up)."""
         ...
 
 
@@ -112,7 +129,39 @@ class PlanarPlanner:
         return self.model.footprint.coverage(pose, self.goal)
 
     def choose(self, pose: np.ndarray, disc: np.ndarray, rng: np.random.Generator) -> Stroke | None:
-        """The best of N sampled pushes from the object at `pose` `(3,)`, the disc at `disc` `(2,)`."""
+        """The best of N sampled pushes from the object at `pose` `(3,)`, the disc at `disc` `(2,)`.
+
+        Where the best of them gains little (the object in a corner, or turned the wrong way for any push that
+        brings it nearer), each of the few best is judged by the best push that can follow it instead.
+        """
+        found = self._candidates(pose, disc, rng)
+        if found is None:
+            return None
+        start, end, after, left, score = found
+        now = float(self.distance(pose))
+        order = np.argsort(score, kind="stable")
+        order = order[np.isfinite(score[order])]
+        if not len(order):
+            return None
+        if left[order[0]] > (1.0 - STUCK_GAIN) * now and now > self.config.lookahead_above_m:
+            ahead = np.full(len(score), np.inf)
+            for i in order[:LOOKAHEAD]:
+                then = self._candidates(after[i], end[i], rng)
+                if then is not None and np.isfinite(then[4]).any():
+                    ahead[i] = score[i] - left[i] + float(np.min(then[4]))
+            order = np.argsort(ahead, kind="stable")[: int(np.isfinite(ahead).sum())] if np.isfinite(ahead).any() else order
+        for i in order[:TRIED_WAYS]:
+            way = self.travel.path(pose, disc, start[i])
+            if way is not None:
+                return Stroke(way, start[i], end[i], after[i])
+        return None
+
+    def _candidates(
+        self, pose: np.ndarray, disc: np.ndarray, rng: np.random.Generator
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+        """N sampled pushes simulated: their line's start and end `(K, 2)`, the pose after `(K, 3)`, the distance
+        left `(K,)` and the score `(K,)` (distance and travel; inf for a push that does not help or leaves the
+        arena)."""
         cfg, fp, r = self.config, self.model.footprint, self.model.radius
         n = cfg.candidates
         now = float(self.distance(pose))
@@ -127,7 +176,7 @@ class PlanarPlanner:
         along = (where - np.concatenate([[0.0], np.cumsum(lengths)])[edge]) / lengths[edge]
         aim_b = ring[edge] + along[:, None] * seg[edge]
         tangent = seg[edge] / lengths[edge, None]
-        outward_b = np.stack([tangent[:, 1], -tangent[:, 0]], -1)  # the exterior ring runs counter-clockwise
+        outward_b = np.stack([tangent[:, 1], -tangent[:, 0]], -1)  # right of a counter-clockwise ring
         if not fp.outline.exterior.is_ccw:
             outward_b = -outward_b
         c, s = math.cos(pose[2]), math.sin(pose[2])
@@ -140,44 +189,36 @@ class PlanarPlanner:
         direction = np.stack([ct * inward[:, 0] - st * inward[:, 1], st * inward[:, 0] + ct * inward[:, 1]], -1)
         near = aim + outward * (r + cfg.gap_m)
         start = near - direction * cfg.approach_m
-        ok = self.travel.clear(pose, start)
+        ok = self.travel.reachable(pose, disc, start)
         overlap, _, _ = self.model.contact(np.repeat(pose[None], n, 0), near)
         ok &= overlap.max(axis=1) < 0.0
         if not ok.any():
             return None
-        start, direction = start[ok], direction[ok]
-        ends = start + direction * (cfg.approach_m + reach)
-        track, discs = self.model.sweep(np.repeat(pose[None], len(start), 0), start, ends, step=step)
+        start, near, direction = start[ok], near[ok], direction[ok]
+        # The disc meets nothing on its way from `start` to `near`: the simulation starts there.
+        after, end, left, steps = self.model.push_while_falling(
+            np.repeat(pose[None], len(start), 0), near, near + direction * reach, self.distance, step=step
+        )
         self.simulated += len(start)
-        dist = self.distance(track)  # (S + 1, K)
-        best = np.argmin(dist, axis=0)
-        k = np.arange(len(start))
-        after, end, left = track[best, k], discs[best, k], dist[best, k]
-        inside = self._in_arena(after)
+        # Off the walls, or at least no nearer to them than now.
+        inside = self._wall_gap(after) >= min(WALL_M, float(self._wall_gap(pose[None])[0]))
         went = shapely.linestrings(np.stack([np.repeat(disc[None], len(start), 0), start], 1))
         crosses = shapely.intersects(went, self.travel.keep_out(pose))
         # Round the object rather than through it: half its girth further, about.
         detour = np.where(crosses, math.pi * (fp.radius + r), 0.0)
         score = left + cfg.travel_weight * (np.linalg.norm(start - disc, axis=1) + detour)
-        score = np.where(inside & (best > 0) & (left < now), score, np.inf)
-        for i in np.argsort(score, kind="stable")[:8]:
-            if not np.isfinite(score[i]):
-                return None
-            way = self.travel.path(pose, disc, start[i])
-            if way is not None:
-                return Stroke(way, start[i], end[i], after[i])
-        return None
+        score = np.where(inside & (steps > 0) & (left < now), score, np.inf)
+        return start, end, after, left, score
 
-    def _in_arena(self, poses: np.ndarray) -> np.ndarray:
-        """Which object poses `(K, 3)` keep the whole outline inside the arena."""
+    def _wall_gap(self, poses: np.ndarray) -> np.ndarray:
+        """How far the object's outline keeps inside the arena at poses `(K, 3)` [m] (negative: through a wall)."""
         x0, y0, x1, y1 = self.travel.free.bounds
-        margin = self.model.radius  # the free box is the arena shrunk by the disc's radius
+        r = self.model.radius  # the free box is the arena shrunk by the disc's radius
         pts = np.concatenate(self.model.footprint.polygons)
         c, s = np.cos(poses[:, 2])[:, None], np.sin(poses[:, 2])[:, None]
         x = poses[:, 0:1] + c * pts[:, 0] - s * pts[:, 1]
         y = poses[:, 1:2] + s * pts[:, 0] + c * pts[:, 1]
-        lo_x, lo_y, hi_x, hi_y = x0 - margin, y0 - margin, x1 + margin, y1 + margin
-        return (x.min(1) > lo_x) & (x.max(1) < hi_x) & (y.min(1) > lo_y) & (y.max(1) < hi_y)
+        return np.minimum.reduce([x.min(1) - (x0 - r), (x1 + r) - x.max(1), y.min(1) - (y0 - r), (y1 + r) - y.max(1)])
 
     def plan(self, pose: np.ndarray, disc: np.ndarray, rng: np.random.Generator) -> list[Stroke]:
         """A chain of strokes until the model's coverage of the goal reaches `plan_coverage`."""
@@ -231,7 +272,7 @@ def execute(
     poses = [pose.tolist()]
     plan_s, replans, pushes = 0.0, -1, 0
     chain: list[Stroke] = []
-    while not reached(pose) and pushes < max_pushes:
+    while not reached(pose) and not table.done and pushes < max_pushes:
         if not chain:
             t0 = time.perf_counter()
             chain = planner.plan(pose, disc, rng)
@@ -247,11 +288,11 @@ def execute(
                 chain = []
                 continue
             stroke = Stroke(way, stroke.start, stroke.end, stroke.predicted)
-        more = table.perform(stroke)
+        table.perform(stroke)
         pushes += 1
         pose, disc = table.observe()
         poses.append(pose.tolist())
-        if not more:
+        if table.done:
             break
         off = np.linalg.norm(pose[:2] - stroke.predicted[:2])
         turned = abs(math.degrees(float(wrap(pose[2] - stroke.predicted[2]))))

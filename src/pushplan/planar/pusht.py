@@ -19,7 +19,6 @@ arena's (256, 256) px at the origin, in metres, x right and y up as pymunk's phy
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -27,7 +26,7 @@ import numpy as np
 from pushplan.errors import PushplanError
 from pushplan.planar.model import PlanarModel, PlanarParams
 from pushplan.planar.planner import PlanarConfig, PlanarPlanner, Stroke
-from pushplan.planar.shape import Footprint
+from pushplan.planar.shape import Footprint, pose2d, pose3d
 from pushplan.planar.travel import Travel
 
 MM = 1e-3
@@ -125,15 +124,27 @@ class PushTTable:
         return table
 
     def observe(self) -> tuple[np.ndarray, np.ndarray]:
+        """The T's planar pose and the agent's centre, the pose as its 3D form gives it back (`shape.pose2d`):
+        in process as through the protocol, whose messages carry the 3D form, the same numbers."""
+        pose, agent = self.observe3d()
+        return pose2d(pose), agent
+
+    def observe3d(self) -> tuple[np.ndarray, np.ndarray]:
+        """The T's pose lying flat, `(7,)`, and the agent's centre `(2,)`."""
         block, agent = self.env.block, self.env.agent
-        pose = np.array([*to_table(tuple(block.position)), float(wrap_angle(block.angle))])
-        return pose, to_table(tuple(agent.position))
+        pose = np.array([*to_table(tuple(block.position)), float(block.angle)])
+        return pose3d(pose, 0.0), to_table(tuple(agent.position))
+
+    @property
+    def time(self) -> float:
+        """The env's clock [s]: its steps so far at 10 Hz."""
+        return self.steps * CONTROL_DT
 
     @property
     def done(self) -> bool:
         return self.succeeded or self.steps >= self.max_steps
 
-    def perform(self, stroke: Stroke) -> bool:
+    def perform(self, stroke: Stroke) -> None:
         before, _ = self.observe()
         path = [self.observe()[1]]
         self._follow(stroke.travel, TRAVEL_SPEED, path)
@@ -143,7 +154,6 @@ class PushTTable:
         if self.record is not None:
             after, _ = self.observe()
             self.record.append({"before": before.tolist(), "path": np.asarray(path).tolist(), "after": after.tolist()})
-        return not self.done
 
     def _follow(self, way: np.ndarray, speed: float, path: list) -> None:
         for a, b in zip(way[:-1], way[1:], strict=True):
@@ -171,21 +181,3 @@ class PushTTable:
         self.succeeded = bool(info["is_success"]) or terminated
         path.append(to_table(tuple(self.env.agent.position)))
         return not self.done
-
-
-def wrap_angle(angle: float) -> float:
-    return (angle + math.pi) % (2 * math.pi) - math.pi
-
-
-@dataclass(frozen=True)
-class EpisodeRow:
-    """One Push-T episode, as `benchmarks/pusht.py` writes it."""
-
-    env_seed: int
-    success: bool
-    coverage: float
-    max_coverage: float
-    env_steps: int
-    pushes: int
-    replans: int
-    plan_s: float

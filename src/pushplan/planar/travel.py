@@ -18,7 +18,9 @@ from shapely.geometry import LineString, Point, Polygon, box
 from pushplan.planar.shape import Footprint
 
 CLEARANCE_M = 0.012
-"""How far the disc's edge keeps from the object's outline while it travels [m]."""
+"""How far the disc's edge keeps from the object's outline while it travels [m] ..."""
+TIGHT_CLEARANCE_M = 0.004
+"""... or, where there is no such way (the object near a wall), this far."""
 
 
 class Travel:
@@ -33,22 +35,38 @@ class Travel:
 
     def keep_out(self, pose: np.ndarray, clearance: float = CLEARANCE_M) -> Polygon:
         """Where the disc's centre must not go while travelling, with the object at planar `pose`."""
-        return self.footprint.placed(pose).buffer(self.radius + clearance, quad_segs=3, join_style="mitre")
+        return self.footprint.placed(pose).buffer(self.radius + clearance, quad_segs=3)
 
-    def clear(self, pose: np.ndarray, points: np.ndarray, clearance: float = CLEARANCE_M) -> np.ndarray:
+    def clear(self, pose: np.ndarray, points: np.ndarray, clearance: float = TIGHT_CLEARANCE_M) -> np.ndarray:
         """Which disc centres `(K, 2)` are clear of the object by `clearance` and inside the arena, `(K,)`."""
         out = self.keep_out(pose, clearance * 0.9)
         x, y = points[:, 0], points[:, 1]
         return ~shapely.contains_xy(out, x, y) & shapely.contains_xy(self.free, x, y)
 
+    def reachable(self, pose: np.ndarray, disc: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """Which disc centres `(K, 2)` the disc at `disc` can travel to with the object at `pose`, `(K,)`: those in
+        the same piece of the free plane (the object near a wall cuts it in two), `TIGHT_CLEARANCE_M` kept."""
+        free = self.free.difference(self.keep_out(pose, TIGHT_CLEARANCE_M * 0.9))
+        pieces = list(getattr(free, "geoms", [free]))
+        if not pieces:
+            return np.zeros(len(points), dtype=bool)
+        here = Point(disc)
+        piece = min(pieces, key=lambda g: g.distance(here))  # the disc just after a push touches the object
+        return shapely.contains_xy(piece, points[:, 0], points[:, 1])
+
     def path(self, pose: np.ndarray, start: np.ndarray, goal: np.ndarray) -> np.ndarray | None:
-        """The shortest way `(n, 2)` from `start` to `goal` with the object at `pose`, or None if there is none.
+        """The shortest way `(n, 2)` from `start` to `goal` with the object at `pose`, keeping `CLEARANCE_M` from
+        it where it can and `TIGHT_CLEARANCE_M` where it must; None if there is no way.
 
         `start` may lie inside the clearance (the disc where its last push left it): it first backs straight
         away from the object to the nearest clear point.
         """
-        out = self.keep_out(pose)
-        inner = self.keep_out(pose, CLEARANCE_M * 0.9)
+        way = self._path(pose, start, goal, CLEARANCE_M)
+        return way if way is not None else self._path(pose, start, goal, TIGHT_CLEARANCE_M)
+
+    def _path(self, pose: np.ndarray, start: np.ndarray, goal: np.ndarray, clearance: float) -> np.ndarray | None:
+        out = self.keep_out(pose, clearance)
+        inner = self.keep_out(pose, clearance * 0.9)
         head: list[np.ndarray] = []
         if inner.contains(Point(start)):
             nearest = shapely.ops.nearest_points(out.exterior, Point(start))[0]

@@ -1,0 +1,81 @@
+"""The Push-T commands: `pushplan pusht` runs episodes, `pushplan pusht-sim` serves gym-pusht over the protocol.
+
+Light at import (the CLI lists them): gym-pusht, shapely and the model load when a command runs.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from pushplan.errors import PushplanError
+
+
+def pusht(
+    episodes: int = 10,
+    first_seed: int = 0,
+    out: Path = Path("pushplan-out/pusht"),
+    robot_address: str | None = None,
+) -> int:
+    """Push-T episodes judged by gym-pusht: each planned on the planar model and executed closed loop.
+
+    Episode k is gym-pusht's `env.reset(seed=first_seed + k)`; it ends at the env's success (the T covers more
+    than 95% of the goal) or after 300 env steps. Writes OUT/episodes.jsonl (a row an episode) and OUT/summary.md.
+
+    Args:
+        episodes: How many episodes.
+        first_seed: The env seed of the first.
+        out: The folder for episodes.jsonl and summary.md.
+        robot_address: Execute through the protocol against `pushplan pusht-sim` (or a robot) at HOST:PORT
+            instead of gym-pusht in process.
+    """
+    from pushplan.planar.episodes import run_episodes, summary_table
+    from pushplan.planar.pusht import make_env
+
+    if robot_address is None:
+        make_env()  # gym-pusht missing: say so before any output is made
+    rows = run_episodes(episodes, first_seed, out, address=robot_address)
+    print(summary_table(rows))
+    print(f"wrote {out / 'episodes.jsonl'}")
+    return 0 if all(r.success for r in rows) else 1
+
+
+def pusht_sim(port: int = 8766, host: str = "127.0.0.1", first_seed: int = 0, connections: int = 0) -> int:
+    """Serve gym-pusht's Push-T env over pushplan's robot protocol, for `pusht --robot-address`.
+
+    Each connection is one episode: the env reset with seed FIRST_SEED + T, T the client's hello's trial. The
+    disc's centre is the observation's configuration; a push's `travel` is the way round the T to its line.
+
+    Args:
+        port: The TCP port to listen on (0: any free one; the line printed says which).
+        host: The address to listen on.
+        first_seed: Added to each hello's trial to make the env seed.
+        connections: Serve this many connections (episodes), then stop; 0: until interrupted.
+    """
+    from pushplan.planar.pusht import MAX_STEPS, CONTROL_DT, PushTTable, make_env
+    from pushplan.planar.remote import Disc, Served
+    from pushplan.protocol import serve
+
+    make_env()
+    if not 0 <= port < 65536 or connections < 0 or first_seed < 0:
+        raise PushplanError(
+            f"--port must be from 0 to 65535, --connections and --first-seed 0 or more; got {port}, {connections},"
+            f" {first_seed}"
+        )
+
+    def session(hello: dict) -> tuple[Served, Disc, dict]:
+        trial = hello.get("trial", 0)
+        if not (isinstance(trial, int) and trial >= 0):
+            raise PushplanError(f"a hello's trial must be a non-negative integer, got {trial!r}")
+        table = PushTTable.reset(first_seed + trial)
+        print(f"pusht-sim: episode with env seed {first_seed + trial}", flush=True)
+        info = {"world": "pusht", "env_seed": first_seed + trial, "max_time_s": MAX_STEPS * CONTROL_DT}
+        return Served(table, lambda: table.time), Disc(), info
+
+    def ready(bound: int) -> None:
+        print(f"pusht-sim: serving on {host}:{bound}", flush=True)
+
+    try:
+        serve(session, host=host, port=port, connections=connections or None, ready=ready)  # type: ignore[arg-type]
+    except OSError as err:
+        raise PushplanError(f"cannot serve on {host}:{port}: {err.strerror or err}") from None
+    return 0
