@@ -1,1 +1,1 @@
-"""Planar pushing: a footprint on a table, the quasi-static model, planning and executing where the pusher cannot lift."""
+"""Planar pushing: a footprint on a table, the quasi-static model, planning and executing where nothing lifts."""

@@ -51,8 +51,8 @@ def pusht_sim(port: int = 8766, host: str = "127.0.0.1", first_seed: int = 0, co
         first_seed: Added to each hello's trial to make the env seed.
         connections: Serve this many connections (episodes), then stop; 0: until interrupted.
     """
-    from pushplan.planar.pusht import MAX_STEPS, CONTROL_DT, PushTTable, make_env
-    from pushplan.planar.remote import Disc, Served
+    from pushplan.planar.pusht import make_env
+    from pushplan.planar.remote import pusht_session
     from pushplan.protocol import serve
 
     make_env()
@@ -62,20 +62,13 @@ def pusht_sim(port: int = 8766, host: str = "127.0.0.1", first_seed: int = 0, co
             f" {first_seed}"
         )
 
-    def session(hello: dict) -> tuple[Served, Disc, dict]:
-        trial = hello.get("trial", 0)
-        if not (isinstance(trial, int) and trial >= 0):
-            raise PushplanError(f"a hello's trial must be a non-negative integer, got {trial!r}")
-        table = PushTTable.reset(first_seed + trial)
-        print(f"pusht-sim: episode with env seed {first_seed + trial}", flush=True)
-        info = {"world": "pusht", "env_seed": first_seed + trial, "max_time_s": MAX_STEPS * CONTROL_DT}
-        return Served(table, lambda: table.time), Disc(), info
+    session = pusht_session(first_seed, say=lambda line: print(line, flush=True))
 
     def ready(bound: int) -> None:
         print(f"pusht-sim: serving on {host}:{bound}", flush=True)
 
     try:
-        serve(session, host=host, port=port, connections=connections or None, ready=ready)  # type: ignore[arg-type]
+        serve(session, host=host, port=port, connections=connections or None, ready=ready)
     except OSError as err:
         raise PushplanError(f"cannot serve on {host}:{port}: {err.strerror or err}") from None
     return 0

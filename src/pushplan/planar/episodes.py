@@ -95,7 +95,8 @@ def run_episodes(
             f.flush()
             print(
                 f"episode {row.env_seed}: {'success' if row.success else 'failure'}, coverage {row.coverage:.3f} "
-                f"(max {row.max_coverage:.3f}), {row.env_steps} steps, {row.pushes} pushes, {row.plan_s:.1f} s planning",
+                f"(max {row.max_coverage:.3f}), {row.env_steps} steps, {row.pushes} pushes, "
+                f"{row.plan_s:.1f} s planning",
                 flush=True,
             )
     (out / "summary.md").write_text(summary_table(rows) + "\n")

@@ -19,6 +19,7 @@ at once, the way the planner tries candidates: thousands of pushes per second on
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -112,10 +113,19 @@ class PlanarModel:
         return poses
 
     def _clear(
-        self, poses: np.ndarray, cp: np.ndarray, n: np.ndarray, depth: np.ndarray, move: np.ndarray, mu: float, c2: float
+        self,
+        poses: np.ndarray,
+        cp: np.ndarray,
+        n: np.ndarray,
+        depth: np.ndarray,
+        move: np.ndarray,
+        mu: float,
+        c2: float,
     ) -> np.ndarray:
         cos, sin = np.cos(poses[:, 2]), np.sin(poses[:, 2])
-        cog = poses[:, :2] + np.stack([cos * self.cog[0] - sin * self.cog[1], sin * self.cog[0] + cos * self.cog[1]], -1)
+        cog = poses[:, :2] + np.stack(
+            [cos * self.cog[0] - sin * self.cog[1], sin * self.cog[0] + cos * self.cog[1]], -1
+        )
         r = cp - cog
         t = np.stack([-n[:, 1], n[:, 0]], -1)
         # The contact point's motion per unit force along n and t: J A J^T, with A = diag(1, 1, 1/c^2).
@@ -208,6 +218,6 @@ class PlanarModel:
     def push(self, pose: np.ndarray, path: np.ndarray, *, step: float = 1e-3) -> np.ndarray:
         """The pose after the disc follows the polyline `path` `(n, 2)` from `pose` `(3,)`."""
         pose = np.asarray(pose, dtype=float)[None]
-        for a, b in zip(path[:-1], path[1:], strict=True):
+        for a, b in itertools.pairwise(path):
             pose = self.sweep(pose, a[None], b[None], step=step)[0][-1]
         return pose[0]

@@ -22,7 +22,6 @@ from shapely.geometry import LineString
 from pushplan.planar.model import PlanarModel
 from pushplan.planar.travel import Travel, path_length
 
-
 TRIED_WAYS = 48
 """The best pushes of a choice whose travel is searched for, in order, until one can be reached."""
 WALL_M = 0.004
@@ -149,7 +148,9 @@ class PlanarPlanner:
                 then = self._candidates(after[i], end[i], rng)
                 if then is not None and np.isfinite(then[4]).any():
                     ahead[i] = score[i] - left[i] + float(np.min(then[4]))
-            order = np.argsort(ahead, kind="stable")[: int(np.isfinite(ahead).sum())] if np.isfinite(ahead).any() else order
+            order = (
+                np.argsort(ahead, kind="stable")[: int(np.isfinite(ahead).sum())] if np.isfinite(ahead).any() else order
+            )
         for i in order[:TRIED_WAYS]:
             way = self.travel.path(pose, disc, start[i])
             if way is not None:

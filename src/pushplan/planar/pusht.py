@@ -18,6 +18,7 @@ arena's (256, 256) px at the origin, in metres, x right and y up as pymunk's phy
 
 from __future__ import annotations
 
+import itertools
 import math
 from typing import Any
 
@@ -156,7 +157,7 @@ class PushTTable:
             self.record.append({"before": before.tolist(), "path": np.asarray(path).tolist(), "after": after.tolist()})
 
     def _follow(self, way: np.ndarray, speed: float, path: list) -> None:
-        for a, b in zip(way[:-1], way[1:], strict=True):
+        for a, b in itertools.pairwise(way):
             n = max(1, math.ceil(float(np.linalg.norm(b - a)) / (speed * CONTROL_DT)))
             for i in range(1, n + 1):
                 if not self._step(a + (b - a) * (i / n), path):

@@ -100,3 +100,20 @@ class Served:
 
     def perform(self, push: Push, *, periods: int, dt: float) -> None:
         self.table.perform(stroke_of_push(push))
+
+
+def pusht_session(first_seed: int, say: Callable[[str], None] = lambda line: None) -> Callable[[dict], tuple]:
+    """The protocol's sessions over gym-pusht (`protocol.serve`): each hello, an env reset with seed `first_seed`
+    plus its trial, as a planar table; `say` hears a line per episode."""
+    from pushplan.planar.pusht import CONTROL_DT, MAX_STEPS, PushTTable
+
+    def session(hello: dict) -> tuple[Served, Disc, dict]:
+        trial = hello.get("trial", 0)
+        if not (isinstance(trial, int) and not isinstance(trial, bool) and trial >= 0):
+            raise PushplanError(f"a hello's trial must be a non-negative integer, got {trial!r}")
+        table = PushTTable.reset(first_seed + trial)
+        say(f"pusht-sim: episode with env seed {first_seed + trial}")
+        info = {"world": "pusht", "env_seed": first_seed + trial, "max_time_s": MAX_STEPS * CONTROL_DT}
+        return Served(table, lambda: table.time), Disc(), info
+
+    return session

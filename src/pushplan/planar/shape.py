@@ -64,7 +64,9 @@ class Footprint:
         """Every polygon's edges, `(P, E, 2)` start points and `(P, E, 2)` end points, polygons padded by repeats."""
         most = max(len(p) for p in self.polygons)
         starts = np.stack([np.concatenate([p, np.repeat(p[-1:], most - len(p), 0)]) for p in self.polygons])
-        ends = np.stack([np.concatenate([np.roll(p, -1, 0), np.repeat(p[:1], most - len(p), 0)]) for p in self.polygons])
+        ends = np.stack(
+            [np.concatenate([np.roll(p, -1, 0), np.repeat(p[:1], most - len(p), 0)]) for p in self.polygons]
+        )
         return starts, ends
 
     def placed(self, pose: np.ndarray) -> Polygon:

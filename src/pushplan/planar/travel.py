@@ -12,8 +12,8 @@ import heapq
 import numpy as np
 import shapely
 import shapely.ops
-from shapely.prepared import prep
 from shapely.geometry import LineString, Point, Polygon, box
+from shapely.prepared import prep
 
 from pushplan.planar.shape import Footprint
 
@@ -94,7 +94,7 @@ class Travel:
         return np.asarray(head + way)
 
 
-def _dijkstra(nodes: list[np.ndarray], visible) -> list[np.ndarray] | None:  # noqa: ANN001
+def _dijkstra(nodes: list[np.ndarray], visible) -> list[np.ndarray] | None:
     best = {0: 0.0}
     came: dict[int, int] = {}
     queue = [(0.0, 0)]

@@ -1,0 +1,207 @@
+"""Push-T: the planar model against textbook pushing and against gym-pusht itself, travel, planning, the protocol."""
+
+from __future__ import annotations
+
+import math
+import sys
+import threading
+
+import numpy as np
+import pytest
+
+pytest.importorskip("gym_pusht")
+from shapely.geometry import LineString
+
+from pushplan.cli import main
+from pushplan.planar.calibrate import StrokeRecord, fit
+from pushplan.planar.episodes import run_episode
+from pushplan.planar.model import PlanarModel, PlanarParams
+from pushplan.planar.planner import execute, wrap
+from pushplan.planar.pusht import (
+    AGENT_RADIUS_M,
+    GOAL,
+    PushTTable,
+    planner_for,
+    t_footprint,
+    to_pixels,
+    uniform_t_footprint,
+)
+from pushplan.planar.remote import pusht_session
+from pushplan.planar.shape import polygons_footprint
+from pushplan.protocol import serve
+
+BOX = polygons_footprint([[[-0.05, -0.03], [0.05, -0.03], [0.05, 0.03], [-0.05, 0.03]]])
+
+
+def env_at(pose: np.ndarray, agent=(0.2, 0.2)) -> PushTTable:
+    """gym-pusht's env with the T at planar `pose` and the agent at `agent` [m].
+
+    The angle is set first: pymunk turns a body about its centre of gravity, so setting it after the position
+    (as gym-pusht's reset to a state does) moves the frame's origin."""
+    table = PushTTable.reset(0)
+    table.env.agent.position = tuple(to_pixels(agent))
+    table.env.block.angle = float(pose[2])
+    table.env.block.position = tuple(to_pixels(pose[:2]))
+    table.env.space.step(table.env.dt)
+    table.coverage = table.max_coverage = float(table.env._get_coverage())
+    table.succeeded = table.coverage > 0.95
+    return table
+
+
+def test_box_pushed_through_its_centre_slides_straight() -> None:
+    model = PlanarModel(BOX, 0.015)
+    track, _ = model.sweep(np.zeros((1, 3)), np.array([[-0.08, 0.0]]), np.array([[0.02, 0.0]]))
+    end = track[-1, 0]
+    assert end[0] == pytest.approx(0.085, abs=1e-3)  # its side ends where the disc's edge does: 0.02 + 0.015 + 0.05
+    assert abs(end[1]) < 1e-9 and abs(end[2]) < 1e-9
+
+
+@pytest.mark.parametrize("side", [1.0, -1.0])
+def test_box_pushed_off_centre_turns_the_way_the_moment_says(side: float) -> None:
+    # A push in +x at y > 0 has a moment -y * f_x about the centre: clockwise, so the yaw falls.
+    model = PlanarModel(BOX, 0.015)
+    track, _ = model.sweep(np.zeros((1, 3)), np.array([[-0.08, side * 0.02]]), np.array([[0.0, side * 0.02]]))
+    assert np.sign(track[-1, 0, 2]) == -side
+    assert track[-1, 0, 0] > 0.01
+
+
+def test_frictionless_contact_pushes_only_along_the_normal() -> None:
+    # The disc grazes the top side, 0.1 mm into it, moving along it: frictionless, the box only goes down by
+    # that much; with friction it is dragged along too.
+    start, end = np.array([[-0.04, 0.0449]]), np.array([[0.04, 0.0449]])
+    slid = PlanarModel(BOX, 0.015).sweep(np.zeros((1, 3)), start, end)[0][-1, 0]
+    assert abs(slid[0]) < 1e-6 and -3e-4 < slid[1] < -0.9e-4  # (it tilts as the disc passes, so a little more)
+    dragged = PlanarModel(BOX, 0.015, PlanarParams(mu=0.5)).sweep(np.zeros((1, 3)), start, end)[0][-1, 0]
+    assert dragged[0] > 2e-5
+
+
+def test_friction_drags_the_object_sideways() -> None:
+    # An oblique push: without friction the box moves along the normal only; with friction it follows the disc.
+    start, end = np.array([[-0.08, 0.0]]), np.array([[0.0, 0.03]])
+    slid = PlanarModel(BOX, 0.015).sweep(np.zeros((1, 3)), start, end)[0][-1, 0]
+    stuck = PlanarModel(BOX, 0.015, PlanarParams(mu=1.0)).sweep(np.zeros((1, 3)), start, end)[0][-1, 0]
+    assert stuck[1] > slid[1] + 0.005
+
+
+def test_coverage_equals_gym_pushts_on_random_poses() -> None:
+    rng = np.random.default_rng(0)
+    fp = t_footprint()
+    for _ in range(20):
+        pose = np.array([*rng.uniform(-0.05, 0.05, 2), rng.uniform(-math.pi, math.pi)])
+        table = env_at(pose)
+        assert fp.coverage(table.observe()[0], GOAL) == pytest.approx(table.env._get_coverage(), abs=1e-6)
+
+
+def test_a_push_in_gym_pusht_moves_the_t_as_the_model_predicts() -> None:
+    """Within 0.5 mm and 0.5 degrees over pushes that move the T 3-8 cm and turn it up to 45 degrees."""
+    model = PlanarModel(t_footprint(), AGENT_RADIUS_M)
+    rng = np.random.default_rng(1)
+    pushed = 0
+    for _ in range(6):
+        pose = np.array([0.0, 0.0, rng.uniform(-math.pi, math.pi)])
+        agent = np.array([-0.15, rng.uniform(-0.03, 0.08)])
+        table = env_at(pose, agent)
+        pose, first = table.observe()
+        path: list[np.ndarray] = [first]
+        for k in range(1, 21):
+            table._step(agent + np.array([0.2 * k / 20, 0.0]), path)
+        table._arrive(agent + np.array([0.2, 0.0]), path)
+        after = table.observe()[0]
+        predicted = model.push(pose, np.asarray(path), step=5e-4)
+        pushed += np.linalg.norm(after[:2] - pose[:2]) > 0.01
+        assert np.linalg.norm(predicted[:2] - after[:2]) < 5e-4
+        assert abs(math.degrees(wrap(predicted[2] - after[2]))) < 0.5
+    assert pushed >= 4
+
+
+def test_travel_never_crosses_the_object() -> None:
+    planner = planner_for()
+    rng = np.random.default_rng(2)
+    for _ in range(30):
+        pose = np.array([*rng.uniform(-0.12, 0.12, 2), rng.uniform(-math.pi, math.pi)])
+        a, b = rng.uniform(-0.23, 0.23, (2, 2))
+        free = planner.travel.clear(pose, np.stack([a, b]))
+        if not free.all():
+            continue
+        way = planner.travel.path(pose, a, b)
+        if way is None:
+            continue
+        body = planner.model.footprint.placed(pose).buffer(AGENT_RADIUS_M)
+        assert not body.intersects(LineString(way))
+        assert np.allclose(way[0], a) and np.allclose(way[-1], b)
+
+
+def test_a_plan_replayed_in_the_model_covers_the_goal() -> None:
+    planner = planner_for()
+    rng = np.random.default_rng(3)
+    start = np.array([0.08, -0.06, 2.0])
+    chain = planner.plan(start, np.array([0.2, 0.2]), rng)
+    pose = start
+    for stroke in chain:
+        pose = planner.model.push(pose, np.concatenate([stroke.travel, [stroke.end]]))
+        assert np.allclose(pose, stroke.predicted, atol=2e-3)
+    assert planner.coverage(pose) > 0.95
+    again = planner.plan(start, np.array([0.2, 0.2]), np.random.default_rng(3))
+    assert [s.to_dict() for s in again] == [s.to_dict() for s in chain]  # the same seed, the same plan
+
+
+def test_an_episode_reaches_gym_pushts_success() -> None:
+    row = run_episode(14)
+    assert row.success and row.coverage > 0.95 and row.env_steps <= 300
+
+
+def test_an_episode_through_the_protocol_is_the_one_in_process() -> None:
+    ports: list[int] = []
+    ready = threading.Event()
+
+    def heard(port: int) -> None:
+        ports.append(port)
+        ready.set()
+
+    server = threading.Thread(
+        target=serve, args=(pusht_session(0),), kwargs={"port": 0, "connections": 1, "ready": heard}, daemon=True
+    )
+    server.start()
+    assert ready.wait(30)
+    remote = run_episode(14, address=f"127.0.0.1:{ports[0]}")
+    server.join(30)
+    local = run_episode(14)
+    assert (remote.success, remote.env_steps, remote.pushes, remote.replans) == (
+        local.success,
+        local.env_steps,
+        local.pushes,
+        local.replans,
+    )
+    assert remote.coverage == pytest.approx(local.coverage, abs=1e-9)
+
+
+def test_an_episode_starting_on_the_goal_is_done_at_once() -> None:
+    table = env_at(GOAL + np.array([0.0005, 0.0, 0.0]))
+    episode = execute(planner_for(), table, np.random.default_rng(0), reached=lambda pose: table.succeeded)
+    assert episode.success and episode.pushes == 0 and table.steps == 0
+
+
+def test_calibration_recovers_the_t_from_a_uniform_solids_guess() -> None:
+    """Records made by gym-pusht's T (its centre of gravity and moment, frictionless), fitted from a uniform T."""
+    truth = PlanarModel(t_footprint(), AGENT_RADIUS_M)
+    rng = np.random.default_rng(4)
+    records = []
+    for _ in range(4):
+        yaw = rng.uniform(-math.pi, math.pi)
+        cog_y = 0.045 * math.cos(yaw)  # where the T's centre of gravity is, the frame's origin at (0, 0)
+        before = np.array([0.0, 0.0, yaw])
+        path = np.array([[-0.12, cog_y + rng.uniform(-0.025, 0.025)], [0.0, 0.0]])
+        path[1] = path[0] + np.array([0.2, rng.uniform(-0.03, 0.03)])
+        records.append(StrokeRecord(before, path, truth.push(before, path)))
+        assert np.linalg.norm(records[-1].after[:2]) > 0.005  # each one pushes it
+    result = fit(uniform_t_footprint(), AGENT_RADIUS_M, records, PlanarParams(mu=0.3), max_evaluations=80, step=2e-3)
+    assert result.after.mean_m < 0.2 * result.before.mean_m
+    assert result.params.mu < 0.05
+    assert result.params.gyration == pytest.approx(math.sqrt(3000) * 1e-3, rel=0.1)
+
+
+def test_without_gym_pusht_one_line_with_the_install_hint(monkeypatch: pytest.MonkeyPatch, capsys) -> None:
+    monkeypatch.setitem(sys.modules, "gym_pusht", None)
+    assert main(["pusht", "--episodes", "1", "--out", "/nonexistent/never-written"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "pip install 'pushplan[pusht]'" in err[0]
