@@ -22,6 +22,8 @@ import json
 import threading
 from pathlib import Path
 
+import numpy as np
+
 from pushplan.planar.calibrate import StrokeRecord, fit, summary
 from pushplan.planar.episodes import run_episode, run_episodes, summary_table
 from pushplan.planar.model import PlanarModel, PlanarParams
@@ -86,11 +88,80 @@ def calibration(out: Path) -> None:
             f"| {name} | {1000 * err.median_m:.2f} mm | {err.median_deg:.2f} deg | {1000 * err.mean_m:.2f} mm | "
             f"{err.mean_deg:.2f} deg |"
         )
+    lines += ["", mujoco_rows(fitted_on, held_out)]
     text = "\n".join(lines)
     out.mkdir(parents=True, exist_ok=True)
     (out / "calibration.md").write_text(text + "\n")
     (out / "fit.json").write_text(json.dumps(dataclasses.asdict(result.params)) + "\n")
     print(text)
+
+
+def mujoco_rows(fitted_on: list[dict], held_out: list[dict], evaluations: int = 80) -> str:
+    """MuJoCo's prediction of the same strokes: the T as a mesh (gym-pusht's polygons, 3 cm tall, its centre of
+    gravity), the free finger along each stroke's line, calibrated by `pushplan.calibrate` on the same records."""
+    import tempfile
+
+    import trimesh
+
+    from pushplan.calibrate import Fit, RecordedPush, calibrate, fitted_scene
+    from pushplan.live import Observation
+    from pushplan.planar.pusht import COG_MM
+    from pushplan.planar.shape import pose3d
+    from pushplan.problem import Problem, SceneConfig
+    from pushplan.pushes import TABLE_CLEARANCE, Push
+
+    height = 0.03
+    boxes = []
+    for (x0, y0), (x1, y1) in (((-0.06, 0.0), (0.06, 0.03)), ((-0.015, 0.03), (0.015, 0.12))):
+        box = trimesh.creation.box(extents=(x1 - x0, y1 - y0, height))
+        box.apply_translation(((x0 + x1) / 2, (y0 + y1) / 2, height / 2))
+        boxes.append(box)
+    folder = Path(tempfile.mkdtemp())
+    trimesh.util.concatenate(boxes).export(folder / "pusht.obj")
+    cog = np.array(COG_MM) * 1e-3
+    scene = SceneConfig(object="mesh", mesh=str(folder / "pusht.obj"), com=(*cog, height / 2), robot="finger")
+    problem = Problem(scene=scene)
+    z = None
+
+    def recorded(rows: list[dict]) -> list[RecordedPush]:
+        nonlocal z
+        out = []
+        for i, row in enumerate(rows):
+            poses = []
+            for planar in (row["before"], row["after"]):
+                x, y, yaw = planar
+                # pushplan's pose of a mesh is its centre of mass's; gym-pusht's the frame's origin.
+                c, s = np.cos(yaw), np.sin(yaw)
+                poses.append(pose3d(np.array([x - s * cog[1], y + c * cog[1], yaw]), z))
+            lift = [TABLE_CLEARANCE + 0.001]
+            push = Push(np.array(row["start"] + lift), np.array(row["end"] + lift), 0.1)
+            dt = problem.planner.dt
+            seen = [Observation(pose, 0.0) for pose in poses]
+            out.append(RecordedPush(i, seen[0], push, push.periods(dt), dt, seen[1]))
+        return out
+
+    from pushplan.world import World
+
+    z = float(next(iter(World(scene).rest.values()))[0])
+    train, test = recorded(fitted_on), recorded(held_out)
+    result = calibrate(problem, train, max_evaluations=evaluations)
+    held = Fit(Problem(scene=fitted_scene(scene, result)), test).errors(np.array([1.0, 1, 1, 0, 0, 0]))
+    nominal = Fit(problem, test).errors(np.array([1.0, 1, 1, 0, 0, 0]))
+    b, a = result["before"], result["after"]
+    return "\n".join(
+        [
+            "| MuJoCo (the T as a mesh, free finger) | median error | median turn error |",
+            "|---|---|---|",
+            f"| nominal (before) | {10 * b['median_cm']:.2f} mm | {b['median_deg']:.2f} deg |",
+            f"| calibrated ({result['evaluations']} evaluations) | {10 * a['median_cm']:.2f} mm | "
+            f"{a['median_deg']:.2f} deg |",
+            f"| nominal, held out | {1000 * np.median(nominal[:, 0]):.2f} mm | {np.median(nominal[:, 1]):.2f} deg |",
+            f"| calibrated, held out | {1000 * np.median(held[:, 0]):.2f} mm | {np.median(held[:, 1]):.2f} deg |",
+            "",
+            f"fitted: friction {result['friction']:.3f}, finger friction {result['finger_friction']:.3f}, "
+            f"mass {result['mass_kg']:.3f} kg, centre of mass shift {np.round(result['com_shift_m'], 4).tolist()} m",
+        ]
+    )
 
 
 def main() -> None:

@@ -113,7 +113,8 @@ class PushTTable:
         self.coverage = 0.0
         self.max_coverage = 0.0
         self.record = record
-        """If a list, each stroke's agent path and the T's pose before and after are appended to it."""
+        """If a list, each stroke's row is appended to it: the T's pose before and after, the agent's path (its
+        centre after each env step) and the stroke's line."""
 
     @classmethod
     def reset(cls, seed: int, **kwargs: Any) -> PushTTable:
@@ -154,7 +155,10 @@ class PushTTable:
         self._arrive(stroke.end, path)
         if self.record is not None:
             after, _ = self.observe()
-            self.record.append({"before": before.tolist(), "path": np.asarray(path).tolist(), "after": after.tolist()})
+            line = {"start": stroke.start.tolist(), "end": stroke.end.tolist()}
+            self.record.append(
+                {"before": before.tolist(), "path": np.asarray(path).tolist(), **line, "after": after.tolist()}
+            )
 
     def _follow(self, way: np.ndarray, speed: float, path: list) -> None:
         for a, b in itertools.pairwise(way):
