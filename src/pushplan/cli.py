@@ -28,11 +28,11 @@ from tyro.constructors import ConstructorRegistry, PrimitiveConstructorSpec, Pri
 from pushplan import pushes as push_ops
 from pushplan.baselines import PLANNERS, PlannerName, plan_with
 from pushplan.bench import DEFAULT_SUITE, BenchConfig
-from pushplan.planar.commands import pusht, pusht_sim
 from pushplan.errors import InvalidSetting, PushplanError
 from pushplan.execution import ExecutionConfig
 from pushplan.experiments import Executor, ExperimentConfig, failed
 from pushplan.plan import Plan, replay, write_json_atomic
+from pushplan.planar.commands import pusht, pusht_sim
 from pushplan.poses import Symmetry, rotation_error_deg, translation_error
 from pushplan.problem import (
     Placement,
@@ -994,9 +994,8 @@ COMMANDS: dict[str, Callable[..., int]] = {
     "experiment": experiment,
     "bench": bench,
     "plots": plots,
-    "pusht": pusht,
-    "pusht-sim": pusht_sim,
 }
+COMMANDS |= {"pusht": pusht, "pusht-sim": pusht_sim}
 """Every command: a function whose parameters tyro makes into flags; `plan` reads its own (`PlanCommand`)."""
 
 
