@@ -26,6 +26,10 @@ TRIED_WAYS = 48
 """The best pushes of a choice whose travel is searched for, in order, until one can be reached."""
 WALL_M = 0.004
 """The object's outline keeps this far inside the arena [m] (gym-pusht's walls are 2 mm thick)."""
+ESCAPE_M = 0.06
+"""A push off the walls runs up to this far [m] ..."""
+ESCAPE_GAIN_M = 0.003
+"""... and must take the object at least this much further off them."""
 STUCK_GAIN = 0.2
 """A choice whose best push takes less than this share off the distance to the goal looks one push ahead ..."""
 LOOKAHEAD = 6
@@ -131,9 +135,13 @@ class PlanarPlanner:
         """The best of N sampled pushes from the object at `pose` `(3,)`, the disc at `disc` `(2,)`.
 
         Where the best of them gains little (the object in a corner, or turned the wrong way for any push that
-        brings it nearer), each of the few best is judged by the best push that can follow it instead.
+        brings it nearer), each of the few best is judged by the best push that can follow it instead; where none
+        helps at all, the push that takes the object furthest off the walls is the choice (a T against a wall has
+        no side to push it on towards the goal).
         """
         found = self._candidates(pose, disc, rng)
+        if found is None or not np.isfinite(found[4]).any():
+            found = self._candidates(pose, disc, rng, off_walls=True)
         if found is None:
             return None
         start, end, after, left, score = found
@@ -158,11 +166,11 @@ class PlanarPlanner:
         return None
 
     def _candidates(
-        self, pose: np.ndarray, disc: np.ndarray, rng: np.random.Generator
+        self, pose: np.ndarray, disc: np.ndarray, rng: np.random.Generator, *, off_walls: bool = False
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
         """N sampled pushes simulated: their line's start and end `(K, 2)`, the pose after `(K, 3)`, the distance
         left `(K,)` and the score `(K,)` (distance and travel; inf for a push that does not help or leaves the
-        arena)."""
+        arena). `off_walls`: pushes run while they take the object off the walls, scored by how far."""
         cfg, fp, r = self.config, self.model.footprint, self.model.radius
         n = cfg.candidates
         now = float(self.distance(pose))
@@ -197,18 +205,26 @@ class PlanarPlanner:
             return None
         start, near, direction = start[ok], near[ok], direction[ok]
         # The disc meets nothing on its way from `start` to `near`: the simulation starts there.
-        after, end, left, steps = self.model.push_while_falling(
-            np.repeat(pose[None], len(start), 0), near, near + direction * reach, self.distance, step=step
+        gap = float(self._wall_gap(pose[None])[0])
+        objective = (lambda p: -self._wall_gap(p)) if off_walls else self.distance
+        after, end, progress, steps = self.model.push_while_falling(
+            np.repeat(pose[None], len(start), 0),
+            near,
+            near + direction * max(reach, ESCAPE_M * off_walls),
+            objective,
+            step=step,
         )
         self.simulated += len(start)
+        left = self.distance(after)
         # Off the walls, or at least no nearer to them than now.
-        inside = self._wall_gap(after) >= min(WALL_M, float(self._wall_gap(pose[None])[0]))
+        inside = self._wall_gap(after) >= min(WALL_M, gap)
         went = shapely.linestrings(np.stack([np.repeat(disc[None], len(start), 0), start], 1))
         crosses = shapely.intersects(went, self.travel.keep_out(pose))
         # Round the object rather than through it: half its girth further, about.
         detour = np.where(crosses, math.pi * (fp.radius + r), 0.0)
-        score = left + cfg.travel_weight * (np.linalg.norm(start - disc, axis=1) + detour)
-        score = np.where(inside & (steps > 0) & (left < now), score, np.inf)
+        score = (progress if off_walls else left) + cfg.travel_weight * (np.linalg.norm(start - disc, axis=1) + detour)
+        helps = -progress > gap + ESCAPE_GAIN_M if off_walls else left < now
+        score = np.where(inside & (steps > 0) & helps, score, np.inf)
         return start, end, after, left, score
 
     def _wall_gap(self, poses: np.ndarray) -> np.ndarray:
