@@ -17,9 +17,9 @@ and prints the per-push prediction error before and after, on those strokes and 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import json
-import threading
 from pathlib import Path
 
 import numpy as np
@@ -29,29 +29,12 @@ from pushplan.planar.episodes import run_episode, run_episodes, summary_table
 from pushplan.planar.model import PlanarModel, PlanarParams
 from pushplan.planar.pusht import AGENT_RADIUS_M, t_footprint, uniform_t_footprint
 from pushplan.planar.remote import pusht_session
-from pushplan.protocol import serve
+from pushplan.protocol import serving
 
 PUBLISHED = (
     "Diffusion Policy (LeRobot's diffusion_pusht model card, 500 episodes): success 63.8%, mean max coverage 0.959;"
     " the original code 64.2% / 0.957"
 )
-
-
-def served(episodes: int) -> str:
-    """Start a pusht-sim server in a thread for `episodes` connections; its address."""
-    ready = threading.Event()
-    ports: list[int] = []
-
-    def heard(port: int) -> None:
-        ports.append(port)
-        ready.set()
-
-    session = pusht_session(0)
-    threading.Thread(
-        target=serve, args=(session,), kwargs={"port": 0, "connections": episodes, "ready": heard}, daemon=True
-    ).start()
-    ready.wait(30)
-    return f"127.0.0.1:{ports[0]}"
 
 
 def calibration(out: Path) -> None:
@@ -175,9 +158,10 @@ def main() -> None:
     if args.calibrate:
         calibration(args.out)
         return
-    # The server resets its env with seed 0 + the hello's trial, and the client's trial is the env seed.
-    address = served(args.episodes) if args.protocol else None
-    rows = run_episodes(args.episodes, args.first_seed, args.out, address=address)
+    with contextlib.ExitStack() as stack:
+        # The server resets its env with seed 0 + the hello's trial, and the client's trial is the env seed.
+        address = stack.enter_context(serving(pusht_session(0), args.episodes)) if args.protocol else None
+        rows = run_episodes(args.episodes, args.first_seed, args.out, address=address)
     table = summary_table(rows)
     (args.out / "summary.md").write_text(table + "\n\n" + PUBLISHED + "\n")
     print(table)

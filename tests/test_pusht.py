@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import math
 import sys
-import threading
 
 import numpy as np
 import pytest
 
 pytest.importorskip("gym_pusht")
-from shapely.geometry import LineString
+from shapely.geometry import LineString, Point
 
 from pushplan.cli import main
 from pushplan.planar.calibrate import StrokeRecord, fit
@@ -28,7 +27,8 @@ from pushplan.planar.pusht import (
 )
 from pushplan.planar.remote import pusht_session
 from pushplan.planar.shape import polygons_footprint
-from pushplan.protocol import serve
+from pushplan.planar.travel import TIGHT_CLEARANCE_M
+from pushplan.protocol import serving
 
 BOX = polygons_footprint([[[-0.05, -0.03], [0.05, -0.03], [0.05, 0.03], [-0.05, 0.03]]])
 
@@ -83,6 +83,33 @@ def test_friction_drags_the_object_sideways() -> None:
     assert stuck[1] > slid[1] + 0.005
 
 
+def test_a_sticking_contact_carries_the_disc_with_the_object() -> None:
+    """With friction enough, the contact does not slide: the disc's foot on the object's side moves only by the
+    disc's radius times the object's turn (a disc that does not turn with it touches it by another rim point)."""
+    start, end = np.array([[-0.08, 0.01]]), np.array([[0.0, 0.05]])
+
+    def in_body(pose: np.ndarray, disc: np.ndarray) -> np.ndarray:
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        return np.array([[c, s], [-s, c]]) @ (disc - pose[:2])
+
+    for mu, stays in ((5.0, True), (0.0, False)):
+        track, discs = PlanarModel(BOX, 0.015, PlanarParams(mu=mu)).sweep(np.zeros((1, 3)), start, end, step=2e-4)
+        moved = np.flatnonzero(np.any(track[:, 0] != 0.0, axis=1))
+        first, last = in_body(track[moved[0], 0], discs[moved[0], 0]), in_body(track[-1, 0], discs[-1, 0])
+        rolled = 0.015 * abs(track[-1, 0, 2] - track[moved[0], 0, 2])
+        assert (abs(np.linalg.norm(last - first) - rolled) < 1e-3) == stays
+
+
+def test_a_t_against_a_wall_is_pushed_off_it_when_nothing_brings_it_nearer() -> None:
+    planner = planner_for()
+    planner.goal = np.array([0.0, 0.6, 0.0])  # beyond the top wall: every push that helps goes through it
+    pose = np.array([0.0, 0.249 - 0.12 - 0.004, 0.0])  # the stem's end 4 mm below the wall's face
+    gap = float(planner._wall_gap(pose[None])[0])
+    stroke = planner.choose(pose, np.array([0.0, -0.2]), np.random.default_rng(5))
+    assert stroke is not None
+    assert float(planner._wall_gap(stroke.predicted[None])[0]) > gap + 0.003
+
+
 def test_coverage_equals_gym_pushts_on_random_poses() -> None:
     rng = np.random.default_rng(0)
     fp = t_footprint()
@@ -114,21 +141,29 @@ def test_a_push_in_gym_pusht_moves_the_t_as_the_model_predicts() -> None:
     assert pushed >= 4
 
 
-def test_travel_never_crosses_the_object() -> None:
+def test_travel_keeps_its_clearance_round_the_object() -> None:
     planner = planner_for()
     rng = np.random.default_rng(2)
-    for _ in range(30):
+    travelled = backed_off = 0
+    for _ in range(40):
         pose = np.array([*rng.uniform(-0.12, 0.12, 2), rng.uniform(-math.pi, math.pi)])
         a, b = rng.uniform(-0.23, 0.23, (2, 2))
-        free = planner.travel.clear(pose, np.stack([a, b]))
-        if not free.all():
+        if rng.random() < 0.3:  # the disc where a push left it: touching the object
+            body = planner.model.footprint.placed(pose)
+            a = np.asarray(body.exterior.interpolate(rng.random(), normalized=True).coords[0])
+            a = a + (a - pose[:2]) / np.linalg.norm(a - pose[:2]) * AGENT_RADIUS_M
+        if not planner.travel.reachable(pose, a, b[None])[0]:
             continue
         way = planner.travel.path(pose, a, b)
-        if way is None:
-            continue
-        body = planner.model.footprint.placed(pose).buffer(AGENT_RADIUS_M)
-        assert not body.intersects(LineString(way))
+        assert way is not None  # reachable means a way is found
+        travelled += 1
+        body = planner.model.footprint.placed(pose).buffer(AGENT_RADIUS_M + 0.9 * TIGHT_CLEARANCE_M)
+        start = 1 if body.contains(Point(a)) else 0  # a disc that starts touching first backs away, straight
+        backed_off += start
+        if len(way) - start >= 2:
+            assert not body.intersects(LineString(way[start:]))
         assert np.allclose(way[0], a) and np.allclose(way[-1], b)
+    assert travelled >= 25 and backed_off >= 3
 
 
 def test_a_plan_replayed_in_the_model_covers_the_goal() -> None:
@@ -151,20 +186,8 @@ def test_an_episode_reaches_gym_pushts_success() -> None:
 
 
 def test_an_episode_through_the_protocol_is_the_one_in_process() -> None:
-    ports: list[int] = []
-    ready = threading.Event()
-
-    def heard(port: int) -> None:
-        ports.append(port)
-        ready.set()
-
-    server = threading.Thread(
-        target=serve, args=(pusht_session(0),), kwargs={"port": 0, "connections": 1, "ready": heard}, daemon=True
-    )
-    server.start()
-    assert ready.wait(30)
-    remote = run_episode(14, address=f"127.0.0.1:{ports[0]}")
-    server.join(30)
+    with serving(pusht_session(0), 1) as address:
+        remote = run_episode(14, address=address)
     local = run_episode(14)
     assert (remote.success, remote.env_steps, remote.pushes, remote.replans) == (
         local.success,
@@ -173,6 +196,37 @@ def test_an_episode_through_the_protocol_is_the_one_in_process() -> None:
         local.replans,
     )
     assert remote.coverage == pytest.approx(local.coverage, abs=1e-9)
+
+
+def test_a_server_serving_other_seeds_is_named(tmp_path) -> None:
+    with serving(pusht_session(100), 1) as address:
+        assert main(["pusht", "--episodes", "1", "--robot-address", address, "--out", str(tmp_path / "o")]) == 2
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize(
+    "flags",
+    [
+        ["--episodes", "0"],
+        ["--first-seed", "-1"],
+        ["--robot-address", "nonsense"],
+        ["--robot-address", "127.0.0.1:99999"],
+        ["--robot-address", "127.0.0.1:1"],  # nothing listens there
+    ],
+)
+def test_bad_flags_one_line_and_nothing_written(flags: list[str], tmp_path, capsys) -> None:
+    out = tmp_path / "o"
+    assert main(["pusht", *flags, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("pushplan: error:") and "Traceback" not in err[0]
+    assert not out.exists()
+
+
+def test_out_that_is_a_file_is_refused(tmp_path, capsys) -> None:
+    out = tmp_path / "file"
+    out.write_text("mine")
+    assert main(["pusht", "--episodes", "1", "--out", str(out)]) == 2
+    assert "is a file" in capsys.readouterr().err and out.read_text() == "mine"
 
 
 def test_an_episode_starting_on_the_goal_is_done_at_once() -> None:
@@ -198,6 +252,8 @@ def test_calibration_recovers_the_t_from_a_uniform_solids_guess() -> None:
     assert result.after.mean_m < 0.2 * result.before.mean_m
     assert result.params.mu < 0.05
     assert result.params.gyration == pytest.approx(math.sqrt(3000) * 1e-3, rel=0.1)
+    turning_centre = uniform_t_footprint().cog + np.asarray(result.params.cog_shift)
+    assert turning_centre == pytest.approx([0.0, 0.045], abs=2e-3)  # gym-pusht's, not the area's 40.7 mm
 
 
 def test_without_gym_pusht_one_line_with_the_install_hint(monkeypatch: pytest.MonkeyPatch, capsys) -> None:

@@ -32,7 +32,8 @@ from __future__ import annotations
 import contextlib
 import json
 import socket
-from collections.abc import Callable
+import threading
+from collections.abc import Callable, Iterator
 from typing import Any
 
 from pushplan.errors import PushplanError
@@ -170,3 +171,38 @@ def _converse(conn: socket.socket, reader: Any, session: Session) -> None:
         except Exception as err:  # the robot's own failure, told to the client: the server goes on
             answer = {"ok": False, "error": str(err) or type(err).__name__}
         conn.sendall((json.dumps(answer) + "\n").encode())
+
+
+def serve_command(session: Session, *, name: str, host: str, port: int, connections: int, quiet: bool = False) -> None:
+    """`serve` as a command runs it: the port and count checked, a line when it listens, a failure to listen
+    in one line (PushplanError)."""
+    if not 0 <= port < 65536 or connections < 0:
+        raise PushplanError(f"--port must be from 0 to 65535 and --connections 0 or more, got {port} and {connections}")
+
+    def ready(bound: int) -> None:
+        if not quiet:
+            print(f"{name}: serving on {host}:{bound}", flush=True)
+
+    try:
+        serve(session, host=host, port=port, connections=connections or None, ready=ready)
+    except OSError as err:
+        raise PushplanError(f"cannot serve on {host}:{port}: {err.strerror or err}") from None
+
+
+@contextlib.contextmanager
+def serving(session: Session, connections: int) -> Iterator[str]:
+    """`serve` in a thread on a free port of 127.0.0.1, for `connections` connections; its address while open."""
+    ports: list[int] = []
+    listening = threading.Event()
+
+    def ready(port: int) -> None:
+        ports.append(port)
+        listening.set()
+
+    kwargs = {"port": 0, "connections": connections, "ready": ready}
+    thread = threading.Thread(target=serve, args=(session,), kwargs=kwargs, daemon=True)
+    thread.start()
+    if not listening.wait(30):
+        raise PushplanError("the robot server did not start listening within 30 s")
+    yield f"127.0.0.1:{ports[0]}"
+    thread.join(5)

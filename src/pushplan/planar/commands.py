@@ -19,7 +19,8 @@ def pusht(
     """Push-T episodes judged by gym-pusht: each planned on the planar model and executed closed loop.
 
     Episode k is gym-pusht's `env.reset(seed=first_seed + k)`; it ends at the env's success (the T covers more
-    than 95% of the goal) or after 300 env steps. Writes OUT/episodes.jsonl (a row an episode) and OUT/summary.md.
+    than 95% of the goal), after 300 env steps, or where the planner finds no push that helps. Writes
+    OUT/episodes.jsonl (a row an episode, as each ends) and OUT/summary.md.
 
     Args:
         episodes: How many episodes.
@@ -28,11 +29,14 @@ def pusht(
         robot_address: Execute through the protocol against `pushplan pusht-sim` (or a robot) at HOST:PORT
             instead of gym-pusht in process.
     """
-    from pushplan.planar.episodes import run_episodes, summary_table
-    from pushplan.planar.pusht import make_env
+    from pushplan.planar import require_pusht
+    from pushplan.protocol import parse_address
 
-    if robot_address is None:
-        make_env()  # gym-pusht missing: say so before any output is made
+    require_pusht()  # missing: said before anything is made
+    if robot_address is not None:
+        parse_address(robot_address)
+    from pushplan.planar.episodes import run_episodes, summary_table
+
     rows = run_episodes(episodes, first_seed, out, address=robot_address)
     print(summary_table(rows))
     print(f"wrote {out / 'episodes.jsonl'}")
@@ -42,8 +46,9 @@ def pusht(
 def pusht_sim(port: int = 8766, host: str = "127.0.0.1", first_seed: int = 0, connections: int = 0) -> int:
     """Serve gym-pusht's Push-T env over pushplan's robot protocol, for `pusht --robot-address`.
 
-    Each connection is one episode: the env reset with seed FIRST_SEED + T, T the client's hello's trial. The
-    disc's centre is the observation's configuration; a push's `travel` is the way round the T to its line.
+    Each connection is one episode: the env reset with seed FIRST_SEED + T, T the client's hello's trial (which
+    `pushplan pusht` sets to the env seed it means: leave FIRST_SEED at 0 for it). The disc's centre is the
+    observation's configuration; a push's `travel` is the way round the T to its line.
 
     Args:
         port: The TCP port to listen on (0: any free one; the line printed says which).
@@ -51,24 +56,14 @@ def pusht_sim(port: int = 8766, host: str = "127.0.0.1", first_seed: int = 0, co
         first_seed: Added to each hello's trial to make the env seed.
         connections: Serve this many connections (episodes), then stop; 0: until interrupted.
     """
-    from pushplan.planar.pusht import make_env
+    from pushplan.planar import require_pusht
+
+    require_pusht()
     from pushplan.planar.remote import pusht_session
-    from pushplan.protocol import serve
+    from pushplan.protocol import serve_command
 
-    make_env()
-    if not 0 <= port < 65536 or connections < 0 or first_seed < 0:
-        raise PushplanError(
-            f"--port must be from 0 to 65535, --connections and --first-seed 0 or more; got {port}, {connections},"
-            f" {first_seed}"
-        )
-
+    if first_seed < 0:
+        raise PushplanError(f"--first-seed must be 0 or more, got {first_seed}")
     session = pusht_session(first_seed, say=lambda line: print(line, flush=True))
-
-    def ready(bound: int) -> None:
-        print(f"pusht-sim: serving on {host}:{bound}", flush=True)
-
-    try:
-        serve(session, host=host, port=port, connections=connections or None, ready=ready)
-    except OSError as err:
-        raise PushplanError(f"cannot serve on {host}:{port}: {err.strerror or err}") from None
+    serve_command(session, name="pusht-sim", host=host, port=port, connections=connections)
     return 0

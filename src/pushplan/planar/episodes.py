@@ -6,6 +6,7 @@ pusht-sim` (`address`); each gives an `EpisodeRow`, written as one JSON line to 
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import statistics
@@ -63,6 +64,12 @@ def run_episode(
     # The server's env judges too, but the protocol carries poses: coverage is computed from them, as the env
     # computes it (the same polygons, the same shapely operations), after each stroke.
     with RemoteTable(address, trial=env_seed) as remote:
+        served = remote.hello.get("env_seed", env_seed)
+        if served != env_seed:
+            raise PushplanError(
+                f"the table at {address} serves env seed {served} for episode {env_seed}: "
+                "start pusht-sim with --first-seed 0 (pushplan pusht sends the env seed it means)"
+            )
         episode = execute(planner, remote, rng, reached=lambda pose: planner.coverage(pose) > SUCCESS_COVERAGE)
     coverages = [planner.coverage(np.asarray(p)) for p in episode.poses]
     return EpisodeRow(
@@ -80,16 +87,24 @@ def run_episode(
 def run_episodes(
     episodes: int, first_seed: int, out: Path, *, address: str | None = None, params: PlanarParams | None = None
 ) -> list[EpisodeRow]:
-    """Run `episodes` episodes from `first_seed`, writing `out/episodes.jsonl` row by row (a run cut short keeps
-    the episodes it finished) and `out/summary.md`; the rows."""
+    """Run `episodes` episodes from `first_seed`, writing `out/episodes.jsonl` row by row as each ends (a run cut
+    short keeps the episodes it finished; nothing is written before the first has) and then `out/summary.md`."""
     if episodes < 1 or first_seed < 0:
         raise PushplanError(f"--episodes must be 1 or more and --first-seed 0 or more, got {episodes}, {first_seed}")
-    out.mkdir(parents=True, exist_ok=True)
+    if out.exists() and not out.is_dir():
+        raise PushplanError(f"--out must be a folder, and {out} is a file")
     rows: list[EpisodeRow] = []
-    path = out / "episodes.jsonl"
-    with path.open("w") as f:
+    path, summary = out / "episodes.jsonl", out / "summary.md"
+    with contextlib.ExitStack() as stack:
         for k in range(episodes):
             row = run_episode(first_seed + k, address=address, params=params)
+            if not rows:
+                try:
+                    out.mkdir(parents=True, exist_ok=True)
+                    summary.unlink(missing_ok=True)
+                    f = stack.enter_context(path.open("w"))
+                except OSError as err:
+                    raise PushplanError(f"cannot write {path}: {err.strerror or err}") from None
             rows.append(row)
             f.write(json.dumps(dataclasses.asdict(row)) + "\n")
             f.flush()
@@ -99,7 +114,7 @@ def run_episodes(
                 f"{row.plan_s:.1f} s planning",
                 flush=True,
             )
-    (out / "summary.md").write_text(summary_table(rows) + "\n")
+    summary.write_text(summary_table(rows) + "\n")
     return rows
 
 
@@ -107,17 +122,13 @@ def summary_table(rows: list[EpisodeRow]) -> str:
     """The episodes' summary as a markdown table."""
     n = len(rows)
     ok = sum(r.success for r in rows)
-    within = sum(r.success and r.env_steps <= MAX_STEPS for r in rows)
     lines = [
-        "| episodes | success | mean final coverage | mean max coverage | median env steps | success within "
-        f"{MAX_STEPS} steps | median pushes | median planning [s] |",
-        "|---|---|---|---|---|---|---|---|",
+        f"| episodes (at most {MAX_STEPS} env steps) | success | mean final coverage | mean max coverage | "
+        "median env steps | median pushes | median planning [s] |",
+        "|---|---|---|---|---|---|---|",
         f"| {n} | {ok}/{n} ({100 * ok / n:.1f}%) | {statistics.mean(r.coverage for r in rows):.3f} | "
         f"{statistics.mean(r.max_coverage for r in rows):.3f} | {statistics.median(r.env_steps for r in rows):g} | "
-        f"{within}/{n} | {statistics.median(r.pushes for r in rows):g} | "
+        f"{statistics.median(r.pushes for r in rows):g} | "
         f"{statistics.median(r.plan_s for r in rows):.2f} |",
     ]
     return "\n".join(lines)
-
-
-__all__ = ["SUCCESS_COVERAGE", "EpisodeRow", "run_episode", "run_episodes", "summary_table"]

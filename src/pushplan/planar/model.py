@@ -90,22 +90,27 @@ class PlanarModel:
 
         Each overlapping polygon's contact in turn (twice over, for a disc in an inside corner): the contact
         point must move out by the overlap along the normal, and along the tangent with the disc while the
-        force stays within the friction cone.
+        force stays within the friction cone. A polygon's contact is measured after the one before it has
+        moved the object.
         """
         poses = poses.copy()
         mu, c2 = self.params.mu, self.c2
         rows = np.arange(len(poses))
-        for _ in range(2):
+        for again in range(2):
+            # The disc's slide along the contact is taken up once; the second pass only clears what is left.
+            slides = moves if not again else np.zeros_like(moves)
             overlap, cps, normals = self.contact(poses[rows], points[rows])
             touched = np.zeros(len(rows), dtype=bool)
             for p in range(overlap.shape[1]):
-                depth = overlap[:, p]
-                hit = depth > 0.0
+                if p > 0 and touched.any():  # the object has moved since: measure again where it did
+                    moved = np.flatnonzero(touched)
+                    overlap[moved], cps[moved], normals[moved] = self.contact(poses[rows[moved]], points[rows[moved]])
+                hit = overlap[:, p] > 0.0
                 if not hit.any():
                     continue
                 j = np.flatnonzero(hit)
                 k = rows[j]
-                poses[k] = self._clear(poses[k], cps[j, p], normals[j, p], depth[j], moves[k], mu, c2)
+                poses[k] = self._clear(poses[k], cps[j, p], normals[j, p], overlap[j, p], slides[k], mu, c2)
                 touched |= hit
             rows = rows[touched]
             if not len(rows):
@@ -140,7 +145,8 @@ class PlanarModel:
             ft = (knn * slide - knt * depth) / det
             sticks = np.abs(ft) <= mu * fn
             sign = np.sign(ft)
-            fn_slip = depth / (knn + sign * mu * knt)
+            # (A very thin limit surface can make the slipping contact's stiffness vanish: no pull, ever.)
+            fn_slip = depth / np.maximum(knn + sign * mu * knt, 1e-9)
             fn = np.where(sticks, fn, fn_slip)
             ft = np.where(sticks, ft, sign * mu * fn_slip)
         else:

@@ -17,15 +17,14 @@ from typing import Protocol
 
 import numpy as np
 import shapely
-from shapely.geometry import LineString
 
 from pushplan.planar.model import PlanarModel
-from pushplan.planar.travel import Travel, path_length
+from pushplan.planar.travel import Travel
 
 TRIED_WAYS = 48
 """The best pushes of a choice whose travel is searched for, in order, until one can be reached."""
-WALL_M = 0.004
-"""The object's outline keeps this far inside the arena [m] (gym-pusht's walls are 2 mm thick)."""
+WALL_M = 0.003
+"""The object's outline keeps this far off the arena's walls [m]."""
 ESCAPE_M = 0.06
 """A push off the walls runs up to this far [m] ..."""
 ESCAPE_GAIN_M = 0.003
@@ -118,8 +117,6 @@ class PlanarPlanner:
     travel: Travel
     goal: np.ndarray
     config: PlanarConfig = field(default_factory=PlanarConfig)
-    simulated: int = 0
-    """Pushes simulated so far."""
 
     def distance(self, poses: np.ndarray) -> np.ndarray:
         """How far poses `(..., 3)` are from the goal [m]: the shift, and the turn weighed by the outline's
@@ -140,7 +137,8 @@ class PlanarPlanner:
         no side to push it on towards the goal).
         """
         found = self._candidates(pose, disc, rng)
-        if found is None or not np.isfinite(found[4]).any():
+        escaping = found is None or not np.isfinite(found[4]).any()
+        if escaping:
             found = self._candidates(pose, disc, rng, off_walls=True)
         if found is None:
             return None
@@ -150,7 +148,7 @@ class PlanarPlanner:
         order = order[np.isfinite(score[order])]
         if not len(order):
             return None
-        if left[order[0]] > (1.0 - STUCK_GAIN) * now and now > self.config.lookahead_above_m:
+        if not escaping and left[order[0]] > (1.0 - STUCK_GAIN) * now and now > self.config.lookahead_above_m:
             ahead = np.full(len(score), np.inf)
             for i in order[:LOOKAHEAD]:
                 then = self._candidates(after[i], end[i], rng)
@@ -214,7 +212,6 @@ class PlanarPlanner:
             objective,
             step=step,
         )
-        self.simulated += len(start)
         left = self.distance(after)
         # Off the walls, or at least no nearer to them than now.
         inside = self._wall_gap(after) >= min(WALL_M, gap)
@@ -316,12 +313,3 @@ def execute(
         if off > cfg.replan_m or turned > cfg.replan_deg:
             chain = []
     return Episode(bool(reached(pose)), planner.coverage(pose), pushes, max(replans, 0), plan_s, poses)
-
-
-def stroke_length(stroke: Stroke) -> float:
-    """How far the disc moves for `stroke`: its travel and its line [m]."""
-    return path_length(stroke.travel) + float(np.linalg.norm(stroke.end - stroke.start))
-
-
-def line_of(stroke: Stroke) -> LineString:
-    return LineString([stroke.start, stroke.end])

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from pushplan.errors import PushplanError
+from pushplan.planar import require_pusht
 from pushplan.planar.model import PlanarModel, PlanarParams
 from pushplan.planar.planner import PlanarConfig, PlanarPlanner, Stroke
 from pushplan.planar.shape import Footprint, pose2d, pose3d
@@ -39,8 +39,8 @@ COG_MM = (0.0, 45.0)
 MOMENT = 3000.0
 """The T's moment of inertia over its mass [mm^2], as gym-pusht gives its body."""
 AGENT_RADIUS_M = 0.015
-ARENA_M = ((5 - ORIGIN_PX) * MM, (5 - ORIGIN_PX) * MM, (506 - ORIGIN_PX) * MM, (506 - ORIGIN_PX) * MM)
-"""The walls' inner lines, (x0, y0, x1, y1) [m] (each wall a segment of radius 2 px)."""
+ARENA_M = ((7 - ORIGIN_PX) * MM, (7 - ORIGIN_PX) * MM, (504 - ORIGIN_PX) * MM, (504 - ORIGIN_PX) * MM)
+"""The walls' inner faces, (x0, y0, x1, y1) [m]: segments from 5 to 506 px, of radius 2 px."""
 GOAL = np.array([0.0, 0.0, math.pi / 4])
 """gym-pusht's goal pose (256, 256, pi/4) in the table frame."""
 SUCCESS_COVERAGE = 0.95
@@ -55,7 +55,8 @@ SETTLE_M = 3e-4
 """The disc has arrived once within this of its target [m] ..."""
 SETTLE_STEPS = 6
 """... or after this many steps of waiting for it."""
-INSTALL_HINT = "Push-T needs gym-pusht: pip install 'pushplan[pusht]'"
+CORNER_M = 0.02
+"""At a corner of its travel the agent need only come this near [m] before it goes on."""
 
 
 def t_footprint() -> Footprint:
@@ -82,11 +83,9 @@ def to_pixels(metres: Any) -> np.ndarray:
 
 def make_env() -> Any:
     """gym-pusht's env (state observations), or one line saying how to install it."""
-    try:
-        import gym_pusht  # noqa: F401  (registers the env)
-        import gymnasium as gym
-    except ImportError as err:
-        raise PushplanError(INSTALL_HINT) from err
+    require_pusht()
+    import gymnasium as gym
+
     return gym.make("gym_pusht/PushT-v0", obs_type="state").unwrapped
 
 
@@ -149,9 +148,12 @@ class PushTTable:
     def perform(self, stroke: Stroke) -> None:
         before, _ = self.observe()
         path = [self.observe()[1]]
-        self._follow(stroke.travel, TRAVEL_SPEED, path)
+        for a, b in itertools.pairwise(stroke.travel):
+            # The agent lags its target (6 cm at the travel's speed): it would cut the corners round the T.
+            self._follow(a, b, TRAVEL_SPEED, path)
+            self._arrive(b, path, within=CORNER_M)
         self._arrive(stroke.start, path)
-        self._follow(np.stack([stroke.start, stroke.end]), PUSH_SPEED, path)
+        self._follow(stroke.start, stroke.end, PUSH_SPEED, path)
         self._arrive(stroke.end, path)
         if self.record is not None:
             after, _ = self.observe()
@@ -160,18 +162,19 @@ class PushTTable:
                 {"before": before.tolist(), "path": np.asarray(path).tolist(), **line, "after": after.tolist()}
             )
 
-    def _follow(self, way: np.ndarray, speed: float, path: list) -> None:
-        for a, b in itertools.pairwise(way):
-            n = max(1, math.ceil(float(np.linalg.norm(b - a)) / (speed * CONTROL_DT)))
-            for i in range(1, n + 1):
-                if not self._step(a + (b - a) * (i / n), path):
-                    return
+    def _follow(self, a: np.ndarray, b: np.ndarray, speed: float, path: list) -> None:
+        """The agent's target from `a` to `b` at `speed` [m/s], a point per env step."""
+        n = max(1, math.ceil(float(np.linalg.norm(b - a)) / (speed * CONTROL_DT)))
+        for i in range(1, n + 1):
+            if not self._step(a + (b - a) * (i / n), path):
+                return
 
-    def _arrive(self, point: np.ndarray, path: list) -> None:
+    def _arrive(self, point: np.ndarray, path: list, within: float = SETTLE_M) -> None:
+        """The target held at `point` until the agent is `within` [m] of it and nearly still (a few steps)."""
         for _ in range(SETTLE_STEPS):
             agent = to_table(tuple(self.env.agent.position))
             speed = float(np.linalg.norm(tuple(self.env.agent.velocity))) * MM
-            if np.linalg.norm(agent - point) < SETTLE_M and speed < 0.01:
+            if np.linalg.norm(agent - point) < within and speed < max(0.01, 10 * within):
                 return
             if not self._step(point, path):
                 return

@@ -77,9 +77,11 @@ class Travel:
         if inner.contains(Point(goal)) or not self.free.buffer(1e-9).contains(Point(goal)):
             return None
         nodes = [np.asarray(start, float), np.asarray(goal, float)]
-        corners = np.asarray(out.exterior.coords[:-1])
-        keep = shapely.contains_xy(self.free, corners[:, 0], corners[:, 1])
-        nodes += list(corners[keep])
+        # The corners of the free plane round the object: the inflated outline's, and where it meets the walls.
+        region = self.free.difference(out)
+        for piece in getattr(region, "geoms", [region]):
+            for ring in (piece.exterior, *piece.interiors):
+                nodes += list(np.asarray(ring.coords[:-1]))
         prepared = prep(inner)
 
         def visible(a: int, b: int) -> bool:
@@ -117,8 +119,3 @@ def _dijkstra(nodes: list[np.ndarray], visible) -> list[np.ndarray] | None:
                 best[j], came[j] = c, i
                 heapq.heappush(queue, (c, j))
     return None
-
-
-def path_length(path: np.ndarray) -> float:
-    """The length of a polyline `(n, 2)` [m]."""
-    return float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
