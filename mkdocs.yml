@@ -61,6 +61,7 @@ nav:
       - plan.json: plan-json.md
   - Real tables:
       - Executing on a real table: real-table.md
+      - "Push-T: gym-pusht as the table": pusht.md
   - Planners:
       - How the planners work: planners.md
   - Benchmarks:

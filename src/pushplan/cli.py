@@ -32,6 +32,7 @@ from pushplan.errors import InvalidSetting, PushplanError
 from pushplan.execution import ExecutionConfig
 from pushplan.experiments import Executor, ExperimentConfig, failed
 from pushplan.plan import Plan, replay, write_json_atomic
+from pushplan.planar.commands import pusht, pusht_sim
 from pushplan.poses import Symmetry, rotation_error_deg, translation_error
 from pushplan.problem import (
     Placement,
@@ -994,6 +995,7 @@ COMMANDS: dict[str, Callable[..., int]] = {
     "bench": bench,
     "plots": plots,
 }
+COMMANDS |= {"pusht": pusht, "pusht-sim": pusht_sim}
 """Every command: a function whose parameters tyro makes into flags; `plan` reads its own (`PlanCommand`)."""
 
 
