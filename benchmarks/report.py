@@ -165,6 +165,11 @@ def _summary_lines(done: list[tuple[Run, str]], out: Path) -> str:
     return "```text\n" + "\n".join(text[start:]) + "\n```"
 
 
+def _pusht_runs(scale: Scale, out: Path) -> list[Run]:
+    episodes = _scaled(scale, quick="10", full="50", smoke="1")
+    return [Run(("python", "benchmarks/pusht.py", "--episodes", episodes, "--first-seed", "0", "--out", str(out)))]
+
+
 SECTIONS: list[Section] = [
     Section(
         "suite",
@@ -209,6 +214,15 @@ SECTIONS: list[Section] = [
         "closed loop execution.",
         _robustness_runs,
         _summary_lines,
+    ),
+    Section(
+        "pusht",
+        "Push-T, judged by gym-pusht",
+        "gym-pusht's env as the table ([Push-T](pusht.md)): episodes `env.reset(seed=k)` from k = 0, each planned "
+        "on the planar model and executed closed loop for at most 300 env steps; success is the env's own "
+        "`is_success` (coverage above 0.95). Diffusion Policy, for comparison: 63.8% over 500 episodes (LeRobot).",
+        _pusht_runs,
+        _printed_table,
     ),
 ]
 """The page's sections, in its order."""
