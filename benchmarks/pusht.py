@@ -16,13 +16,13 @@ and prints the per-push prediction error before and after, on those strokes and 
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import dataclasses
 import json
 from pathlib import Path
 
 import numpy as np
+import tyro
 
 from pushplan.planar.calibrate import StrokeRecord, fit, summary
 from pushplan.planar.episodes import run_episode, run_episodes, summary_table
@@ -147,26 +147,34 @@ def mujoco_rows(fitted_on: list[dict], held_out: list[dict], evaluations: int = 
     )
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--episodes", type=int, default=50)
-    parser.add_argument("--first-seed", type=int, default=0)
-    parser.add_argument("--out", type=Path, default=Path("runs/pusht"))
-    parser.add_argument("--protocol", action="store_true", help="execute through the protocol against pusht-sim")
-    parser.add_argument("--calibrate", action="store_true", help="fit the planar model to recorded strokes instead")
-    args = parser.parse_args()
-    if args.calibrate:
-        calibration(args.out)
+def main(
+    episodes: int = 50,
+    first_seed: int = 0,
+    out: Path = Path("runs/pusht"),
+    protocol: bool = False,
+    calibrate: bool = False,
+) -> None:
+    """Push-T episodes judged by gym-pusht, or the models' calibration on its strokes.
+
+    Args:
+        episodes: How many episodes.
+        first_seed: The env seed of the first.
+        out: The folder for episodes.jsonl and summary.md (calibration.md and fit.json with --calibrate).
+        protocol: Execute through the robot protocol against a pusht-sim server (in a thread).
+        calibrate: Fit the planar model and MuJoCo to recorded strokes instead.
+    """
+    if calibrate:
+        calibration(out)
         return
     with contextlib.ExitStack() as stack:
         # The server resets its env with seed 0 + the hello's trial, and the client's trial is the env seed.
-        address = stack.enter_context(serving(pusht_session(0), args.episodes)) if args.protocol else None
-        rows = run_episodes(args.episodes, args.first_seed, args.out, address=address)
+        address = stack.enter_context(serving(pusht_session(0), episodes)) if protocol else None
+        rows = run_episodes(episodes, first_seed, out, address=address)
     table = summary_table(rows)
-    (args.out / "summary.md").write_text(table + "\n\n" + PUBLISHED + "\n")
+    (out / "summary.md").write_text(table + "\n\n" + PUBLISHED + "\n")
     print(table)
     print(PUBLISHED)
 
 
 if __name__ == "__main__":
-    main()
+    tyro.cli(main)
