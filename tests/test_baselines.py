@@ -216,15 +216,18 @@ def test_the_default_planners_first_solution_is_greedys_chain_and_its_plan_is_th
     # The plan is the tree's, push for push, as without the greedy start.
     assert pushes(ours) == pushes(tree) != pushes(greedy)
     # The progress told (what `--view` draws): greedy's chain, node i the parent of node i + 1, then the tree
-    # from the same start, its nodes numbered after the chain's.
+    # from the same start, its nodes numbered after the chain's; the plan's tree is what was told, node for node,
+    # and the last report (phase "done") has the plan's counts.
     added = [(p.node_pose, p.node_parent) for p in told if p.node_pose is not None]
     n = len(greedy.pushes)
     assert [parent for _, parent in added[:n]] == list(range(n))
     assert np.array_equal([pose for pose, _ in added[:n]], [p.pose for p in greedy.pushes])
-    assert np.array_equal([pose for pose, _ in added[n:]], ours.tree["poses"][1:])
-    assert [parent for _, parent in added[n:]] == [k + n if k > 0 else k for k in ours.tree["parents"][1:]]
-    assert told[-1].nodes == len(ours.tree["poses"]) + n
-    assert all(b.best_rho <= a.best_rho for a, b in itertools.pairwise(told))  # the best of both, never worse
+    assert np.array_equal([pose for pose, _ in added], ours.tree["poses"][1:])
+    assert [parent for _, parent in added] == ours.tree["parents"][1:]
+    assert ours.path == [0] + [k + n for k in tree.path[1:]] and ours.pushes[-1].node == ours.path[-1]
+    assert told[-1].phase == "done" and told[-1].nodes == ours.stats.nodes == len(ours.tree["poses"])
+    assert [p.phase for p in told[:-1]] == ["greedy"] * greedy.stats.iterations + ["tree"] * tree.stats.iterations
+    assert all(b.best_rho <= a.best_rho for a, b in itertools.pairwise(told[:-1]))  # the best of both, never worse
     # Stopped before the tree reaches the goal (at its first report, after greedy's one a round), the chain is the plan.
     stop, reports = TerminationCondition(time_limit=60), itertools.count(1)
 
@@ -234,7 +237,7 @@ def test_the_default_planners_first_solution_is_greedys_chain_and_its_plan_is_th
 
     early = PLANNERS["two-level"](problem, progress=interrupt).solve(stop)
     assert early.success and pushes(early) == pushes(greedy) and early.stats.stop_reason == "interrupted"
-    assert early.stats.nodes == len(early.tree["poses"]) == len(greedy.pushes) + 1  # its tree is the chain
+    assert early.stats.nodes == len(early.tree["poses"]) >= len(greedy.pushes) + 1  # the chain, then the tree's
 
 
 def test_ctrl_c_while_greedy_runs_stops_the_default_planner_without_the_tree(monkeypatch):

@@ -93,38 +93,54 @@ def test_plan_help_shows_every_setting_with_its_real_default(tmp_path):
     assert all(re.search(rf"\b{name}\b", problem_help) for name in shipped_problems()), problem_help
 
 
-def test_ctrl_c_writes_the_best_plan_so_far(tmp_path):
+def _ctrl_c(tmp_path, args, delay=None, code=""):
+    """`pushplan plan --robot finger ARGS` as the console script runs it, Ctrl-C after `delay` [s] (or sent by
+    `code`, run in the child first); (stdout, stderr, exit code, plan.json)."""
     import signal
     import time
 
+    script = f"import sys\n{code}\nfrom pushplan.__main__ import main\nsys.exit(main())"
+    args = ["plan", "--robot", "finger", "--workers", "1", "--out", str(tmp_path), *args]
     proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "pushplan.cli",
-            "plan",
-            "--robot",
-            "finger",
-            "--goal",
-            "0.2,0.25,170,ab",
-            "--out",
-            str(tmp_path),
-        ],
+        [sys.executable, "-c", script, *args],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
         preexec_fn=hear_ctrl_c,
     )
-    time.sleep(6.0)  # long enough to be planning, far too short to solve this goal
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
-    assert proc.returncode in (0, 1), err
-    assert "Traceback" not in err
-    data = json.loads((tmp_path / "plan.json").read_text())
-    if proc.returncode == 1:
-        assert data["stats"]["stop_reason"] == "interrupted" and not data["success"]
-    else:
-        assert data["success"]
+    if delay is not None:
+        time.sleep(delay)
+        proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    return out, err, proc.returncode, json.loads((tmp_path / "plan.json").read_text())
+
+
+@pytest.mark.parametrize("delay", [1.0, 5.0])
+def test_ctrl_c_at_any_moment_writes_the_best_plan_so_far_and_says_interrupted(tmp_path, delay):
+    # At 1 s the command is still loading or setting up (its plan: the start); at 5 s it is planning.
+    out, err, code, data = _ctrl_c(tmp_path, ["--goal", "0.2,0.25,170,ab"], delay)
+    assert code == 130 and "Traceback" not in err, err
+    assert "interrupted" in out and data["stats"]["stop_reason"] == "interrupted" and not data["success"]
+    assert run("replay", str(tmp_path / "plan.json")).returncode == 0
+
+
+def test_ctrl_c_while_shortening_stops_it_at_once_with_the_plan_as_far_as_shortened(tmp_path):
+    # Ctrl-C at the second change tried: the first is kept or not, whole; nothing more is tried.
+    code = (
+        "import os, signal\n"
+        "from pushplan import improve\n"
+        "real, tries = improve._try_change, []\n"
+        "def trying(*args):\n"
+        "    tries.append(1)\n"
+        "    if len(tries) == 2:\n"
+        "        os.kill(os.getpid(), signal.SIGINT)\n"
+        "    return real(*args)\n"
+        "improve._try_change = trying\n"
+    )
+    out, err, code, data = _ctrl_c(tmp_path, ["--planner", "greedy"], code=code)
+    assert code == 130 and "Traceback" not in err, err
+    assert out.startswith("interrupted: reached the goal") and data["success"]
+    assert data["stats"]["stop_reason"] == "interrupted" and data["stats"]["improve_tries"] == 2
     assert run("replay", str(tmp_path / "plan.json")).returncode == 0
 
 

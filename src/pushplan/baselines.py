@@ -24,6 +24,7 @@ problem's seed.
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, ClassVar, Literal
@@ -58,6 +59,7 @@ def plan_with(
     budget: float | None = None,
     workers: int | None = 1,
     progress: Callable[[Progress], None] | None = None,
+    termination: TerminationCondition | None = None,
 ) -> Plan:
     """Plan `problem` with the planner called `name` within `budget` seconds (default: the problem's time limit).
 
@@ -69,6 +71,9 @@ def plan_with(
     except by `two-level-paper`; `stats` has `first_solution_s` (when the first plan that
     reaches the goal was found, `two-level`'s greedy chain where greedy got there; None if
     none was) and `improve_s`, and `wall_time_s` is the search's and the improvement's.
+    `termination` (default: the problem's budget) is polled by the search and the improvement alike: its
+    `interrupt()` (the command's Ctrl-C) stops either at once, with the best plan so far, and an interrupted
+    search is not improved. The last report to `progress` (phase "done") has the plan's own counts.
     """
     workers = default_workers() if workers is None else workers
     if name not in PLANNERS:
@@ -79,8 +84,9 @@ def plan_with(
     problem = problem.validated()
     if problem.planner.robust and not kind.draws_n:
         raise PushplanError(f"robust push scoring works with the planners that draw N pushes at a time, not {name}")
+    termination = TerminationCondition.of(problem.planner) if termination is None else termination
     planner = kind(problem, progress=progress, workers=workers)
-    result = planner.solve(TerminationCondition.of(problem.planner))
+    result = planner.solve(termination)  # interrupted already (Ctrl-C during the setup): the start, at its first poll
     result.problem = problem  # the plan keeps the problem as given; stats.planner says how it was made
     wall, s = result.stats.wall_time_s, result.stats
     found = s.first_solution_s is not None  # a planner that found an earlier solution says when
@@ -90,9 +96,12 @@ def plan_with(
         first_solution_s=s.first_solution_s if found else wall if result.success else None,
         first_solution_sim_steps=s.first_solution_sim_steps if found else s.sim_steps,
     )
-    if kind.improves:
-        result = improve(result, workers=workers, budget_s=problem.planner.time_limit - wall)
+    if kind.improves and s.stop_reason != "interrupted":
+        budget_s = problem.planner.time_limit - wall
+        result = improve(result, workers=workers, budget_s=budget_s, termination=termination, progress=progress)
         result.stats = dataclasses.replace(result.stats, wall_time_s=wall + (result.stats.improve_s or 0.0))
+    if progress is not None:
+        progress(Progress.of_plan(result))
     return result
 
 
@@ -120,27 +129,34 @@ class TwoLevel(TwoLevelRRT):
             return chain  # Ctrl-C while greedy ran: no tree
         report, shift = self.progress, chain.stats.nodes - 1
         end = Progress.at(chain.final_pose, self.goal, world, 0, 0, 0.0)  # greedy's best: where its chain ends
+        found = len(chain.pushes) if chain.success else 0
 
         def after_greedy(p: Progress) -> None:
             """Told after greedy's nodes: the tree's node k > 0 is node k + shift of both, the best the better one."""
             best = p if p.best_rho <= end.best_rho else end
             kept = {k: getattr(best, k) for k in ("best_rho", "best_translation_m", "best_rotation_deg")}
             parent = p.node_parent + shift if p.node_parent > 0 else p.node_parent
-            report(dataclasses.replace(p, nodes=p.nodes + shift, node_parent=parent, **kept))
+            report(dataclasses.replace(p, nodes=p.nodes + shift, node_parent=parent, pushes=p.pushes or found, **kept))
 
         self.progress = None if report is None else after_greedy
+        # After greedy's solution the tree may simulate `after_first` x its steps: past that it pays less than
+        # shortening the chain (the tree finds its plan in a few times greedy's steps, or not for long).
+        limit, pay = termination.max_sim_steps, self.problem.planner.after_first
+        if chain.success and pay:
+            termination.max_sim_steps = math.ceil(pay * chain.stats.sim_steps)
         try:
             tree = super().solve(termination)
         finally:
-            self.progress = report
-        result = tree if tree.success or not chain.success else chain
+            self.progress, termination.max_sim_steps = report, limit
+        result = _joined(chain, tree, tree.success or not chain.success)
         counted = {k: getattr(chain.stats, k) + getattr(tree.stats, k) for k in SUMMED}
         wall = termination.elapsed()
         first = {"first_solution_s": chain.stats.wall_time_s, "first_solution_sim_steps": chain.stats.sim_steps}
         result.stats = dataclasses.replace(
-            result.stats,  # its nodes (the tree's, or the chain's), iterations and stop reason
+            result.stats,  # its iterations and stop reason (the tree's, or the chain's)
             **counted,
             **(first if chain.success else {}),
+            nodes=len(result.tree["poses"]),  # as told: both searches' nodes, one start
             stop_reason="interrupted" if tree.stats.stop_reason == "interrupted" else result.stats.stop_reason,
             wall_time_s=wall,
             sim_steps_per_s=counted["sim_steps"] / wall if wall > 0 else 0.0,
@@ -149,6 +165,22 @@ class TwoLevel(TwoLevelRRT):
             ompl_s=tree.stats.ompl_s,
         )
         return result
+
+
+def _joined(chain: Plan, tree: Plan, trees: bool) -> Plan:
+    """The tree's plan (`trees`) or the chain's, its tree both searches' nodes as `progress` told them: the
+    chain's, then the tree's after the start, numbered after them."""
+    n = len(chain.tree["poses"]) - 1
+
+    def moved(node: int) -> int:
+        return node + n if node > 0 else node
+
+    joined = {key: chain.tree[key] + tree.tree[key][1:] for key in chain.tree}
+    joined["parents"] = chain.tree["parents"] + [moved(k) for k in tree.tree["parents"][1:]]
+    if not trees:
+        return dataclasses.replace(chain, tree=joined)
+    pushes = [dataclasses.replace(p, node=moved(p.node)) for p in tree.pushes]
+    return dataclasses.replace(tree, tree=joined, pushes=pushes, path=[moved(k) for k in tree.path])
 
 
 SUMMED = ("sim_steps", "pushes_simulated", "settle_cap_hits")
@@ -205,7 +237,7 @@ class Greedy:
         try:
             while True:
                 reached = within_tolerance(pose, goal, cfg, problem.symmetry)
-                stop_reason = termination.reason(iterations, len(chain) + 1, reached)
+                stop_reason = termination.reason(iterations, len(chain) + 1, reached, local.sim_steps)
                 if stop_reason is None and failures >= self.patience:
                     stop_reason = "local_minimum"
                 if stop_reason is not None:
@@ -221,7 +253,9 @@ class Greedy:
                     state, pose = best.state, best.pose
                 if self.progress is not None:
                     added, now = (pose, len(chain) - 1) if best is not None else (None, -1), termination.elapsed()
-                    self.progress(Progress.at(pose, goal, world, iterations, len(chain) + 1, now, *added))
+                    told = Progress.at(pose, goal, world, iterations, len(chain) + 1, now, *added)
+                    there = within_tolerance(pose, goal, cfg, problem.symmetry)
+                    self.progress(dataclasses.replace(told, phase="greedy", pushes=len(chain) if there else 0))
         except KeyboardInterrupt:
             stop_reason = "interrupted"
         finally:

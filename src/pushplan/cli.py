@@ -13,6 +13,7 @@ import dataclasses
 import json
 import os
 import re
+import signal
 import sys
 import typing
 from collections.abc import Callable, Iterable, Iterator
@@ -32,6 +33,7 @@ from pushplan.errors import InvalidSetting, PushplanError
 from pushplan.execution import ExecutionConfig
 from pushplan.experiments import Executor, ExperimentConfig, failed
 from pushplan.plan import Plan, replay, write_json_atomic
+from pushplan.planner_base import TerminationCondition
 from pushplan.poses import Symmetry, rotation_error_deg, translation_error
 from pushplan.problem import (
     Placement,
@@ -133,8 +135,11 @@ SHORT_FLAGS = {
 """Flags `plan` has had from the start, each a short form of one problem setting."""
 
 
-def plan(args: list[str]) -> int:
-    """`pushplan plan ARGS`: the flags read with the problem file's values (if any) as their defaults, then planning."""
+def plan(args: list[str], heard: list[int] | None = None) -> int:
+    """`pushplan plan ARGS`: the flags read with the problem file's values (if any) as their defaults, then planning.
+
+    `heard`: the Ctrl-Cs noted so far (`pushplan.__main__`), which keep being noted until planning starts.
+    """
     defaults, tables = PlanCommand.defaults(args)
     command = tyro.cli(PlanCommand, args=args, prog="pushplan plan", default=defaults, registry=REGISTRY)
     flags = _typed_flags(args)
@@ -145,19 +150,21 @@ def plan(args: list[str]) -> int:
         raise PushplanError(f"--view cannot watch the {command.planner} planner; view its plan with `pushplan view`")
     # Some settings are found bad only once the model is built (an obstacle over the start): named the same way.
     with _output_folder(command.out) as out, _naming(flags, command.problem):
-        return _plan(command, prob, out / "plan.json")
+        return _plan(command, prob, out / "plan.json", heard)
 
 
-def _plan(command: PlanCommand, prob: Problem, target: Path) -> int:
-    """Plan `prob` with `command`'s planner and workers, write `target`; with --view, then serve the plan."""
+def _plan(command: PlanCommand, prob: Problem, target: Path, heard: list[int] | None = None) -> int:
+    """Plan `prob` with `command`'s planner and workers, write `target`; with --view, then serve the plan.
+
+    Ctrl-C (or one in `heard`, before) stops planning at its next poll: the plan so far is written, the summary
+    says "interrupted", exit 130.
+    """
     workers = command.workers or None
-    with console.status(f"planning with {command.planner} ...") as status:
+    termination = TerminationCondition.of(prob.planner)
+    with console.status(f"planning with {command.planner} ...") as status, _interrupting(termination, heard):
 
         def show(p: Progress) -> None:
-            status.update(
-                f"planning: {p.nodes} nodes, best {p.best_translation_m * 100:.1f} cm / "
-                f"{p.best_rotation_deg:.1f} deg from the goal (rho {p.best_rho:.3f}), {p.elapsed_s:.0f} s"
-            )
+            status.update(f"{status_text(p)}, {p.elapsed_s:.0f} s")
 
         watch = None
         if command.view:
@@ -165,11 +172,43 @@ def _plan(command: PlanCommand, prob: Problem, target: Path) -> int:
 
             watch = LiveView(prob)
         progress = show if watch is None else lambda p: (show(p), watch.progress(p))
-        result = plan_with(command.planner, prob, workers=workers, progress=progress)
+        result = plan_with(command.planner, prob, workers=workers, progress=progress, termination=termination)
     code = _report_plan(result, target)
+    if termination.interrupted:
+        if watch is not None:
+            watch.close()  # no second Ctrl-C to leave the viewer
+        return 130
     if watch is not None:
         watch.serve(result)
     return code
+
+
+def status_text(p: Progress) -> str:
+    """The status line's news of one progress report: the phase, the nodes, how far from the goal."""
+    off = (
+        f"best {p.best_translation_m * 100:.1f} cm / {p.best_rotation_deg:.1f} deg from the goal (rho {p.best_rho:.3f})"
+    )
+    if p.phase == "shortening":
+        return f"shortening: try {p.iteration + 1}, {p.pushes} pushes, {p.share:.0%} of its patience spent"
+    found = f", a plan of {p.pushes} pushes found" if p.pushes else ""
+    return f"planning ({p.phase}): {p.nodes} nodes, best {off}{found}"
+
+
+@contextlib.contextmanager
+def _interrupting(termination: TerminationCondition, heard: list[int] | None) -> Iterator[None]:
+    """Ctrl-C interrupts `termination` (the planner stops at its next poll) instead of raising, while inside;
+    after, it raises again (where `heard` was being noted: as Python's own handler does)."""
+    if heard:
+        termination.interrupt()
+    try:
+        previous = signal.signal(signal.SIGINT, lambda signum, frame: termination.interrupt())
+    except ValueError:  # not the main thread: Ctrl-C is not ours to hear
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler if heard is not None else previous)
 
 
 def _report_plan(result: Plan, target: Path) -> int:
@@ -187,6 +226,8 @@ def _report_plan(result: Plan, target: Path) -> int:
     motion = f", arm motion {cost['arm_motion_s']:.1f} s" if cost["arm_motion_s"] is not None else ""
     first = s.first_solution_s
     timing = f"{s.wall_time_s:.1f} s" if first is None else f"first solution {first:.1f} s, {s.wall_time_s:.1f} s"
+    if s.stop_reason == "interrupted":
+        word = f"interrupted: {word}" if result.success else word
     print(
         f"{word} (rho {result.goal_distance:.4f}); {len(result.pushes)} pushes (finger path "
         f"{cost['finger_path_m']:.2f} m{motion}), {s.nodes} nodes, {s.iterations} iterations, {timing}; "
@@ -997,9 +1038,18 @@ COMMANDS: dict[str, Callable[..., int]] = {
 """Every command: a function whose parameters tyro makes into flags; `plan` reads its own (`PlanCommand`)."""
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Entry point of the `pushplan` console script."""
+def main(argv: list[str] | None = None, heard: list[int] | None = None) -> int:
+    """Entry point of the `pushplan` console script (through `pushplan.__main__`).
+
+    `heard`: the list a SIGINT handler that only notes Ctrl-C appends to, installed before this module loaded:
+    `plan` stops at its first poll and writes the start; any other command exits 130 at once.
+    """
     args = sys.argv[1:] if argv is None else list(argv)
+    if heard is not None and not (args and args[0] == "plan"):
+        signal.signal(signal.SIGINT, signal.default_int_handler)  # the other commands take Ctrl-C as they did
+        if heard:
+            print("pushplan: interrupted", file=sys.stderr)
+            return 130
     try:
         with _one_line_errors(args):
             name, rest = (args[0], args[1:]) if args and args[0] in COMMANDS else (None, args)
@@ -1008,7 +1058,7 @@ def main(argv: list[str] | None = None) -> int:
                 tyro.extras.subcommand_cli_from_dict(overview, args=args, prog="pushplan", registry=REGISTRY)
                 return 2
             if name == "plan":
-                return plan(rest)
+                return plan(rest, heard)
             return int(tyro.cli(COMMANDS[name], args=rest, prog=f"pushplan {name}", registry=REGISTRY))
     except PushplanError as err:
         print(f"pushplan: error: {err}", file=sys.stderr)

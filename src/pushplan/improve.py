@@ -16,12 +16,16 @@ keeps (among walls, the pushes as they were rarely still end at the goal from th
 A change is kept only if the plan still ends within the goal tolerance and is shorter:
 fewer pushes, or as many and less motion (an arm's joint-motion time, the finger's path;
 `cost_key`), so a shortcut's chain may have as many pushes as it replaces. It stops
-after `improve_tries` tries, after P x n tries in a row that changed nothing (n: the
-plan's pushes, P: `improve_patience`), or after `improve` seconds.
-Change a draws from its own generator, seeded by (the problem's seed, a), so the same
-plan, seed, `improve_tries` and `improve_patience` give the same improved plan, byte for
-byte (stopped by `improve`, the result depends on the clock, as the search's does under
-its time limit).
+when it stops paying: once the steps it has simulated since its last gain pass
+A x S x (n - 1) / n (A: `after_first`, S: the steps the search simulated to its first
+solution, n: the plan's pushes; a plan of 2 pushes can gain one at most, one of 20 many).
+It stops too after `improve_tries` tries, after P x n tries in a row that changed nothing
+(P: `improve_patience`), after `improve` seconds, or when its `TerminationCondition` says
+so (Ctrl-C, the time limit).
+Change a draws from its own generator, seeded by (the problem's seed, a), and every count
+above is machine-independent, so the same plan, seed and settings give the same improved
+plan, byte for byte (stopped by the clock, the result depends on it, as the search's does
+under its time limit).
 
 The improved pushes are grafted onto the plan's tree: the pushes before the first
 change keep their nodes, every later push gets a node of its own, so that `path` is
@@ -31,6 +35,7 @@ still the plan's route through `tree`.
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from collections.abc import Callable
 
@@ -39,9 +44,10 @@ import numpy as np
 from pushplan import pushes as push_ops
 from pushplan.local_planner import LocalPushPlanner, Outcome
 from pushplan.plan import Plan, PlannedPush, PlanStats, cost_of, obstacle_prediction
+from pushplan.planner_base import TerminationCondition
 from pushplan.poses import Pose, rotation_error_deg, translation_error
 from pushplan.problem import PlannerConfig, Problem
-from pushplan.rrt import greedy_step, within_tolerance
+from pushplan.rrt import Progress, greedy_step, within_tolerance
 from pushplan.world import World
 
 AGREE_M, AGREE_DEG = 1e-6, 1e-4
@@ -71,13 +77,22 @@ def within(pose: Pose, goal: Pose, meters: float, degrees: float) -> bool:
     return bool(translation_error(pose, goal) <= meters and rotation_error_deg(pose, goal) <= degrees)
 
 
-def improve(plan: Plan, *, workers: int = 1, budget_s: float | None = None) -> Plan:
+def improve(
+    plan: Plan,
+    *,
+    workers: int = 1,
+    budget_s: float | None = None,
+    termination: TerminationCondition | None = None,
+    progress: Callable[[Progress], None] | None = None,
+) -> Plan:
     """`plan` shortened by up to `improve_tries` candidate changes within `budget_s` [s] (default `improve`).
 
     A plan that does not reach the goal, or with improvement off (`improve` or
     `improve_tries` 0), is returned as it is. `stats` gains `improve_s` (time spent),
     `improve_tries` (changes tried) and `pushes_before_improve`; `sim_steps` and
-    `pushes_simulated` include the improvement's.
+    `pushes_simulated` include the improvement's. `termination` is polled between
+    pushes (its interrupt: the plan as far as it has been improved); `progress` is told
+    after every change tried (phase "shortening").
     """
     cfg = plan.problem.planner
     clock = time.perf_counter()
@@ -85,6 +100,7 @@ def improve(plan: Plan, *, workers: int = 1, budget_s: float | None = None) -> P
     stats = dataclasses.replace(plan.stats, improve_s=0.0, improve_tries=0, pushes_before_improve=len(plan.pushes))
     if not plan.success or len(plan.pushes) < 2 or cfg.improve_tries == 0 or budget <= 0:
         return dataclasses.replace(plan, stats=stats)
+    stop = (lambda: False) if termination is None else (lambda: termination.interrupted)
     world = World(plan.problem.scene, plan.problem.symmetry)
     world.place_at_rest(plan.problem.start, cfg.settle_time)
     start = world.snapshot()
@@ -101,17 +117,31 @@ def improve(plan: Plan, *, workers: int = 1, budget_s: float | None = None) -> P
         np.random.default_rng([plan.problem.seed, STREAM]),
         workers,
     )
-    tries = idle = 0
+    spent = lambda: local.sim_steps + world.sim_steps - steps  # noqa: E731
+    pay = cfg.after_first * (plan.stats.first_solution_sim_steps or plan.stats.sim_steps)
+    tries = idle = gained_at = 0
     try:
-        while tries < cfg.improve_tries and len(route.pushes) > 1 and time.perf_counter() - clock < budget:
-            if idle >= max(5, cfg.improve_patience * len(route.pushes)):
+        while tries < cfg.improve_tries and len(route.pushes) > 1 and not stop():
+            n = len(route.pushes)
+            limits = [
+                (tries, cfg.improve_tries),
+                (time.perf_counter() - clock, budget),
+                (idle, max(5, cfg.improve_patience * n)),
+                (spent() - gained_at, pay * (n - 1) / n if pay else math.inf),
+            ]
+            share = max(done_ / limit for done_, limit in limits)
+            if progress is not None:
+                at = Progress.at(route.pushes[-1].pose, plan.goal_pose, world, tries, plan.stats.nodes, 0.0)
+                elapsed = termination.elapsed() if termination is not None else time.perf_counter() - clock
+                progress(dataclasses.replace(at, elapsed_s=elapsed, phase="shortening", pushes=n, share=min(share, 1)))
+            if share >= 1:
                 break
             rng = np.random.default_rng([plan.problem.seed, STREAM, tries])
             tries += 1
             idle += 1
-            changed = _try_change(world, local, route, rng, plan.goal_pose, done, cfg)
+            changed = _try_change(world, local, route, rng, plan.goal_pose, done, cfg, stop)
             if changed is not None and cost_key(changed.pushes, plan.problem) < cost_key(route.pushes, plan.problem):
-                route, idle = changed, 0
+                route, idle, gained_at = changed, 0, spent()
     except KeyboardInterrupt:
         pass  # Ctrl-C: the plan as far as it has been improved (every kept change is whole)
     finally:
@@ -120,16 +150,17 @@ def improve(plan: Plan, *, workers: int = 1, budget_s: float | None = None) -> P
         stats,
         improve_s=time.perf_counter() - clock,
         improve_tries=tries,
-        sim_steps=stats.sim_steps + local.sim_steps + world.sim_steps - steps,
+        sim_steps=stats.sim_steps + spent(),
         pushes_simulated=stats.pushes_simulated + local.pushes_simulated,
+        stop_reason="interrupted" if stop() else stats.stop_reason,
     )
     if stats.physics_s is not None:  # a planner that times its physics: the improvement's counts too
-        spent, resimulated = local.times(), world.driver.times()
+        spent_s, resimulated = local.times(), world.driver.times()
         stats = dataclasses.replace(
             stats,
-            physics_s=stats.physics_s + spent["physics"] + world.physics_s,
-            ik_s=(stats.ik_s or 0.0) + spent["ik"] + resimulated["ik"],
-            ompl_s=(stats.ompl_s or 0.0) + spent["ompl"] + resimulated["ompl"],
+            physics_s=stats.physics_s + spent_s["physics"] + world.physics_s,
+            ik_s=(stats.ik_s or 0.0) + spent_s["ik"] + resimulated["ik"],
+            ompl_s=(stats.ompl_s or 0.0) + spent_s["ompl"] + resimulated["ompl"],
         )
     return _grafted(plan, route.pushes, stats)
 
@@ -176,8 +207,10 @@ def _try_change(
     goal: Pose,
     done: Callable[[Pose], bool],
     cfg: PlannerConfig,
+    stop: Callable[[], bool],
 ) -> Route | None:
-    """One candidate change drawn from `rng`: a route that still reaches the goal, no longer in pushes, or None."""
+    """One candidate change drawn from `rng`: a route that still reaches the goal, no longer in pushes, or None
+    (None too once `stop()` holds)."""
     n = len(route.pushes)
     if rng.random() < DROP_SHARE:
         k = int(rng.integers(n))  # push k left out
@@ -193,8 +226,8 @@ def _try_change(
     local.rng = rng
     target = goal if to_goal else route.pushes[j - 1].pose
     reached = done if to_goal else (lambda pose: within(pose, target, NEAR_M, NEAR_DEG))
-    edge = _edge(local, world, route.states[i], target, reached, j - i, cfg)
-    if edge is None:
+    edge = _edge(local, world, route.states[i], target, reached, j - i, cfg, stop)
+    if edge is None or stop():
         return None
     return _rerouted(world, route, i, edge, route.pushes[j:], done, cfg)
 
@@ -207,9 +240,10 @@ def _edge(
     reached: Callable[[Pose], bool],
     most: int,
     cfg: PlannerConfig,
+    stop: Callable[[], bool],
 ) -> list[Outcome] | None:
     """At most `most` best-of-N pushes from `state` towards `target`, until `reached`; None if it does not get
-    there.
+    there (or `stop()` holds).
 
     (Not `LocalPushPlanner.extend`: that stops once rho < epsilon, short of a goal tolerance, and keeps
     a chain that does not get there.)
@@ -218,7 +252,7 @@ def _edge(
     pose = world.object_pose()
     chain: list[Outcome] = []
     failures = 0
-    while len(chain) < most and failures < cfg.max_failures:
+    while len(chain) < most and failures < cfg.max_failures and not stop():
         best = greedy_step(local, world, state, pose, target, cfg)
         if best is None:
             failures += 1

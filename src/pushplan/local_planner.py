@@ -106,12 +106,13 @@ class LocalPushPlanner:
         done: Callable[[Pose], bool] | None = None,
         deadline: float | None = None,
         most: int | None = None,
+        stop: Callable[[], bool] | None = None,
     ) -> list[Outcome]:
         """LOCAL PUSH PLANNER: pushes from (`state`, `pose`) towards `target`, in order.
 
         Stops when rho < epsilon, at `most` pushes (default `max_pushes_per_edge`), after `max_failures`
         iterations with no improving push, as soon as `done(pose)` holds, or once the
-        `time.perf_counter()` `deadline` has passed (between iterations: the chain so far).
+        `time.perf_counter()` `deadline` has passed or `stop()` holds (between iterations: the chain so far).
         """
         cfg = self.config
         zeta = rho_to(target, self.world.diameter, self.world.symmetry, cfg.free_rotation)(pose)
@@ -119,6 +120,8 @@ class LocalPushPlanner:
         failures = 0
         while len(chain) < (cfg.max_pushes_per_edge if most is None else most) and failures < cfg.max_failures:
             if deadline is not None and chain and time.perf_counter() >= deadline:
+                break
+            if stop is not None and stop():
                 break
             best = self.select_action(state, pose, target)
             if best is None or best.rho >= zeta:

@@ -49,6 +49,14 @@ class Progress:
     """The node this iteration added, `(7,)`, or None if it added none."""
     node_parent: int = -1
     """That node's parent, numbered in the order the nodes were told (the start is node 0)."""
+    phase: str = "tree"
+    """What the planner is doing: "greedy" (the default planner's greedy start), "tree", "shortening" (path
+    improvement: `iteration` is then its change tried, `nodes` the tree's with the plan's so far), or "done" (the
+    last report, after everything: its counts are the plan's stats)."""
+    pushes: int = 0
+    """The pushes of the plan that reaches the goal, once there is one (0: none yet)."""
+    share: float = 0.0
+    """While shortening: the share of its budget spent, 0 to 1."""
 
     @classmethod
     def at(
@@ -66,6 +74,13 @@ class Progress:
         rho_best = float(rho(best, goal, world.diameter, world.symmetry))
         off_m, off_deg = float(translation_error(best, goal)), float(rotation_error_deg(best, goal, world.symmetry))
         return cls(iteration, nodes, rho_best, off_m, off_deg, elapsed_s, node_pose, node_parent)
+
+    @classmethod
+    def of_plan(cls, plan: Plan) -> Progress:
+        """The last report, phase "done": the plan's own counts, time and distance to the goal."""
+        s, pushes = plan.stats, len(plan.pushes) if plan.success else 0
+        off = plan.goal_distance, plan.translation_error_m, plan.rotation_error_deg
+        return cls(s.iterations, s.nodes, *off, s.wall_time_s, phase="done", pushes=pushes)
 
 
 class TwoLevelRRT:
@@ -163,7 +178,7 @@ class TwoLevelRRT:
         reached = self.satisfied(start)
         iteration = stalls = 0
         try:
-            while (stop_reason := termination.reason(iteration, len(tree), reached)) is None:
+            while (stop_reason := termination.reason(iteration, len(tree), reached, local.sim_steps)) is None:
                 iteration += 1
                 bias = cfg.goal_bias
                 if cfg.goal_backoff:
@@ -180,6 +195,7 @@ class TwoLevelRRT:
                     target,
                     done=self.satisfied,
                     deadline=termination.deadline,
+                    stop=lambda: termination.interrupted,
                     most=cfg.max_pushes_to_goal if to_goal else None,
                 )
                 if to_goal and not chain:
