@@ -133,6 +133,23 @@ def test_improvement_stops_after_patience_x_n_candidates_in_a_row_change_nothing
     assert cost_key(fewer.pushes, fewer.problem) > cost_key(done.pushes, done.problem)
 
 
+def test_improvement_stops_when_it_stops_paying_and_tells_how_far_it_is(flip_plans):
+    """after_first A: it stops once A x (the search's steps to its first solution) x (n - 1) / n steps pass
+    without a gain; counted in simulated steps, so the same on one worker as on two."""
+    paper, _ = flip_plans
+    cfg = dataclasses.replace(paper.problem.planner, improve_tries=400, after_first=0.05)
+    problem = dataclasses.replace(paper.problem, planner=cfg)
+    told = []
+    done = improve(dataclasses.replace(paper, problem=problem), workers=2, progress=told.append)
+    assert 0 < done.stats.improve_tries < 400 and done.success
+    assert [p.phase for p in told] == ["shortening"] * (done.stats.improve_tries + 1)
+    assert [p.iteration for p in told] == list(range(done.stats.improve_tries + 1))
+    assert all(p.share < 1 for p in told[:-1]) and told[-1].share == 1  # stopped by the rule, at its first poll
+    assert all(b.pushes <= a.pushes for a, b in itertools.pairwise(told)) and told[-1].pushes == len(done.pushes)
+    serial = improve(dataclasses.replace(paper, problem=problem), workers=1)
+    assert without_timings(serial.to_dict()) == without_timings(done.to_dict())
+
+
 @pytest.mark.parametrize("seed", [1, 2, 3])
 def test_improvement_never_lengthens_a_plan_nor_loses_the_goal(seed):
     for name in ("two-level-paper", "greedy"):

@@ -164,7 +164,7 @@ def _plan(command: PlanCommand, prob: Problem, target: Path, heard: list[int] | 
     with console.status(f"planning with {command.planner} ...") as status, _interrupting(termination, heard):
 
         def show(p: Progress) -> None:
-            status.update(f"{status_text(p)}, {p.elapsed_s:.0f} s")
+            status.update(f"{p.news()}, {p.elapsed_s:.0f} s")
 
         watch = None
         if command.view:
@@ -181,17 +181,6 @@ def _plan(command: PlanCommand, prob: Problem, target: Path, heard: list[int] | 
     if watch is not None:
         watch.serve(result)
     return code
-
-
-def status_text(p: Progress) -> str:
-    """The status line's news of one progress report: the phase, the nodes, how far from the goal."""
-    off = (
-        f"best {p.best_translation_m * 100:.1f} cm / {p.best_rotation_deg:.1f} deg from the goal (rho {p.best_rho:.3f})"
-    )
-    if p.phase == "shortening":
-        return f"shortening: try {p.iteration + 1}, {p.pushes} pushes, {p.share:.0%} of its patience spent"
-    found = f", a plan of {p.pushes} pushes found" if p.pushes else ""
-    return f"planning ({p.phase}): {p.nodes} nodes, best {off}{found}"
 
 
 @contextlib.contextmanager

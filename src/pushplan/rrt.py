@@ -75,6 +75,14 @@ class Progress:
         off_m, off_deg = float(translation_error(best, goal)), float(rotation_error_deg(best, goal, world.symmetry))
         return cls(iteration, nodes, rho_best, off_m, off_deg, elapsed_s, node_pose, node_parent)
 
+    def news(self) -> str:
+        """One line for a person (the command's status line, `--view`'s panel): the phase, nodes, how far."""
+        if self.phase == "shortening":
+            return f"shortening: try {self.iteration + 1}, {self.pushes} pushes, {self.share:.0%} of its patience spent"
+        off = f"{self.best_translation_m * 100:.1f} cm / {self.best_rotation_deg:.1f} deg from the goal"
+        found = f", a plan of {self.pushes} pushes found" if self.pushes else ""
+        return f"planning ({self.phase}): {self.nodes} nodes, best {off} (rho {self.best_rho:.3f}){found}"
+
     @classmethod
     def of_plan(cls, plan: Plan) -> Progress:
         """The last report, phase "done": the plan's own counts, time and distance to the goal."""

@@ -350,7 +350,7 @@ class LivePage:
                     self.scene.show(shown, [self._object])
                     self._drawn = len(poses)
                 self.panel.content = (
-                    f"**planning**: {latest.nodes} nodes, {latest.iteration} iterations, {latest.elapsed_s:.0f} s  \n"
+                    f"**{latest.news()}**, {latest.elapsed_s:.0f} s  \n"
                     f"best: rho {latest.best_rho:.4f}, {latest.best_translation_m * 100:.1f} cm and "
                     f"{latest.best_rotation_deg:.1f} deg from the goal (the object is shown there)"
                 )
