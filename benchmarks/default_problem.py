@@ -1,7 +1,7 @@
 """Plan the default problem (the paper's flip) for several seeds and print the figures.
 
     python benchmarks/default_problem.py [--robot finger|katana|panda] [--seeds 10] [--time-limit 300] [--pushes 8]
-        [--planner two-level|two-level-paper|...]
+        [--planner two-level|two-level-paper|...] [--improve-effort 1]
 
 Prints, per seed, success, time to the first solution and in all, pushes (and before
 improvement), the finger's path, the plan's motion time (how long a robot takes to run
@@ -38,6 +38,7 @@ def main(
     first_seed: int = 0,
     workers: int | None = None,
     planner: str = "two-level",
+    improve_effort: float = PlannerConfig.improve_effort,
 ) -> None:
     """Args:
     robot: The pusher.
@@ -47,11 +48,12 @@ def main(
     first_seed: The first seed.
     workers: Workers simulating candidates (default: all cores).
     planner: Which planner (`two-level-paper`: the paper's, no improvement).
+    improve_effort: When shortening stops paying (`PlannerConfig.improve_effort`; 0: no such limit).
     """
     rows = []
     shares = {"physics": [], "ik": [], "ompl": []}
     for seed in range(first_seed, first_seed + seeds):
-        cfg = dataclasses.replace(PlannerConfig(), time_limit=time_limit, pushes=pushes)
+        cfg = dataclasses.replace(PlannerConfig(), time_limit=time_limit, pushes=pushes, improve_effort=improve_effort)
         problem = Problem(scene=SceneConfig(robot=robot), planner=cfg, seed=seed)
         result = plan_with(planner, problem, workers=workers)
         s, path = result.stats, result.cost()["finger_path_m"]
@@ -65,7 +67,8 @@ def main(
         replayed = "exact" if agrees else "DIFFERS"
         print(
             f"seed {seed:3d}: {'solved' if result.success else 'FAILED'} first in {first:6.1f} s, "
-            f"in all {s.wall_time_s:6.1f} s, {len(result.pushes):3d} pushes "
+            f"in all {s.wall_time_s:6.1f} s, {len(result.pushes):3d} pushes, {s.first_solution_sim_steps} steps to the "
+            f"first solution, {s.sim_steps} in all, "
             f"({s.pushes_before_improve or len(result.pushes)} before improvement), finger {path:.2f} m, "
             f"motion {moving:5.1f} s, {s.nodes:4d} nodes, {s.sim_steps_per_s:7.0f} steps/s, "
             f"{result.translation_error_m * 100:.1f} cm / {result.rotation_error_deg:.1f} deg, replay {replayed}; "
@@ -78,6 +81,7 @@ def main(
     print(f"success: {len(solved)}/{len(rows)}")
     print(f"time to the first solution: median {statistics.median(firsts):.1f} s, max {max(firsts):.1f} s")
     print(f"wall time in all: median {statistics.median(times):.1f} s, max {max(times):.1f} s")
+    print(f"time in all / time to the first solution: median {statistics.median(r[1] / r[3] for r in rows):.2f}")
     print(f"pushes in plan: median {statistics.median(r[2] for r in rows):g}")
     print(f"finger path: median {statistics.median(r[4] for r in rows):.2f} m")
     print(f"motion time of the plan: median {statistics.median(r[5] for r in rows):.1f} s")

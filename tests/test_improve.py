@@ -134,10 +134,10 @@ def test_improvement_stops_after_patience_x_n_candidates_in_a_row_change_nothing
 
 
 def test_improvement_stops_when_it_stops_paying_and_tells_how_far_it_is(flip_plans):
-    """after_first A: it stops once A x (the search's steps to its first solution) x (n - 1) / n steps pass
+    """improve_effort E: it stops once E x (n - 1) x (the search's steps to its first solution) steps pass
     without a gain; counted in simulated steps, so the same on one worker as on two."""
     paper, _ = flip_plans
-    cfg = dataclasses.replace(paper.problem.planner, improve_tries=400, after_first=0.05)
+    cfg = dataclasses.replace(paper.problem.planner, improve_tries=400, improve_effort=0.002)
     problem = dataclasses.replace(paper.problem, planner=cfg)
     told = []
     done = improve(dataclasses.replace(paper, problem=problem), workers=2, progress=told.append)

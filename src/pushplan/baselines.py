@@ -24,7 +24,6 @@ problem's seed.
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, ClassVar, Literal
@@ -139,15 +138,10 @@ class TwoLevel(TwoLevelRRT):
             report(dataclasses.replace(p, nodes=p.nodes + shift, node_parent=parent, pushes=p.pushes or found, **kept))
 
         self.progress = None if report is None else after_greedy
-        # After greedy's solution the tree may simulate `after_first` x its steps: past that it pays less than
-        # shortening the chain (the tree finds its plan in a few times greedy's steps, or not for long).
-        limit, pay = termination.max_sim_steps, self.problem.planner.after_first
-        if chain.success and pay:
-            termination.max_sim_steps = math.ceil(pay * chain.stats.sim_steps)
         try:
             tree = super().solve(termination)
         finally:
-            self.progress, termination.max_sim_steps = report, limit
+            self.progress = report
         result = _joined(chain, tree, tree.success or not chain.success)
         counted = {k: getattr(chain.stats, k) + getattr(tree.stats, k) for k in SUMMED}
         wall = termination.elapsed()
@@ -237,7 +231,7 @@ class Greedy:
         try:
             while True:
                 reached = within_tolerance(pose, goal, cfg, problem.symmetry)
-                stop_reason = termination.reason(iterations, len(chain) + 1, reached, local.sim_steps)
+                stop_reason = termination.reason(iterations, len(chain) + 1, reached)
                 if stop_reason is None and failures >= self.patience:
                     stop_reason = "local_minimum"
                 if stop_reason is not None:

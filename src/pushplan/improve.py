@@ -17,8 +17,9 @@ A change is kept only if the plan still ends within the goal tolerance and is sh
 fewer pushes, or as many and less motion (an arm's joint-motion time, the finger's path;
 `cost_key`), so a shortcut's chain may have as many pushes as it replaces. It stops
 when it stops paying: once the steps it has simulated since its last gain pass
-A x S x (n - 1) / n (A: `after_first`, S: the steps the search simulated to its first
-solution, n: the plan's pushes; a plan of 2 pushes can gain one at most, one of 20 many).
+E x (n - 1) x S (E: `improve_effort`, n - 1: the most pushes the plan of n can still
+save, S: the steps the search simulated to its first solution, a yardstick of what a
+push costs to find on this problem; a plan of 2 pushes has little left to gain).
 It stops too after `improve_tries` tries, after P x n tries in a row that changed nothing
 (P: `improve_patience`), after `improve` seconds, or when its `TerminationCondition` says
 so (Ctrl-C, the time limit).
@@ -118,7 +119,7 @@ def improve(
         workers,
     )
     spent = lambda: local.sim_steps + world.sim_steps - steps  # noqa: E731
-    pay = cfg.after_first * (plan.stats.first_solution_sim_steps or plan.stats.sim_steps)
+    pay = cfg.improve_effort * (plan.stats.first_solution_sim_steps or plan.stats.sim_steps)
     tries = idle = gained_at = 0
     try:
         while tries < cfg.improve_tries and len(route.pushes) > 1 and not stop():
@@ -127,7 +128,7 @@ def improve(
                 (tries, cfg.improve_tries),
                 (time.perf_counter() - clock, budget),
                 (idle, max(5, cfg.improve_patience * n)),
-                (spent() - gained_at, pay * (n - 1) / n if pay else math.inf),
+                (spent() - gained_at, pay * (n - 1) if pay else math.inf),
             ]
             share = max(done_ / limit for done_, limit in limits)
             if progress is not None:

@@ -37,10 +37,9 @@ class Planner(Protocol):
 
 @dataclass
 class TerminationCondition:
-    """When a planner stops: the goal reached, a budget spent (time, iterations, nodes, simulated steps), or
-    `interrupt()` called.
+    """When a planner stops: the goal reached, a budget spent (time, iterations, nodes), or `interrupt()` called.
 
-    Planners poll it (`reason(iterations, nodes, reached, steps)`) between iterations; a limit left None does not
+    Planners poll it (`reason(iterations, nodes, reached)`) between iterations; a limit left None does not
     apply. The clock starts when the condition is made. `interrupt()` only sets a flag, so it is safe from a signal
     handler (the `pushplan` command's Ctrl-C): the planner stops at its next poll, with the plan so far.
     """
@@ -49,8 +48,6 @@ class TerminationCondition:
     """[s]"""
     max_iterations: int | None = None
     max_nodes: int | None = None
-    max_sim_steps: int | None = None
-    """Most MuJoCo steps a search simulates (machine-independent, so a search stopped by it is deterministic)."""
     start: float = field(default_factory=time.perf_counter)
     """`time.perf_counter()` when the clock started."""
     interrupted: bool = False
@@ -73,9 +70,8 @@ class TerminationCondition:
         """Stop at the next poll (from a progress callback, a signal handler, another thread)."""
         self.interrupted = True
 
-    def reason(self, iterations: int, nodes: int = 0, reached: bool = False, steps: int = 0) -> str | None:
-        """Why to stop now ("goal", "interrupted", "max_iterations", "max_nodes", "max_sim_steps", "time_limit"),
-        or None."""
+    def reason(self, iterations: int, nodes: int = 0, reached: bool = False) -> str | None:
+        """Why to stop now ("goal", "interrupted", "max_iterations", "max_nodes", "time_limit"), or None."""
         if reached:
             return "goal"
         if self.interrupted:
@@ -84,8 +80,6 @@ class TerminationCondition:
             return "max_iterations"
         if self.max_nodes is not None and nodes >= self.max_nodes:
             return "max_nodes"
-        if self.max_sim_steps is not None and steps >= self.max_sim_steps:
-            return "max_sim_steps"
         if self.elapsed() >= self.time_limit:
             return "time_limit"
         return None

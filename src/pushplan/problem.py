@@ -146,12 +146,11 @@ class PlannerConfig:
 
     (Plans improved by commit a9829f7 and earlier came from another improvement: 100 tries, patience 2, half
     the shortcuts aimed at the goal, only changes with fewer pushes kept; that commit reproduces them.)"""
-    after_first: float = 0.0
-    """What the default planner spends after its first solution, in units of the steps the search simulated to
-    get it: the tree after greedy's chain searches up to this x those steps, and shortening stops once this x
-    those steps x (n - 1) / n (n: the plan's pushes; a short plan has little left to gain) pass without a gain.
-    Simulated steps, not seconds: the plan is the same on any machine. 0: no such limit (the time limits,
-    `improve_tries` and `improve_patience` only)."""
+    improve_effort: float = 1.0
+    """Shortening stops when it stops paying: once the steps it has simulated since its last gain pass this x
+    (n - 1) x the steps the search simulated to its first solution (n: the plan's pushes, n - 1 the most it can
+    still save: a plan of 2 pushes has little left to gain). Counted in simulated steps, not seconds, so the plan
+    is the same on any machine. 0: no such limit (the time limits, `improve_tries` and `improve_patience` only)."""
     robust: int = 0
     """K: score every candidate push also on K perturbed copies of the model (0: on the model alone)."""
     robust_mode: Literal["expected", "worst"] = "expected"
@@ -433,7 +432,7 @@ def validate_planner(cfg: PlannerConfig) -> None:
     _positive("planner.settle_time", cfg.settle_time, upper=60.0)
     _positive("planner.goal_bias", cfg.goal_bias, upper=1.0, allow_zero=True)
     _positive("planner.improve", cfg.improve, upper=1e7, allow_zero=True)
-    _positive("planner.after_first", cfg.after_first, upper=1e6, allow_zero=True)
+    _positive("planner.improve_effort", cfg.improve_effort, upper=1e6, allow_zero=True)
     for name in ("improve_tries", "goal_backoff", "greedy_start"):
         value = getattr(cfg, name)
         if not isinstance(value, int) or isinstance(value, bool) or value < 0:

@@ -186,7 +186,7 @@ class TwoLevelRRT:
         reached = self.satisfied(start)
         iteration = stalls = 0
         try:
-            while (stop_reason := termination.reason(iteration, len(tree), reached, local.sim_steps)) is None:
+            while (stop_reason := termination.reason(iteration, len(tree), reached)) is None:
                 iteration += 1
                 bias = cfg.goal_bias
                 if cfg.goal_backoff:
