@@ -224,7 +224,9 @@ class Greedy:
         world = World(problem.scene, problem.symmetry)
         goal = world.placement_pose(problem.goal, "goal")
         start = world.place_at_rest(problem.start, cfg.settle_time, "start")
-        local = LocalPushPlanner(world, cfg, np.random.default_rng(problem.seed), workers)
+        local = LocalPushPlanner(
+            world, cfg, np.random.default_rng(problem.seed), workers, stop=lambda: termination.interrupted
+        )
         state, pose = world.snapshot(), start
         chain: list[Link] = []
         failures = iterations = 0

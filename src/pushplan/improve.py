@@ -117,6 +117,7 @@ def improve(
         cfg,
         np.random.default_rng([plan.problem.seed, STREAM]),
         workers,
+        stop,
     )
     spent = lambda: local.sim_steps + world.sim_steps - steps  # noqa: E731
     pay = cfg.improve_effort * (plan.stats.first_solution_sim_steps or plan.stats.sim_steps)

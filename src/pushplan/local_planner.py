@@ -74,8 +74,18 @@ class LocalPushPlanner:
     threads on the GIL).
     """
 
-    def __init__(self, world: World, config: PlannerConfig, rng: np.random.Generator, workers: int = 1) -> None:
+    def __init__(
+        self,
+        world: World,
+        config: PlannerConfig,
+        rng: np.random.Generator,
+        workers: int = 1,
+        stop: Callable[[], bool] | None = None,
+    ) -> None:
+        """`stop()` (default: never) is asked before every candidate this thread takes: once it holds, the
+        iteration ends with the candidates in flight and finds no push (its caller then stops too)."""
         self.world = world
+        self.stop = stop or (lambda: False)
         self.config = config
         self.rng = rng
         self.pushes_simulated = 0
@@ -106,7 +116,6 @@ class LocalPushPlanner:
         done: Callable[[Pose], bool] | None = None,
         deadline: float | None = None,
         most: int | None = None,
-        stop: Callable[[], bool] | None = None,
     ) -> list[Outcome]:
         """LOCAL PUSH PLANNER: pushes from (`state`, `pose`) towards `target`, in order.
 
@@ -121,7 +130,7 @@ class LocalPushPlanner:
         while len(chain) < (cfg.max_pushes_per_edge if most is None else most) and failures < cfg.max_failures:
             if deadline is not None and chain and time.perf_counter() >= deadline:
                 break
-            if stop is not None and stop():
+            if self.stop():
                 break
             best = self.select_action(state, pose, target)
             if best is None or best.rho >= zeta:
@@ -136,7 +145,7 @@ class LocalPushPlanner:
     def select_action(self, state: np.ndarray, pose: Pose, target: Pose) -> Outcome | None:
         """SAMPLE RANDOM ACTIONS and SELECT ACTION: the best of N candidates (the first, on a tie)."""
         job = (state, pose, target, int(self.rng.integers(2**63)))
-        results = self._pool.run(job, self.config.pushes)
+        results = self._pool.run(job, self.config.pushes, self.stop)
         best: Outcome | None = None
         for outcome, spent in results:
             self.sim_steps += spent.pop("steps")
@@ -146,7 +155,7 @@ class LocalPushPlanner:
             if outcome is not None and (best is None or outcome.score < best.score):
                 best = outcome
         self.pushes_simulated += len(results)
-        return best
+        return None if self.stop() else best  # stopped, it may not be the best of N
 
 
 @dataclass
@@ -228,8 +237,11 @@ class CandidatePool:
             self.close()
             raise
 
-    def run(self, job: tuple, count: int) -> list[tuple[Outcome | None, dict[str, float]]]:
-        """`try_candidate(..., *job, i)` for i in range(`count`), in that order."""
+    def run(
+        self, job: tuple, count: int, stop: Callable[[], bool] = lambda: False
+    ) -> list[tuple[Outcome | None, dict[str, float]]]:
+        """`try_candidate(..., *job, i)` for i in range(`count`), in that order; once `stop()` holds, no more
+        are taken (by any worker) and those not run are missing from the list."""
         results: list = [None] * count
         self._next.value = 0
         try:
@@ -240,6 +252,10 @@ class CandidatePool:
                     raise PushplanError(DIED) from None
             working = list(self._conns)
             while (index := _take(self._next, count)) is not None:
+                if stop():
+                    with self._next.get_lock():
+                        self._next.value = count  # the processes take no more either
+                    break
                 results[index] = try_candidate(self.bench, self.config, *job, index)
                 _collect(working, results, 0.0)
             while working:
@@ -247,7 +263,7 @@ class CandidatePool:
         except BaseException:
             self.close()  # candidates still running would answer the next iteration
             raise
-        return results
+        return [r for r in results if r is not None]
 
     def close(self) -> None:
         """Stop the worker processes: each finishes the candidate it is on, if any, and exits."""

@@ -174,7 +174,7 @@ class TwoLevelRRT:
             world.driver.hold(self.start_configuration)
         world.settle(cfg.settle_time)
         start = world.object_pose()
-        local = LocalPushPlanner(world, cfg, rng, self.workers)
+        local = LocalPushPlanner(world, cfg, rng, self.workers, stop=lambda: termination.interrupted)
 
         tree = Tree()
         tree.add(start, -1, 0, 0.0)
@@ -203,7 +203,6 @@ class TwoLevelRRT:
                     target,
                     done=self.satisfied,
                     deadline=termination.deadline,
-                    stop=lambda: termination.interrupted,
                     most=cfg.max_pushes_to_goal if to_goal else None,
                 )
                 if to_goal and not chain:
