@@ -1,7 +1,7 @@
 """Plan the default problem (the paper's flip) for several seeds and print the figures.
 
     python benchmarks/default_problem.py [--robot finger|katana|panda] [--seeds 10] [--time-limit 300] [--pushes 8]
-        [--planner two-level|two-level-paper|...] [--improve-effort 1]
+        [--planner two-level|two-level-paper|...] [--improve-effort 1] [--improve 60]
 
 Prints, per seed, success, time to the first solution and in all, pushes (and before
 improvement), the finger's path, the plan's motion time (how long a robot takes to run
@@ -39,6 +39,7 @@ def main(
     workers: int | None = None,
     planner: str = "two-level",
     improve_effort: float = PlannerConfig.improve_effort,
+    improve: float = PlannerConfig.improve,
 ) -> None:
     """Args:
     robot: The pusher.
@@ -49,11 +50,13 @@ def main(
     workers: Workers simulating candidates (default: all cores).
     planner: Which planner (`two-level-paper`: the paper's, no improvement).
     improve_effort: When shortening stops paying (`PlannerConfig.improve_effort`; 0: no such limit).
+    improve: Most wall time shortening [s] (large: only its counts stop it, the plans the same on any machine).
     """
     rows = []
     shares = {"physics": [], "ik": [], "ompl": []}
     for seed in range(first_seed, first_seed + seeds):
-        cfg = dataclasses.replace(PlannerConfig(), time_limit=time_limit, pushes=pushes, improve_effort=improve_effort)
+        budget = {"time_limit": time_limit, "improve": improve, "improve_effort": improve_effort}
+        cfg = dataclasses.replace(PlannerConfig(), pushes=pushes, **budget)
         problem = Problem(scene=SceneConfig(robot=robot), planner=cfg, seed=seed)
         result = plan_with(planner, problem, workers=workers)
         s, path = result.stats, result.cost()["finger_path_m"]
