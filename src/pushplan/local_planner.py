@@ -74,8 +74,18 @@ class LocalPushPlanner:
     threads on the GIL).
     """
 
-    def __init__(self, world: World, config: PlannerConfig, rng: np.random.Generator, workers: int = 1) -> None:
+    def __init__(
+        self,
+        world: World,
+        config: PlannerConfig,
+        rng: np.random.Generator,
+        workers: int = 1,
+        stop: Callable[[], bool] | None = None,
+    ) -> None:
+        """`stop()` (default: never) is asked before every candidate this thread takes: once it holds, the
+        iteration ends with the candidates in flight and finds no push (its caller then stops too)."""
         self.world = world
+        self.stop = stop or (lambda: False)
         self.config = config
         self.rng = rng
         self.pushes_simulated = 0
@@ -111,7 +121,7 @@ class LocalPushPlanner:
 
         Stops when rho < epsilon, at `most` pushes (default `max_pushes_per_edge`), after `max_failures`
         iterations with no improving push, as soon as `done(pose)` holds, or once the
-        `time.perf_counter()` `deadline` has passed (between iterations: the chain so far).
+        `time.perf_counter()` `deadline` has passed or `stop()` holds (between iterations: the chain so far).
         """
         cfg = self.config
         zeta = rho_to(target, self.world.diameter, self.world.symmetry, cfg.free_rotation)(pose)
@@ -119,6 +129,8 @@ class LocalPushPlanner:
         failures = 0
         while len(chain) < (cfg.max_pushes_per_edge if most is None else most) and failures < cfg.max_failures:
             if deadline is not None and chain and time.perf_counter() >= deadline:
+                break
+            if self.stop():
                 break
             best = self.select_action(state, pose, target)
             if best is None or best.rho >= zeta:
@@ -133,7 +145,7 @@ class LocalPushPlanner:
     def select_action(self, state: np.ndarray, pose: Pose, target: Pose) -> Outcome | None:
         """SAMPLE RANDOM ACTIONS and SELECT ACTION: the best of N candidates (the first, on a tie)."""
         job = (state, pose, target, int(self.rng.integers(2**63)))
-        results = self._pool.run(job, self.config.pushes)
+        results = self._pool.run(job, self.config.pushes, self.stop)
         best: Outcome | None = None
         for outcome, spent in results:
             self.sim_steps += spent.pop("steps")
@@ -143,7 +155,7 @@ class LocalPushPlanner:
             if outcome is not None and (best is None or outcome.score < best.score):
                 best = outcome
         self.pushes_simulated += len(results)
-        return best
+        return None if self.stop() else best  # stopped, it may not be the best of N
 
 
 @dataclass
@@ -225,8 +237,11 @@ class CandidatePool:
             self.close()
             raise
 
-    def run(self, job: tuple, count: int) -> list[tuple[Outcome | None, dict[str, float]]]:
-        """`try_candidate(..., *job, i)` for i in range(`count`), in that order."""
+    def run(
+        self, job: tuple, count: int, stop: Callable[[], bool] = lambda: False
+    ) -> list[tuple[Outcome | None, dict[str, float]]]:
+        """`try_candidate(..., *job, i)` for i in range(`count`), in that order; once `stop()` holds, no more
+        are taken (by any worker) and those not run are missing from the list."""
         results: list = [None] * count
         self._next.value = 0
         try:
@@ -237,6 +252,10 @@ class CandidatePool:
                     raise PushplanError(DIED) from None
             working = list(self._conns)
             while (index := _take(self._next, count)) is not None:
+                if stop():
+                    with self._next.get_lock():
+                        self._next.value = count  # the processes take no more either
+                    break
                 results[index] = try_candidate(self.bench, self.config, *job, index)
                 _collect(working, results, 0.0)
             while working:
@@ -244,7 +263,7 @@ class CandidatePool:
         except BaseException:
             self.close()  # candidates still running would answer the next iteration
             raise
-        return results
+        return [r for r in results if r is not None]
 
     def close(self) -> None:
         """Stop the worker processes: each finishes the candidate it is on, if any, and exits."""

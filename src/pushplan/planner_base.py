@@ -39,8 +39,9 @@ class Planner(Protocol):
 class TerminationCondition:
     """When a planner stops: the goal reached, a budget spent (time, iterations, nodes), or `interrupt()` called.
 
-    Planners poll it (`reason(iterations, nodes, reached)`) between iterations; a limit left None does not apply.
-    The clock starts when the condition is made.
+    Planners poll it (`reason(iterations, nodes, reached)`) between iterations; a limit left None does not
+    apply. The clock starts when the condition is made. `interrupt()` only sets a flag, so it is safe from a signal
+    handler (the `pushplan` command's Ctrl-C): the planner stops at its next poll, with the plan so far.
     """
 
     time_limit: float = math.inf

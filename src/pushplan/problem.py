@@ -143,6 +143,11 @@ class PlannerConfig:
     same improved plan)."""
     improve_patience: int = 8
     """Improving a plan of n pushes stops after this x n candidate changes in a row (at least 5) change nothing."""
+    improve_effort: float = 1.0
+    """Shortening stops when it stops paying: once the steps it has simulated since its last gain pass this x
+    (n - 1) x the steps the search simulated to its first solution (n: the plan's pushes, n - 1 the most it can
+    still save: a plan of 2 pushes has little left to gain). Counted in simulated steps, not seconds, so the plan
+    is the same on any machine. 0: no such limit (the time limits, `improve_tries` and `improve_patience` only)."""
     robust: int = 0
     """K: score every candidate push also on K perturbed copies of the model (0: on the model alone)."""
     robust_mode: Literal["expected", "worst"] = "expected"
@@ -428,6 +433,7 @@ def validate_planner(cfg: PlannerConfig) -> None:
     _positive("planner.settle_time", cfg.settle_time, upper=60.0)
     _positive("planner.goal_bias", cfg.goal_bias, upper=1.0, allow_zero=True)
     _positive("planner.improve", cfg.improve, upper=1e7, allow_zero=True)
+    _positive("planner.improve_effort", cfg.improve_effort, upper=1e6, allow_zero=True)
     for name in ("improve_tries", "goal_backoff", "greedy_start"):
         value = getattr(cfg, name)
         if not isinstance(value, int) or isinstance(value, bool) or value < 0:

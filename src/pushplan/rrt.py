@@ -49,6 +49,14 @@ class Progress:
     """The node this iteration added, `(7,)`, or None if it added none."""
     node_parent: int = -1
     """That node's parent, numbered in the order the nodes were told (the start is node 0)."""
+    phase: str = "tree"
+    """What the planner is doing: "greedy" (the default planner's greedy start), "tree", "shortening" (path
+    improvement: `iteration` is then its change tried, `nodes` the tree's with the plan's so far), or "done" (the
+    last report, after everything: its counts are the plan's stats)."""
+    pushes: int = 0
+    """The pushes of the plan that reaches the goal, once there is one (0: none yet)."""
+    share: float = 0.0
+    """While shortening: the share of its budget spent, 0 to 1."""
 
     @classmethod
     def at(
@@ -66,6 +74,21 @@ class Progress:
         rho_best = float(rho(best, goal, world.diameter, world.symmetry))
         off_m, off_deg = float(translation_error(best, goal)), float(rotation_error_deg(best, goal, world.symmetry))
         return cls(iteration, nodes, rho_best, off_m, off_deg, elapsed_s, node_pose, node_parent)
+
+    def news(self) -> str:
+        """One line for a person (the command's status line, `--view`'s panel): the phase, nodes, how far."""
+        if self.phase == "shortening":
+            return f"shortening: try {self.iteration + 1}, {self.pushes} pushes, {self.share:.0%} of its patience spent"
+        off = f"{self.best_translation_m * 100:.1f} cm / {self.best_rotation_deg:.1f} deg from the goal"
+        found = f", a plan of {self.pushes} pushes found" if self.pushes else ""
+        return f"planning ({self.phase}): {self.nodes} nodes, best {off} (rho {self.best_rho:.3f}){found}"
+
+    @classmethod
+    def of_plan(cls, plan: Plan) -> Progress:
+        """The last report, phase "done": the plan's own counts, time and distance to the goal."""
+        s, pushes = plan.stats, len(plan.pushes) if plan.success else 0
+        off = plan.goal_distance, plan.translation_error_m, plan.rotation_error_deg
+        return cls(s.iterations, s.nodes, *off, s.wall_time_s, phase="done", pushes=pushes)
 
 
 class TwoLevelRRT:
@@ -151,7 +174,7 @@ class TwoLevelRRT:
             world.driver.hold(self.start_configuration)
         world.settle(cfg.settle_time)
         start = world.object_pose()
-        local = LocalPushPlanner(world, cfg, rng, self.workers)
+        local = LocalPushPlanner(world, cfg, rng, self.workers, stop=lambda: termination.interrupted)
 
         tree = Tree()
         tree.add(start, -1, 0, 0.0)
