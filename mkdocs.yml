@@ -66,6 +66,7 @@ nav:
       - How the planners work: planners.md
   - Benchmarks:
       - Benchmarks: benchmarks.md
+      - "Speed: planning to the end": speed.md
       - Results: results.md
   - Reference:
       - Python API: api.md
