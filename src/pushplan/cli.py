@@ -207,7 +207,8 @@ def replay_plan(
 ) -> int:
     """Re-execute a plan open loop on a fresh simulator and compare with its final pose.
 
-    Exit 0 when the replay ends within 1e-6 m and 1e-4 deg of the plan's final_pose, 1 otherwise.
+    Exit 0 when the replay ends within 1e-6 m and 1e-4 deg of the plan's final_pose, with its success and
+    goal_distance (to 1e-6), 1 otherwise.
 
     Args:
         plan: A plan.json written by `pushplan plan`.
@@ -228,11 +229,14 @@ def replay_plan(
             json.dumps(
                 {
                     "final_pose": result.final_pose.tolist(),
-                    "planned_final_pose": loaded.final_pose.tolist(),
+                    "planned_final_pose": loaded.claimed.final_pose.tolist(),
                     "translation_diff_m": result.translation_diff_m,
                     "rotation_diff_deg": result.rotation_diff_deg,
                     **({"obstacle_diff_m": result.obstacle_diff_m} if len(result.obstacle_poses) else {}),
+                    "success": result.success,
+                    "goal_distance": result.goal_distance,
                     "agrees": result.agrees,
+                    "disagreements": result.disagreements,
                 }
             )
         )
@@ -242,10 +246,7 @@ def replay_plan(
         if result.agrees:
             verdict = "agrees with the plan (to 1e-6 m and 1e-4 deg)"
         else:
-            verdict = (
-                f"does NOT agree with the plan: {result.translation_diff_m * 100:.3f} cm and "
-                f"{result.rotation_diff_deg:.3f} deg from its final pose"
-            )
+            verdict = f"does NOT agree with the plan: {'; '.join(result.disagreements)}"
         print(
             f"replayed {len(loaded.pushes)} pushes: the {scene.object} ends {_pose_text(final, face)}, "
             f"{translation_error(final, loaded.goal_pose) * 100:.2f} cm and "

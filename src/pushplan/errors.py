@@ -19,3 +19,9 @@ class InvalidSetting(PushplanError):
     def named(self, name: str) -> PushplanError:
         """The same error, naming the setting as `name` (e.g. the flag `--speed`)."""
         return PushplanError(f"{name} {self.text}")
+
+
+def short(value: object, limit: int = 60) -> str:
+    """`repr(value)` cut to `limit` characters, for an error line that shows what it got."""
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import math
 import os
 import re
 import tempfile
@@ -16,9 +17,9 @@ from typing import Any
 import numpy as np
 
 from pushplan import pushes as push_ops
-from pushplan.errors import PushplanError
-from pushplan.poses import Pose, as_pose, rho, rotation_error_deg, translation_error
-from pushplan.problem import FILE_KEYS, Problem, dict_digest, files_resolved
+from pushplan.errors import InvalidSetting, PushplanError, short
+from pushplan.poses import Pose, as_pose, finite_numbers, rho, rotation_error_deg, translation_error
+from pushplan.problem import FILE_KEYS, Problem, dict_digest, file_key, files_resolved
 from pushplan.pushes import Push
 from pushplan.robots.base import Robot
 from pushplan.robots.registry import robot_for
@@ -59,15 +60,30 @@ class PlannedPush:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], robot: Robot) -> PlannedPush:
-        """Read and check one push; `robot` reads and checks its motion (an arm's joint trajectories)."""
-        periods = int(data["periods"])
+        """Read and check one push; `robot` reads and checks its motion (an arm's joint trajectories).
+
+        A bad key raises ValueError (KeyError for a missing one) that names it: `speed must be > 0, got -0.1`.
+        """
+        if not isinstance(data, dict):
+            raise ValueError(f"must be a table of start, end, speed, periods ..., got {short(data)}")
+        periods, node = (_integer(data[key], key) for key in ("periods", "node"))
         if periods < 1:
-            raise ValueError(f"a push runs at least one control period, got {periods}")
+            raise ValueError(f"periods must be at least 1 (a push runs one control period or more), got {periods}")
         push = Push.from_dict(data, robot.read_motion(data, periods))
         obstacles = None
         if "obstacle_poses" in data:
-            obstacles = np.array([as_pose(p, "obstacle pose") for p in data["obstacle_poses"]]).reshape(-1, 7)
-        return cls(push, periods, as_pose(data["pose"]), data["resting_face"], int(data["node"]), obstacles)
+            obstacles = finite_numbers(data["obstacle_poses"], (-1, 7), "obstacle_poses", "rows of 7 numbers")
+            obstacles = np.array([as_pose(p, "obstacle_poses") for p in obstacles]).reshape(-1, 7)
+        face = data["resting_face"]
+        if face is not None and not isinstance(face, str):
+            raise ValueError(f"resting_face must be a face's name or null, got {short(face)}")
+        return cls(push, periods, as_pose(data["pose"]), face, node, obstacles)
+
+
+def _integer(value: Any, name: str) -> int:
+    if not isinstance(value, int) or isinstance(value, bool):
+        raise ValueError(f"{name} must be an integer, got {short(value)}")
+    return value
 
 
 @dataclass(frozen=True)
@@ -134,6 +150,18 @@ class PlanStats:
         return cls(**known, extra={k: v for k, v in data.items() if k not in names})
 
 
+@dataclass(frozen=True)
+class Outcome:
+    """Where a plan ends, as plan.json states it."""
+
+    final_pose: Pose
+    """`(7,)`, the object's settled pose after the last push."""
+    success: bool
+    """Is `final_pose` within the goal tolerances?"""
+    goal_distance: float
+    """rho from `final_pose` to the goal."""
+
+
 @dataclass
 class Plan:
     """A push plan from the problem's start towards its goal."""
@@ -149,10 +177,19 @@ class Plan:
     """Tree nodes from the root to the plan's last node."""
     stats: PlanStats = field(default_factory=PlanStats)
     """What planning it took (plan.json's `stats`)."""
+    written: Outcome | None = None
+    """What the plan.json it was loaded from says the plan ends in (`final_pose`, `success`, `goal_distance`),
+    which `replay` checks; None for a plan made in memory (then its own `final_pose`, `success`, `goal_distance`)."""
 
     @property
     def final_pose(self) -> Pose:
+        """The last push's predicted pose (the start's without pushes)."""
         return self.pushes[-1].pose if self.pushes else self.start_pose
+
+    @property
+    def claimed(self) -> Outcome:
+        """Where the plan says it ends: as its file has it (`written`), else as its pushes predict."""
+        return self.written or Outcome(self.final_pose, self.success, self.goal_distance)
 
     @property
     def final_obstacle_poses(self) -> np.ndarray | None:
@@ -227,22 +264,36 @@ class Plan:
             _check_files(data, source)
         try:
             problem = Problem.from_dict(data["problem"], f"{source}: problem").validated()
-            robot = robot_for(problem.scene)
-            pushes = [PlannedPush.from_dict(p, robot) for p in data["pushes"]]
-            if data.get("robot", robot.describe()) != robot.describe():
-                raise ValueError(f"its robot {data['robot']} is not its problem's, {robot.describe()}")
+        except KeyError as err:
+            raise PushplanError(f"{source} is not a valid plan: it has no {err.args[0]!r}") from None
+        except InvalidSetting as err:
+            raise err.named(f"{source}: problem.{file_key(err.key)}") from None
+        robot = robot_for(problem.scene)
+        if data.get("robot", robot.describe()) != robot.describe():
+            raise PushplanError(f"{source}: its robot {short(data['robot'])} is not its problem's, {robot.describe()}")
+        pushes = data.get("pushes")
+        if not isinstance(pushes, list):
+            raise PushplanError(f"{source} is not a valid plan: pushes must be a list of pushes, got {short(pushes)}")
+        read = []
+        for i, entry in enumerate(pushes):
+            try:
+                read.append(PlannedPush.from_dict(entry, robot))
+            except (KeyError, TypeError, ValueError, PushplanError) as err:
+                raise PushplanError(f"{source}: push {i + 1} (pushes[{i}]): {_reason(err)}") from None
+        try:
             return cls(
                 problem=problem,
                 start_pose=as_pose(data["start_pose"], "start_pose"),
                 goal_pose=as_pose(data["goal_pose"], "goal_pose"),
-                pushes=pushes,
-                success=bool(data["success"]),
-                tree=data.get("tree", {}),
-                path=list(data.get("path", [])),
-                stats=PlanStats.from_dict(data.get("stats", {})),
+                pushes=read,
+                success=_boolean(data["success"], "success"),
+                tree=_table(data.get("tree", {}), "tree"),
+                path=[_integer(n, "path") for n in _list(data.get("path", []), "path")],
+                stats=PlanStats.from_dict(_table(data.get("stats", {}), "stats")),
+                written=_written(data),
             )
-        except (KeyError, TypeError, ValueError, AttributeError, PushplanError) as err:
-            raise PushplanError(f"{source} is not a valid plan: {type(err).__name__} {err}") from None
+        except (KeyError, TypeError, ValueError, PushplanError) as err:
+            raise PushplanError(f"{source} is not a valid plan: {_reason(err)}") from None
 
     def save(self, path: str | Path) -> None:
         """Write plan.json atomically (a reader never sees a half-written file), its mesh file copied beside it.
@@ -257,12 +308,12 @@ class Plan:
     def load(cls, path: str | Path) -> Plan:
         path = Path(path)
         try:
-            data = json.loads(path.read_text())
+            data = json.loads(path.read_text(), parse_constant=_not_a_json_number)
         except FileNotFoundError:
             raise PushplanError(f"plan file not found: {path}") from None
         except (OSError, UnicodeDecodeError) as err:
             raise PushplanError(f"cannot read plan file {path}: {err}") from None
-        except json.JSONDecodeError as err:
+        except ValueError as err:  # json.JSONDecodeError among them
             if path.suffix.lower() == ".toml":
                 raise PushplanError(
                     f"{path} is a problem file, not a plan: plan it first (pushplan plan --problem {path})"
@@ -271,6 +322,44 @@ class Plan:
         if not isinstance(data, dict):
             raise PushplanError(f"{path} is not a pushplan plan")
         return cls.from_dict(data, str(path), path.parent)
+
+
+def _not_a_json_number(word: str) -> float:
+    """`json.loads`'s hook for NaN and Infinity, which Python writes and JSON has not: refused (plan.json has none)."""
+    raise ValueError(f"it holds {word}, which is not a JSON number")
+
+
+def _reason(err: Exception) -> str:
+    """What is wrong, in the words of the error (a missing key said as such), without Python's class names."""
+    return f"it has no {err.args[0]!r}" if isinstance(err, KeyError) else str(err)
+
+
+def _boolean(value: Any, name: str) -> bool:
+    if not isinstance(value, bool):
+        raise ValueError(f"{name} must be true or false, got {short(value)}")
+    return value
+
+
+def _table(value: Any, name: str) -> dict:
+    if not isinstance(value, dict):
+        raise ValueError(f"{name} must be a table, got {short(value)}")
+    return value
+
+
+def _list(value: Any, name: str) -> list:
+    if not isinstance(value, list):
+        raise ValueError(f"{name} must be a list, got {short(value)}")
+    return value
+
+
+def _written(data: dict[str, Any]) -> Outcome | None:
+    """What plan.json says the plan ends in; None for a plan written before it said so."""
+    if "final_pose" not in data:
+        return None
+    distance = data["goal_distance"]
+    if not (isinstance(distance, (int, float)) and not isinstance(distance, bool) and math.isfinite(distance)):
+        raise ValueError(f"goal_distance must be a finite number, got {short(distance)}")
+    return Outcome(as_pose(data["final_pose"], "final_pose"), _boolean(data["success"], "success"), float(distance))
 
 
 BUNDLED: dict[str, Callable[[bytes], bool]] = {
@@ -358,32 +447,57 @@ def write_atomic(path: str | Path, content: bytes) -> None:
 
 @dataclass(frozen=True)
 class Replay:
-    """What a replay on a fresh World produced."""
+    """What a replay on a fresh World produced, beside what the plan says (`Plan.claimed`: its file's values)."""
 
     poses: list[Pose]
     """Settled object pose after every push."""
     final_pose: Pose
     translation_diff_m: float
-    """Distance from the plan's predicted final pose [m]."""
+    """Distance from the plan's final pose [m]."""
     rotation_diff_deg: float
-    """Angle from the plan's predicted final pose [deg]."""
+    """Angle from the plan's final pose [deg]."""
     obstacle_poses: np.ndarray = field(default_factory=lambda: np.zeros((0, 7)))
     """The movable obstacles' final poses, `(m, 7)`."""
     obstacle_diff_m: float = 0.0
     """Largest distance of a movable obstacle from its predicted final pose [m] ..."""
     obstacle_diff_deg: float = 0.0
     """... and largest angle [deg] (both 0 where the plan predicts none)."""
+    planned: Outcome | None = None
+    """Where the plan says it ends (`Plan.claimed`)."""
+    success: bool = False
+    """Does the replay end within the goal tolerances?"""
+    goal_distance: float = 0.0
+    """rho from the replay's final pose to the goal."""
+
+    @property
+    def disagreements(self) -> list[str]:
+        """How the replay differs from the plan, one phrase each; empty when it agrees: the object and every movable
+        obstacle within 1e-6 m and 1e-4 degrees of the prediction, `success` and `goal_distance` (to 1e-6) as the
+        plan says."""
+        said = []
+        if self.translation_diff_m > 1e-6 or self.rotation_diff_deg > 1e-4:
+            diff = f"{self.translation_diff_m * 100:.3f} cm and {self.rotation_diff_deg:.3f} deg"
+            said.append(f"it ends {diff} from the plan's final_pose")
+        if self.obstacle_diff_m > 1e-6 or self.obstacle_diff_deg > 1e-4:
+            said.append(f"a movable obstacle ends {self.obstacle_diff_m * 100:.3f} cm from its predicted pose")
+        if self.planned is not None and self.success != self.planned.success:
+            planned, replayed = json.dumps(self.planned.success), json.dumps(self.success)
+            said.append(f"the plan says success {planned}, the replay's is {replayed}")
+        if self.planned is not None and abs(self.goal_distance - self.planned.goal_distance) > 1e-6:
+            planned, replayed = self.planned.goal_distance, self.goal_distance
+            said.append(f"the plan says goal_distance {planned:.6f}, the replay's is {replayed:.6f}")
+        return said
 
     @property
     def agrees(self) -> bool:
-        """Within 1e-6 m and 1e-4 degrees of the prediction, the object and every movable obstacle."""
-        return max(self.translation_diff_m, self.obstacle_diff_m) <= 1e-6 and (
-            max(self.rotation_diff_deg, self.obstacle_diff_deg) <= 1e-4
-        )
+        """Does the replay end as the plan says (no `disagreements`)?"""
+        return not self.disagreements
 
 
 def replay(plan: Plan) -> Replay:
-    """Execute the plan's pushes open loop on a fresh World built from the plan alone."""
+    """Execute the plan's pushes open loop on a fresh World built from the plan alone; compare with `plan.claimed`."""
+    from pushplan.rrt import within_tolerance  # the planners' goal test (rrt imports this module)
+
     cfg = plan.problem.planner
     world = World(plan.problem.scene)
     pose = world.place_at_rest(plan.problem.start, cfg.settle_time)
@@ -392,18 +506,21 @@ def replay(plan: Plan) -> Replay:
         push_ops.execute(world, planned.push, planned.periods, cfg.dt, cfg.settle_time)
         pose = world.object_pose()
         poses.append(pose)
-    predicted = plan.final_pose
+    claimed = plan.claimed
     obstacles, expected = world.obstacle_poses(), plan.final_obstacle_poses
     if expected is None or not len(expected):
         expected = obstacles
     return Replay(
         poses=poses,
         final_pose=pose,
-        translation_diff_m=float(translation_error(pose, predicted)),
-        rotation_diff_deg=float(rotation_error_deg(pose, predicted)),
+        translation_diff_m=float(translation_error(pose, claimed.final_pose)),
+        rotation_diff_deg=float(rotation_error_deg(pose, claimed.final_pose)),
         obstacle_poses=obstacles,
         obstacle_diff_m=float(np.max(translation_error(obstacles, expected), initial=0.0)),
         obstacle_diff_deg=float(np.max(rotation_error_deg(obstacles, expected), initial=0.0)),
+        planned=claimed,
+        success=within_tolerance(pose, plan.goal_pose, cfg, plan.problem.symmetry),
+        goal_distance=float(rho(pose, plan.goal_pose, plan.problem.scene.diameter, plan.problem.symmetry)),
     )
 
 

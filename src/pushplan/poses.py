@@ -12,19 +12,34 @@ from typing import Literal
 
 import numpy as np
 
-from pushplan.errors import PushplanError
+from pushplan.errors import PushplanError, short
 
 Pose = np.ndarray
 """`(7,) [x y z qw qx qy qz]`, world frame, metres."""
 
 
+def finite_numbers(value: object, shape: tuple[int, ...], name: str, what: str) -> np.ndarray:
+    """`value` (a list of numbers, nested to `shape`) as a float array, or ValueError `NAME must be WHAT, got ...`.
+
+    A dimension of -1 in `shape` takes any length; booleans and strings are not numbers.
+    """
+    try:
+        array = np.asarray(value, dtype=float)
+        numeric = np.asarray(value).dtype.kind in "iuf"
+    except (TypeError, ValueError):
+        array, numeric = np.zeros(0), False
+    fits = array.ndim == len(shape) and all(n in (-1, m) for n, m in zip(shape, array.shape, strict=True))
+    if not (numeric and fits and np.all(np.isfinite(array))):
+        raise ValueError(f"{name} must be {what}, finite, got {short(value)}")
+    return array
+
+
 def as_pose(value: object, name: str = "pose") -> Pose:
     """Return `value` as a float `(7,)` pose with a unit quaternion, or raise naming `name`."""
-    pose = np.asarray(value, dtype=float)
-    if pose.shape != (7,):
-        raise PushplanError(f"{name} must have 7 numbers [x y z qw qx qy qz], got shape {pose.shape}")
-    if not np.all(np.isfinite(pose)):
-        raise PushplanError(f"{name} has a non-finite value: {pose.tolist()}")
+    try:
+        pose = finite_numbers(value, (7,), name, "7 numbers [x y z qw qx qy qz]")
+    except ValueError as err:
+        raise PushplanError(str(err)) from None
     norm = np.linalg.norm(pose[3:])
     if norm < 1e-9:
         raise PushplanError(f"{name} has a zero quaternion")

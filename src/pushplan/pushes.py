@@ -16,7 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from pushplan.poses import Pose, quat_to_mat
+from pushplan.errors import short
+from pushplan.poses import Pose, finite_numbers, quat_to_mat
 from pushplan.robots.base import TABLE_GAP, TIP_RADIUS
 from pushplan.world import World
 
@@ -61,12 +62,16 @@ class Push:
 
     @classmethod
     def from_dict(cls, data: dict, motion: Any = None) -> Push:
-        start, end, speed = np.asarray(data["start"], float), np.asarray(data["end"], float), float(data["speed"])
-        if start.shape != (3,) or end.shape != (3,) or not np.all(np.isfinite([*start, *end, speed])) or speed <= 0:
-            raise ValueError(f"a push needs 3-number start and end points and a positive speed, got {data!r}")
+        """Read the line; a bad key raises ValueError saying which and why (`speed must be > 0, got -0.1`)."""
+        start, end = (finite_numbers(data[key], (3,), key, "3 numbers [x y z] [m]") for key in ("start", "end"))
+        speed = data["speed"]
+        if not (isinstance(speed, (int, float)) and not isinstance(speed, bool) and math.isfinite(speed)):
+            raise ValueError(f"speed must be a finite number [m/s], got {short(speed)}")
+        if speed <= 0:
+            raise ValueError(f"speed must be > 0, got {speed!r}")
         if np.linalg.norm(end - start) < 1e-9:
-            raise ValueError(f"a push's start and end are the same point: {data!r}")
-        return cls(start, end, speed, motion)
+            raise ValueError(f"start and end are the same point {start.tolist()}")
+        return cls(start, end, float(speed), motion)
 
 
 def free_surfaces(world: World, pose: Pose) -> list[int]:

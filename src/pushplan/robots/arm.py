@@ -34,6 +34,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from pushplan.poses import finite_numbers
 from pushplan.robots.base import TABLE_GAP, Line, Sim, near_start, span
 from pushplan.robots.ik import ArmIK
 from pushplan.robots.motion import ApproachPlanner, timed
@@ -185,10 +186,10 @@ class ArmMotion:
 
 
 def _trajectory(value: Any, name: str, arm: Arm) -> np.ndarray:
-    rows = np.asarray(value, dtype=float)
     n = len(arm.joints)
-    if rows.ndim != 2 or rows.shape[1] != n + 1 or len(rows) < 2 or not np.all(np.isfinite(rows)):
-        raise ValueError(f"joint trajectory {name!r} must be two or more rows of [t, q1..q{n}], got shape {rows.shape}")
+    rows = finite_numbers(value, (-1, n + 1), f"joint trajectory {name!r}", f"two or more rows of [t, q1..q{n}]")
+    if len(rows) < 2:
+        raise ValueError(f"joint trajectory {name!r} must be two or more rows of [t, q1..q{n}], got {len(rows)}")
     span_ = np.diff(rows[:, 0])
     if np.any(span_ <= 0):
         raise ValueError(f"joint trajectory {name!r} must have increasing times")
