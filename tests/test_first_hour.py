@@ -53,3 +53,49 @@ def test_a_bad_push_in_a_plan_is_named_by_its_number_and_key(plan_file, capsys):
     line = one_line_error(capsys)
     assert line.endswith("push 1 (pushes[0]): speed must be > 0, got -0.1"), line
     assert "Error" not in line and "{" not in line
+
+
+def mjcf_problem(folder, xml, **keys):
+    """A problem file for an arm from `xml`, written to `folder`; `keys` replace or (None) drop the scene's."""
+    (folder / "arm.xml").write_text(xml)
+    scene = {"robot": '"mjcf"', "robot_file": '"arm.xml"', "tip_site": '"tip"', "base": "[-0.35, 0.0, 0.0]"}
+    scene = {k: v for k, v in {**scene, **keys}.items() if v is not None}
+    path = folder / "arm.toml"
+    path.write_text("[scene]\n" + "".join(f"{k} = {v}\n" for k, v in scene.items()))
+    return path
+
+
+def test_an_mjcf_file_that_reads_degrees_is_named_as_the_cause(tmp_path, capsys):
+    from test_robots import SMALL_ARM
+
+    degrees = SMALL_ARM.replace('<compiler angle="radian"/>', "")  # range="-3 3" now reads +-3 degrees
+    path = mjcf_problem(tmp_path, degrees)
+    assert main(["plan", "--problem", str(path), "--out", str(tmp_path / "out")]) == 2
+    line = one_line_error(capsys)
+    assert "reads its angles in degrees" in line and 'add <compiler angle="radian"/>' in line
+    assert "-3 to 3 deg = -0.052 to 0.052 rad" in line and not (tmp_path / "out").exists()
+
+
+def test_an_mjcf_robot_without_its_keys_names_them_all_at_once(tmp_path, capsys):
+    from test_robots import SMALL_ARM
+
+    path = mjcf_problem(tmp_path, SMALL_ARM, robot_file=None, tip_site=None, base=None)
+    assert main(["plan", "--problem", str(path), "--out", str(tmp_path / "out")]) == 2
+    line = one_line_error(capsys)
+    assert all(f"scene.{key} (" in line for key in ("robot_file", "tip_site", "base")), line
+
+
+@pytest.mark.parametrize(
+    ("args", "named"),
+    [
+        (["--scene.robot-file", "nothere.xml"], "--scene.robot-file not found: nothere.xml"),
+        (["--scene.tip-site", "nowhere"], "--scene.tip-site 'nowhere': "),
+        (["--scene.home", "0,0"], "--scene.home must be 4 joint angles"),
+    ],
+)
+def test_an_mjcf_setting_given_as_a_flag_is_named_by_the_flag(tmp_path, capsys, args, named):
+    from test_robots import SMALL_ARM
+
+    path = mjcf_problem(tmp_path, SMALL_ARM)
+    assert main(["plan", "--problem", str(path), "--out", str(tmp_path / "out"), *args]) == 2
+    assert named in one_line_error(capsys)

@@ -15,6 +15,7 @@ import os
 import re
 import sys
 import typing
+import warnings
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import Annotated, Any, Literal, TypeVar
@@ -39,6 +40,7 @@ from pushplan.problem import (
     Problem,
     SceneConfig,
     file_key,
+    files_resolved,
     parse_placement,
     problem_path,
     read_problem_file,
@@ -106,7 +108,8 @@ class PlanCommand:
             return cls(), {}
         path = problem_path(path)
         data = read_problem_file(path)
-        prob = Problem.from_file_dict(data, path)
+        # Checked once the flags are in (`plan`): a flag may mend what the file has wrong, e.g. its robot_file.
+        prob = Problem.from_dict(files_resolved(data, path.parent), str(path))
         return cls(problem=path, seed=prob.seed, scene=prob.scene, settings=prob.planner), data
 
     def problem_of(self, tables: dict[str, Any]) -> Problem:
@@ -136,7 +139,9 @@ SHORT_FLAGS = {
 def plan(args: list[str]) -> int:
     """`pushplan plan ARGS`: the flags read with the problem file's values (if any) as their defaults, then planning."""
     defaults, tables = PlanCommand.defaults(args)
-    command = tyro.cli(PlanCommand, args=args, prog="pushplan plan", default=defaults, registry=REGISTRY)
+    with warnings.catch_warnings():  # a file's value of the wrong type: named by the validation below, in one line
+        warnings.filterwarnings("ignore", module=r"tyro\.")
+        command = tyro.cli(PlanCommand, args=args, prog="pushplan plan", default=defaults, registry=REGISTRY)
     flags = _typed_flags(args)
     prob = _validated(command.problem_of(tables), flags, command.problem)
     if command.workers < 0:

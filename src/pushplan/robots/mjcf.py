@@ -38,7 +38,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from pushplan.errors import PushplanError
+from pushplan.errors import InvalidSetting, short
 from pushplan.robots.arm import Arm
 from pushplan.robots.base import (
     ARM_BITS,
@@ -78,37 +78,85 @@ BASE_OFFSET = 0.10
 """A built-in arm stands this far outside the workspace's x_min edge, at its middle in y, facing +x [m]."""
 
 
+NEEDED = {
+    "robot_file": "the arm's MJCF file",
+    "tip_site": "the site at the centre of the finger tip",
+    "base": "[x, y, yaw_deg], where the arm stands on the table",
+}
+"""The keys robot `mjcf` cannot do without, and what each is."""
+DEGREES_SPAN = math.radians(30.0)
+"""A file that reads angles in degrees (MJCF's default) and gives every hinge a range narrower than this [rad] most
+likely wrote radians: `range="-3 3"` read as degrees is +-0.05 rad."""
+
+
 def mjcf_arm(scene: Any) -> Arm:
-    """The arm of `scene.robot_file` (`robot = "mjcf"`); a PushplanError naming what is wrong with the input."""
-    if not scene.robot_file:
-        raise PushplanError('robot = "mjcf" needs scene.robot_file, the MJCF file of the arm')
+    """The arm of `scene.robot_file` (`robot = "mjcf"`); an `InvalidSetting` naming what is wrong with the input."""
+    missing = [key for key in NEEDED if getattr(scene, key) in (None, "")]
+    if missing:
+        needs = ", ".join(f"scene.{key} ({NEEDED[key]})" for key in missing)
+        raise InvalidSetting("scene.robot", f'is "mjcf", which needs {needs}')
+    _check_types(scene)
     path = Path(scene.robot_file)
     if not path.is_file():
-        raise PushplanError(f"scene.robot_file not found: {path}")
-    if not scene.tip_site:
-        raise PushplanError('robot = "mjcf" needs scene.tip_site, the site at the centre of the finger tip')
-    if scene.base is None:
-        raise PushplanError('robot = "mjcf" needs scene.base = [x, y, yaw_deg], where the arm stands on the table')
+        raise InvalidSetting("scene.robot_file", f"not found: {path}")
     try:
         spec = mujoco.MjSpec.from_file(str(path))
     except Exception as err:
-        raise PushplanError(f"scene.robot_file {path} is not a MuJoCo model: {_one_line(err)}") from None
+        raise InvalidSetting("scene.robot_file", f"{path} is not a MuJoCo model: {_one_line(err)}") from None
     # Meshes and textures are found beside the file, wherever the scene is built from.
     spec.meshdir = str((path.parent / spec.meshdir).resolve())
     spec.texturedir = str((path.parent / spec.texturedir).resolve())
-    x, y, yaw_deg = _numbers(scene.base, 3, "scene.base")
-    return arm_from_spec(
-        "mjcf",
-        spec,
-        scene,
-        tip_site=scene.tip_site,
-        tip_radius=TIP_RADIUS if scene.tip_radius is None else scene.tip_radius,
-        base=(x, y, math.radians(yaw_deg)),
-        joints=scene.joints,
-        home=scene.home,
-        speeds=scene.joint_speeds,
-        source=str(path),
-    )
+    x, y, yaw_deg = scene.base
+    try:
+        return arm_from_spec(
+            "mjcf",
+            spec,
+            scene,
+            tip_site=scene.tip_site,
+            tip_radius=TIP_RADIUS if scene.tip_radius is None else scene.tip_radius,
+            base=(x, y, math.radians(yaw_deg)),
+            joints=scene.joints,
+            home=scene.home,
+            speeds=scene.joint_speeds,
+            source=str(path),
+        )
+    except InvalidSetting as err:
+        trap = _degrees_trap(spec, path) if err.key in ("scene.robot_file", "scene.home") else None  # reach, ranges
+        raise err if trap is None else InvalidSetting(err.key, f"{err.text}; {trap}") from None
+
+
+def _check_types(scene: Any) -> None:
+    """Each `mjcf` key of the right kind (`InvalidSetting` naming the first that is not)."""
+    for key in ("robot_file", "tip_site"):
+        if not isinstance(getattr(scene, key), str):
+            raise InvalidSetting(f"scene.{key}", f"must be a string, got {short(getattr(scene, key))}")
+    _numbers(scene.base, 3, "scene.base")
+    if scene.tip_radius is not None:
+        _numbers([scene.tip_radius], 1, "scene.tip_radius")
+    joints = scene.joints
+    if joints is not None and not (isinstance(joints, (tuple, list)) and all(isinstance(j, str) for j in joints)):
+        raise InvalidSetting("scene.joints", f"must be a list of joint names, got {short(joints)}")
+    for key in ("home", "joint_speeds"):
+        value = getattr(scene, key)
+        if value is not None:
+            _numbers(value, len(value) if isinstance(value, (tuple, list)) else -1, f"scene.{key}")
+
+
+def _degrees_trap(spec: mujoco.MjSpec, path: Path) -> str | None:
+    """What to tell a user whose file reads angles in degrees but whose ranges look like radians; None if not so."""
+    hinges = [j for j in spec.joints if j.type == mujoco.mjtJoint.mjJNT_HINGE]
+    ranged = [j for j in hinges if j.limited != mujoco.mjtLimited.mjLIMITED_FALSE and j.range[1] > j.range[0]]
+    if not spec.compiler.degree or not ranged:
+        return None
+    if all(math.radians(j.range[1] - j.range[0]) < DEGREES_SPAN for j in ranged):
+        first = ranged[0]
+        lo, hi = first.range
+        return (
+            f"{path} reads its angles in degrees (MJCF's default), so its joint ranges are tiny "
+            f"({first.name or 'the first joint'}: {lo:g} to {hi:g} deg = {math.radians(lo):.3f} to "
+            f'{math.radians(hi):.3f} rad); if they are radians, add <compiler angle="radian"/> to the file'
+        )
+    return None
 
 
 def arm_from_spec(
@@ -126,15 +174,15 @@ def arm_from_spec(
 ) -> Arm:
     """The arm in `spec` (a model of the arm, as a file would give it), standing at `base` = (x, y, yaw [rad])."""
     if not (isinstance(tip_radius, (int, float)) and 0.002 <= tip_radius <= 0.05):
-        raise PushplanError(f"scene.tip_radius must be a number from 0.002 to 0.05 m, got {tip_radius!r}")
+        raise InvalidSetting("scene.tip_radius", f"must be a number from 0.002 to 0.05 m, got {tip_radius!r}")
     try:
         model = spec.compile()
     except Exception as err:
-        raise PushplanError(f"{source} does not compile: {_one_line(err)}") from None
+        raise InvalidSetting("scene.robot_file", f"{source} does not compile: {_one_line(err)}") from None
     site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, tip_site)
     if site < 0:
         sites = ", ".join(model.site(i).name for i in range(model.nsite)) or "none"
-        raise PushplanError(f"scene.tip_site {tip_site!r}: {source} has no such site (its sites: {sites})")
+        raise InvalidSetting("scene.tip_site", f"{tip_site!r}: {source} has no such site (its sites: {sites})")
     chain = _chain(model, int(model.site_bodyid[site]))
     hinges = [
         j
@@ -149,19 +197,22 @@ def arm_from_spec(
         chosen = list(joints)
         wrong = [j for j in chosen if j not in names]
         if wrong:
-            raise PushplanError(
-                f"scene.joints: {wrong[0]!r} is not a hinge joint between the base and the tip site in {source} "
-                f"(those are: {', '.join(names) or 'none'})"
+            raise InvalidSetting(
+                "scene.joints",
+                f"{wrong[0]!r} is not a hinge joint between the base and the tip site in {source} "
+                f"(those are: {', '.join(names) or 'none'})",
             )
     if not chosen:
-        raise PushplanError(f"{source} has no hinge joints between the base of the arm and tip site {tip_site!r}")
+        raise InvalidSetting(
+            "scene.robot_file", f"{source} has no hinge joints between the base of the arm and tip site {tip_site!r}"
+        )
     if len(set(chosen)) != len(chosen) or any(not n for n in chosen):
-        raise PushplanError(f"scene.joints must name distinct, named hinge joints, got {chosen}")
+        raise InvalidSetting("scene.joints", f"must name distinct, named hinge joints, got {chosen}")
     ids = [model.joint(j).id for j in chosen]
     limits = np.array([model.jnt_range[j] if model.jnt_limited[j] else [-math.pi, math.pi] for j in ids], dtype=float)
     speeds_ = np.array(speeds if speeds is not None else [DEFAULT_SPEED] * len(ids), dtype=float)
     if speeds_.shape != (len(ids),) or not np.all(np.isfinite(speeds_)) or np.any(speeds_ <= 0):
-        raise PushplanError(f"scene.joint_speeds must be {len(ids)} positive numbers [rad/s], got {speeds}")
+        raise InvalidSetting("scene.joint_speeds", f"must be {len(ids)} positive numbers [rad/s], got {speeds}")
     torques = [_torque(spec, model, j) for j in ids]
     home_ = _home(model, ids, limits, home)
     root = model.body(chain[0]).name
@@ -248,12 +299,15 @@ def _measured(arm: Arm, source: str) -> Arm:
     height = np.array([0.0, 0.0, REACH_HEIGHT])
     reached = [float(r) for r in radii if ik.solve(arm.base + height + r * direction) is not None]
     if not reached:
-        raise PushplanError(f"the arm's tip cannot reach the table: {source} at the given base reaches no point on it")
+        raise InvalidSetting(
+            "scene.robot_file", f"{source}: the arm's tip cannot reach the table: at the given base, no point on it"
+        )
     low, high = round(max(min(reached), _footprint(model, arm)) + REACH_INSET, 3), round(max(reached) - REACH_INSET, 3)
     if low >= high:
-        raise PushplanError(
-            f"the arm's tip cannot reach the table far enough: {source} reaches it only from "
-            f"{min(reached):.2f} to {max(reached):.2f} m from its base"
+        raise InvalidSetting(
+            "scene.robot_file",
+            f"{source}: the arm's tip cannot reach the table far enough: it reaches it only from "
+            f"{min(reached):.2f} to {max(reached):.2f} m from its base",
         )
     return dataclasses.replace(arm, min_reach=low, max_reach=high)
 
@@ -294,9 +348,9 @@ def _home(model: mujoco.MjModel, joints: list[int], limits: np.ndarray, home: An
     if home is not None:
         q = np.array(home, dtype=float)
         if q.shape != (len(joints),) or not np.all(np.isfinite(q)):
-            raise PushplanError(f"scene.home must be {len(joints)} joint angles [rad], got {list(home)}")
+            raise InvalidSetting("scene.home", f"must be {len(joints)} joint angles [rad], got {list(home)}")
         if np.any(q < limits[:, 0]) or np.any(q > limits[:, 1]):
-            raise PushplanError(f"scene.home {list(home)} is outside the joint ranges {limits.tolist()}")
+            raise InvalidSetting("scene.home", f"{list(home)} is outside the joint ranges {limits.tolist()}")
         return q
     key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home")
     qpos = model.key_qpos[key] if key >= 0 else model.qpos0
@@ -307,7 +361,7 @@ def _home(model: mujoco.MjModel, joints: list[int], limits: np.ndarray, home: An
 def _numbers(value: Any, n: int, name: str) -> list[float]:
     ok = isinstance(value, (list, tuple)) and len(value) == n
     if not ok or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value):
-        raise PushplanError(f"{name} must be {n} finite numbers, got {value!r}")
+        raise InvalidSetting(name, f"must be {'a list of' if n < 0 else n} finite numbers, got {short(value)}")
     return [float(v) for v in value]
 
 

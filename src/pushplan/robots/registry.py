@@ -10,7 +10,7 @@ import functools
 from collections.abc import Callable
 from typing import Literal
 
-from pushplan.errors import PushplanError
+from pushplan.errors import InvalidSetting, PushplanError
 from pushplan.robots.base import Robot, SceneLike
 from pushplan.robots.finger import Finger
 from pushplan.robots.katana import katana
@@ -36,5 +36,5 @@ def robot_for(scene: SceneLike) -> Robot:
     for name, keys in KEYS.items():
         given = [key for key in keys if getattr(scene, key, None) is not None]
         if given and name != scene.robot:
-            raise PushplanError(f'scene.{given[0]} is a setting of robot = "{name}", not of {scene.robot}')
+            raise InvalidSetting(f"scene.{given[0]}", f'is a setting of robot = "{name}", not of {scene.robot}')
     return ROBOTS[scene.robot](scene)
