@@ -4,10 +4,15 @@ MJCF angles, worlds mixed in calibration, mesh faces, the missing small commands
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
-from pushplan.cli import main
+from conftest import easy_problem
+from pushplan.cli import COMMANDS, main
+from pushplan.errors import PushplanError
+
+SUITE = Path(__file__).resolve().parents[1] / "benchmarks" / "suite"
 
 
 def one_line_error(capsys) -> str:
@@ -35,8 +40,9 @@ def test_replay_compares_with_the_files_final_pose_success_and_goal_distance(pla
     assert main(["replay", str(plan_file)]) == 0
     assert "agrees with the plan" in capsys.readouterr().out
     good = plan_file.read_text()
+    moved = "it ends 5.000 cm and 0.000 deg from the plan's final_pose"
     for change, said in (
-        (lambda d: d["final_pose"].__setitem__(1, d["final_pose"][1] + 0.05), "it ends 5.000 cm and 0.000 deg from the plan's final_pose"),
+        (lambda d: d["final_pose"].__setitem__(1, d["final_pose"][1] + 0.05), moved),
         (lambda d: d.__setitem__("success", not d["success"]), "the plan says success"),
         (lambda d: d.__setitem__("goal_distance", d["goal_distance"] + 0.01), "the plan says goal_distance"),
     ):
@@ -99,3 +105,92 @@ def test_an_mjcf_setting_given_as_a_flag_is_named_by_the_flag(tmp_path, capsys, 
     path = mjcf_problem(tmp_path, SMALL_ARM)
     assert main(["plan", "--problem", str(path), "--out", str(tmp_path / "out"), *args]) == 2
     assert named in one_line_error(capsys)
+
+
+def test_plot2d_draws_one_plan_from_above(plan_file, capsys):
+    import imageio.v3 as iio
+    import numpy as np
+
+    assert main(["plot2d", str(plan_file)]) == 0
+    picture = plan_file.with_suffix(".png")
+    assert f"wrote {picture}" in capsys.readouterr().out
+    pixels = iio.imread(picture)[..., :3].reshape(-1, 3).astype(int)
+    orange = np.all(np.abs(pixels - [255, 127, 14]) < 30, axis=1)  # the push arrows (tab:orange)
+    green = np.all(np.abs(pixels - [44, 160, 44]) < 30, axis=1)  # the goal's outline (tab:green)
+    assert orange.sum() > 50 and green.sum() > 200
+    assert main(["plot2d", str(plan_file), "--out", str(plan_file.parent / "top.gif")]) == 2
+    assert "--out must end in .png, .pdf or .svg" in one_line_error(capsys)
+    assert not list(plan_file.parent.glob("*.gif")) and not list(plan_file.parent.glob(".*part*"))
+
+
+@pytest.mark.parametrize(
+    ("args", "suggested"),
+    [
+        (["plan", "--time-limt", "3"], "unknown option --time-limt; did you mean '--time-limit'?"),
+        (["plan", "--scene.frction=0.3"], "unknown option --scene.frction; did you mean '--scene.friction'?"),
+        (["replay", "plan.json", "--vdeo", "x.mp4"], "unknown option --vdeo; did you mean '--video'?"),
+        (["plam"], "unknown command 'plam'; did you mean 'plan'?"),
+        (["plan", "--planner", "greedi"], "--planner must be one of"),
+    ],
+)
+def test_a_mistyped_flag_or_command_gets_a_did_you_mean(args, suggested, capsys):
+    assert main(args) == 2
+    assert suggested in one_line_error(capsys)
+
+
+def test_a_mistyped_key_in_a_problem_file_gets_a_did_you_mean(tmp_path, capsys):
+    for text, said in (
+        ("[scene]\nfrction = 0.3\n", "[scene]: unknown key 'frction'; did you mean 'friction'?"),
+        ("[planer]\npushes = 3\n", "unknown key 'planer'; did you mean 'planner'?"),
+        ("[scene]\ncolour = 'red'\n", "unknown key 'colour'; allowed: "),
+    ):
+        (tmp_path / "p.toml").write_text(text)
+        assert main(["plan", "--problem", str(tmp_path / "p.toml"), "--out", str(tmp_path / "out")]) == 2
+        assert said in one_line_error(capsys)
+
+
+def test_bench_picks_problems_by_name_or_pattern():
+    from pushplan.bench import BenchConfig
+
+    assert list(BenchConfig(suite=SUITE, only=("box-04-turn-45",)).problems()) == ["box-04-turn-45"]
+    assert list(BenchConfig(suite=SUITE, only=("box-0[12]*", "polyflap-01-*")).problems()) == [
+        "box-01-slide-5cm",
+        "box-02-slide-15cm",
+        "polyflap-01-slide-5cm",
+    ]
+    with pytest.raises(PushplanError, match=r"has no problem 'box-turn-45'; did you mean 'box-04-turn-45'\?"):
+        BenchConfig(suite=SUITE, only=("box-turn-45",)).problems()
+
+
+def test_bench_refuses_an_unknown_problem_before_writing(tmp_path, capsys):
+    out = tmp_path / "bench"
+    assert main(["bench", "--out", str(out), "--suite", str(SUITE), "--problems", "nothing-like-it"]) == 2
+    assert "--problems: " in one_line_error(capsys) and not out.exists()
+
+
+def test_plan_in_python_takes_the_planner_and_settings_as_keywords():
+    import pushplan
+
+    result = pushplan.plan(easy_problem(), planner="greedy", time_limit=20.0, pushes=6, seed=4, workers=1)
+    assert result.stats.planner == "greedy" and result.problem.seed == 4
+    assert result.problem.planner.time_limit == 20.0 and result.problem.planner.pushes == 6
+    with pytest.raises(PushplanError, match=r"no setting 'time_limt'; did you mean 'time_limit'\?"):
+        pushplan.plan(easy_problem(), time_limt=3)
+    with pytest.raises(PushplanError, match=r"unknown planner 'greedi'; did you mean 'greedy'\?"):
+        pushplan.plan(easy_problem(), planner="greedi")
+
+
+def test_planned_push_attributes_are_named_as_in_plan_json(easy_plan):
+    first = easy_plan.pushes[0]
+    written = easy_plan.to_dict()["pushes"][0]
+    for key in ("resting_face", "periods", "pose", "node"):
+        assert json.loads(json.dumps(getattr(first, key) if key != "pose" else first.pose.tolist())) == written[key]
+    assert first.obstacle_poses is first.obstacles is None
+
+
+@pytest.mark.parametrize("command", sorted(COMMANDS))
+def test_help_shows_each_value_by_its_own_name(command, capsys):
+    with pytest.raises(SystemExit):
+        main([command, "--help"])
+    shown = capsys.readouterr().out
+    assert "{None}" not in shown and "{[" not in shown and "{None," not in shown

@@ -176,7 +176,7 @@ def test_a_flip_goal_is_reached_by_tipping_the_polyflap():
     problem = dataclasses.replace(problem, goal=dataclasses.replace(problem.goal, face="b"))
     result = plan(problem)
     assert result.success
-    assert result.pushes[-1].face == "b"
+    assert result.pushes[-1].resting_face == "b"
     assert replay(result).agrees
 
 

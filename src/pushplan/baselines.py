@@ -32,13 +32,13 @@ import numpy as np
 
 from pushplan import pushes as push_ops
 from pushplan._ompl import bounds, quiet
-from pushplan.errors import PushplanError
+from pushplan.errors import PushplanError, did_you_mean
 from pushplan.improve import improve
 from pushplan.local_planner import LocalPushPlanner, moved_pose
 from pushplan.plan import Plan, PlannedPush, PlanStats, obstacle_prediction
 from pushplan.planner_base import Planner, TerminationCondition, Tree
 from pushplan.poses import Pose, rho_to
-from pushplan.problem import Problem
+from pushplan.problem import PlannerConfig, Problem
 from pushplan.pushes import PUSH_UNIFORMS, Push
 from pushplan.rrt import UNIFORM_HEIGHT, Progress, TwoLevelRRT, default_workers, greedy_step, paper, within_tolerance
 from pushplan.world import World
@@ -47,9 +47,28 @@ GREEDY_PATIENCE = 20
 """Rounds of N pushes in a row with none lowering rho after which greedy is at a local minimum."""
 
 
-def plan(problem: Problem, progress: Callable[[Progress], None] | None = None, workers: int | None = None) -> Plan:
-    """Plan pushes for `problem` with the default planner (`two-level`), `workers` simulating candidates (all cores)."""
-    return plan_with("two-level", problem, workers=workers, progress=progress)
+def plan(
+    problem: Problem,
+    progress: Callable[[Progress], None] | None = None,
+    workers: int | None = None,
+    *,
+    planner: str = "two-level",
+    seed: int | None = None,
+    **settings: Any,
+) -> Plan:
+    """Plan pushes for `problem` with `planner` (default `two-level`), `workers` simulating candidates (all cores).
+
+    `seed` replaces the problem's seed, and each of `settings` the `PlannerConfig` setting of its name
+    (`pushplan.plan(problem, planner="greedy", time_limit=30, pushes=12, seed=3)`), as the flags of
+    `pushplan plan` do.
+    """
+    names = {f.name for f in dataclasses.fields(PlannerConfig)}
+    for key in settings:
+        if key not in names:
+            raise PushplanError(f"plan() has no setting {key!r}{did_you_mean(key, names)} (settings: PlannerConfig's)")
+    config = dataclasses.replace(problem.planner, **settings)
+    problem = dataclasses.replace(problem, planner=config, seed=problem.seed if seed is None else seed)
+    return plan_with(planner, problem, workers=workers, progress=progress)
 
 
 def plan_with(
@@ -72,7 +91,9 @@ def plan_with(
     """
     workers = default_workers() if workers is None else workers
     if name not in PLANNERS:
-        raise PushplanError(f"unknown planner {name!r}; choose from {', '.join(PLANNERS)}")
+        raise PushplanError(
+            f"unknown planner {name!r}{did_you_mean(name, PLANNERS)}; choose from {', '.join(PLANNERS)}"
+        )
     kind = PLANNERS[name]
     if budget is not None:
         problem = dataclasses.replace(problem, planner=dataclasses.replace(problem.planner, time_limit=budget))

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import datetime
+import fnmatch
 import hashlib
 import importlib.metadata
 import json
@@ -23,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from pushplan.baselines import PLANNERS, plan_with
-from pushplan.errors import PushplanError
+from pushplan.errors import PushplanError, did_you_mean
 from pushplan.experiments import Executor, Job, failed, run_trials
 from pushplan.plan import replay
 from pushplan.problem import Problem
@@ -55,12 +56,15 @@ class BenchConfig:
     repeats: int = 3
     time_limit: float = 300.0
     """Budget of every run [s]."""
+    only: tuple[str, ...] = ()
+    """The suite's problems to run, by name (file stem) or shell pattern (`box-*`); empty: all of them."""
 
     def validated(self) -> BenchConfig:
         unknown = [p for p in self.planners if p not in PLANNERS]
         if not self.planners or unknown:
+            guess = did_you_mean(unknown[0], PLANNERS) if unknown else ""
             raise PushplanError(
-                f"unknown planner(s) {', '.join(unknown) or '(none given)'}; choose from {', '.join(PLANNERS)}"
+                f"unknown planner(s) {', '.join(unknown) or '(none given)'}{guess}; choose from {', '.join(PLANNERS)}"
             )
         if not isinstance(self.repeats, int) or self.repeats < 1:
             raise PushplanError(f"--repeats must be a positive integer, got {self.repeats}")
@@ -77,8 +81,15 @@ class BenchConfig:
         files = sorted(self.suite.glob("*.toml"))
         if not files:
             raise PushplanError(f"no problem files (*.toml) in {self.suite}")
+        names = [f.stem for f in files]
+        for name in self.only:
+            if not fnmatch.filter(names, name):
+                guess = did_you_mean(name, names) or f"; its problems: {', '.join(names)}"
+                raise PushplanError(f"--problems: {self.suite} has no problem {name!r}{guess}")
         problems = {}
         for f in files:
+            if self.only and not any(fnmatch.fnmatchcase(f.stem, name) for name in self.only):
+                continue
             problem = Problem.load(f)
             planner = dataclasses.replace(problem.planner, time_limit=self.time_limit)
             problems[f.stem] = dataclasses.replace(problem, planner=planner).validated()
@@ -102,7 +113,8 @@ def run_bench(
     """Run every (planner, problem, repeat) not yet in `out/results.jsonl`; write the summary; every row."""
     cfg = cfg.validated()
     problems = cfg.problems()
-    digest = hashlib.sha256(json.dumps({k: p.to_dict() for k, p in problems.items()}, sort_keys=True).encode())
+    suite = dataclasses.replace(cfg, only=()).problems()  # the whole suite's: a run of some problems resumes with all
+    digest = hashlib.sha256(json.dumps({k: p.to_dict() for k, p in suite.items()}, sort_keys=True).encode())
     settings = {"time_limit": cfg.time_limit, "suite_sha256": digest.hexdigest()}
     jobs = []
     for planner in cfg.planners:

@@ -14,6 +14,7 @@ import json
 import os
 import re
 import sys
+import types
 import typing
 import warnings
 from collections.abc import Callable, Iterable, Iterator
@@ -29,7 +30,7 @@ from tyro.constructors import ConstructorRegistry, PrimitiveConstructorSpec, Pri
 from pushplan import pushes as push_ops
 from pushplan.baselines import PLANNERS, PlannerName, plan_with
 from pushplan.bench import DEFAULT_SUITE, BenchConfig
-from pushplan.errors import InvalidSetting, PushplanError
+from pushplan.errors import InvalidSetting, PushplanError, did_you_mean
 from pushplan.execution import ExecutionConfig
 from pushplan.experiments import Executor, ExperimentConfig, failed
 from pushplan.plan import Plan, replay, write_json_atomic
@@ -491,6 +492,9 @@ def bench(
     workers: int = 0,
     executor: Literal["local", "ray"] = "local",
     address: str | None = None,
+    problems: Annotated[
+        tuple[str, ...], tyro.conf.arg(metavar="NAME [NAME ...]", help_behavior_hint="(default: all)")
+    ] = (),
 ) -> int:
     """Compare planners on a suite of problems: OUT/table.md, OUT/solved_vs_time.png, OMPL logs in OUT/ompl/.
 
@@ -507,13 +511,14 @@ def bench(
         workers: Runs at once, in worker processes (each plans with one worker); 0: all cores.
         executor: local: worker processes on this machine; ray: Ray tasks (pip install 'pushplan[ray]').
         address: With --executor ray, the cluster's address (ray start --head prints it); none: a local Ray instance.
+        problems: Only these problems of the suite, by name (file stem, as table.md names them) or pattern ('box-*').
     """
     from pushplan.bench import run_bench, summary, table_markdown
 
     if workers < 0:
         raise PushplanError(f"--workers must be 0 (all cores) or more, got {workers}")
     names = tuple(p.strip() for p in planners.split(",") if p.strip())
-    cfg = BenchConfig(names, suite, repeats, time_limit).validated()
+    cfg = BenchConfig(names, suite, repeats, time_limit, tuple(problems)).validated()
     cfg.problems()  # a bad suite is refused before anything is written
     runner = Executor(executor, address).validated()
     _writable(out)
@@ -533,6 +538,34 @@ def plots(folder: Annotated[Path, tyro.conf.Positional]) -> int:
     from pushplan.viz.plots import make_plots
 
     print(f"wrote {make_plots(folder)}")
+    return 0
+
+
+def plot2d(
+    plan: Annotated[Path, tyro.conf.Positional],
+    out: Annotated[Path | None, tyro.conf.arg(help_behavior_hint="(default: PLAN with .png for .json)")] = None,
+) -> int:
+    """A top-down 2D picture of one plan: the object's outline at the start, after every push and at the end,
+    the goal, each push's line as an arrow, obstacles and the workspace (matplotlib).
+
+    Args:
+        plan: A plan.json written by `pushplan plan`.
+        out: The picture to write (.png, .pdf or .svg).
+    """
+    from pushplan.viz.plots import plot_plan_2d
+
+    loaded = Plan.load(plan)
+    target = out if out is not None else plan.with_suffix(".png")
+    if target.suffix.lower() not in (".png", ".pdf", ".svg"):
+        raise PushplanError(f"--out must end in .png, .pdf or .svg, got {target}")
+    _writable(target.parent)
+    partial = target.with_name(f".{target.name}.part{target.suffix}")  # whole or not at all
+    try:
+        plot_plan_2d(loaded, partial)
+        partial.replace(target)
+    finally:
+        partial.unlink(missing_ok=True)
+    print(f"wrote {target}")
     return 0
 
 
@@ -891,6 +924,30 @@ def _comma_separated(info: PrimitiveTypeInfo) -> PrimitiveConstructorSpec | None
     )
 
 
+_optional_busy: list[bool] = []
+
+
+@REGISTRY.primitive_rule
+def _optional_metavar(info: PrimitiveTypeInfo) -> PrimitiveConstructorSpec | None:
+    """An optional setting (`T | None`) read as tyro reads it (`None` typed gives None), shown in --help as its
+    value alone (`--problem PATH`, `--scene.joints STR [STR ...]`): the default says when it may be left out."""
+    members = typing.get_args(info.type)
+    if _optional_busy or typing.get_origin(info.type) not in (typing.Union, types.UnionType):
+        return None
+    if type(None) not in members or len(members) != 2:
+        return None
+    _optional_busy.append(True)
+    try:
+        spec = ConstructorRegistry.get_primitive_spec(info)  # tyro's own (or ours above; this rule steps aside)
+    finally:
+        _optional_busy.pop()
+    if not isinstance(spec, PrimitiveConstructorSpec):
+        return None
+    metavar = re.sub(r"^\{None\}\|", "", spec.metavar).replace("{None,", "{")
+    metavar = re.sub(r"^\{\[(.*)\]\}$", r"\1", metavar)  # {[STR [STR ...]]}: one name or more
+    return dataclasses.replace(spec, metavar=metavar)
+
+
 _SHORT_FORMS = {
     ("planner", key.split(".")[1]) if key.startswith("planner") else ("scene", key.split(".")[1]): flag
     for flag, key in SHORT_FLAGS.items()
@@ -944,9 +1001,13 @@ def _parse_error(event: Any, args: list[str]) -> None:
         if kind == "UnrecognizedArgs":
             token = event.tokens[0]
             if prog == "pushplan" and not token.startswith("-"):
-                text = f"unknown command {token!r}; choose one of {', '.join(COMMANDS)}"
+                guess = did_you_mean(token, COMMANDS) or f"; choose one of {', '.join(COMMANDS)}"
+                text = f"unknown command {token!r}{guess}"
+            elif token.startswith("-"):
+                flag = token.split("=", 1)[0]
+                text = f"unknown option {flag}{did_you_mean(flag, _flags_of(prog))}"
             else:
-                text = f"unknown option {token}" if token.startswith("-") else f"unexpected argument {token!r}"
+                text = f"unexpected argument {token!r}"
         elif kind == "InvalidChoice":
             text = f"{name} must be one of {', '.join(event.choices)}, got {event.value!r}"
         elif kind == "BadValue":
@@ -962,6 +1023,21 @@ def _parse_error(event: Any, args: list[str]) -> None:
     except Exception:  # the event's internals are tyro's: never let reading them hide the error
         text = f"the command line is not understood ({kind})"
     raise PushplanError(f"{text} (see {prog} --help)")
+
+
+def _flags_of(prog: str) -> list[str]:
+    """Every flag of command `prog` (`pushplan plan`), for a "did you mean"; none where tyro cannot say."""
+    name = prog.removeprefix("pushplan").strip()
+    command = PlanCommand if name == "plan" else COMMANDS.get(name)
+    if command is None:
+        return []
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # get_parser is marked deprecated; it is the one way to list the flags
+            parser = tyro.extras.get_parser(command, registry=REGISTRY)
+    except Exception:  # tyro's internals: a missing suggestion must not hide the error itself
+        return []
+    return [flag for flag in parser._option_string_actions if flag.startswith("--")]
 
 
 def _typed_name(argument: Any, args: list[str]) -> str:
@@ -999,6 +1075,7 @@ COMMANDS: dict[str, Callable[..., int]] = {
     "experiment": experiment,
     "bench": bench,
     "plots": plots,
+    "plot2d": plot2d,
 }
 """Every command: a function whose parameters tyro makes into flags; `plan` reads its own (`PlanCommand`)."""
 

@@ -1,4 +1,7 @@
-"""The one exception family of pushplan."""
+"""The one exception family of pushplan, and the small helpers its messages share."""
+
+import difflib
+from collections.abc import Iterable
 
 
 class PushplanError(Exception):
@@ -25,3 +28,9 @@ def short(value: object, limit: int = 60) -> str:
     """`repr(value)` cut to `limit` characters, for an error line that shows what it got."""
     text = repr(value)
     return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def did_you_mean(word: str, choices: Iterable[str]) -> str:
+    """`; did you mean 'x'?` naming the choice closest to a mistyped `word` (difflib, as git and pip suggest), or ""."""
+    close = difflib.get_close_matches(word, list(choices), n=1, cutoff=0.6)
+    return f"; did you mean {close[0]!r}?" if close else ""

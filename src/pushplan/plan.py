@@ -38,11 +38,22 @@ class PlannedPush:
     pose: Pose
     """Predicted settled object pose after the push, `(7,)`."""
     face: str | None
-    """Face the object rests on after the push."""
+    """Face the object rests on after the push (plan.json's `resting_face`, also by that name)."""
     node: int
     """The tree node this push's edge leads to."""
     obstacles: np.ndarray | None = None
-    """Predicted settled poses of the movable obstacles after the push, `(m, 7)`; None when there are none."""
+    """Predicted settled poses of the movable obstacles after the push, `(m, 7)`; None when there are none
+    (plan.json's `obstacle_poses`, also by that name)."""
+
+    @property
+    def resting_face(self) -> str | None:
+        """`face`, by plan.json's name for it."""
+        return self.face
+
+    @property
+    def obstacle_poses(self) -> np.ndarray | None:
+        """`obstacles`, by plan.json's name for them."""
+        return self.obstacles
 
     def to_dict(self, dt: float, robot: Robot) -> dict[str, Any]:
         data = {

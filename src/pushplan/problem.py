@@ -20,7 +20,7 @@ from typing import Any, Literal
 
 import tomli_w
 
-from pushplan.errors import InvalidSetting, PushplanError
+from pushplan.errors import InvalidSetting, PushplanError, did_you_mean
 from pushplan.poses import SYMMETRIES, Symmetry
 from pushplan.robots.registry import RobotName, robot_for
 from pushplan.scene.kinds import make_object
@@ -479,9 +479,14 @@ def _check_placement(name: str, place: Placement, scene: SceneConfig, shape: Obj
 
 
 def _check_keys(data: dict, allowed: set[str], where: str) -> None:
-    unknown = sorted(set(data) - allowed)
+    unknown = sorted(set(data) - allowed, key=str)
     if unknown:
-        raise PushplanError(f"{where}: unknown key {unknown[0]!r}; allowed: {', '.join(sorted(allowed))}")
+        key = str(unknown[0])
+        guess = did_you_mean(key, allowed)
+        raise PushplanError(
+            f"{where}: unknown key {key!r}{guess or '; allowed: ' + ', '.join(sorted(allowed))}"
+            + (f" ({len(unknown) - 1} more unknown: {', '.join(map(repr, unknown[1:]))})" if len(unknown) > 1 else "")
+        )
 
 
 def _build(kind: type, data: Any, where: str) -> Any:

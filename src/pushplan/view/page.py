@@ -254,7 +254,7 @@ class PlanPage:
             f"after it: rho to the goal {float(rho(pose, goal, self.diameter, symmetry)):.4f}, "
             f"{float(translation_error(pose, goal)) * 100:.2f} cm and "
             f"{float(rotation_error_deg(pose, goal, symmetry)):.1f} deg "
-            f"from it, resting on {planned.face or 'no face'}  \n"
+            f"from it, resting on {planned.resting_face or 'no face'}  \n"
             f"duration {planned.periods * self.plan.problem.planner.dt:.2f} s at {planned.push.speed:.2f} m/s; "
             f"contact at {where}"
         )

@@ -18,6 +18,8 @@ import numpy as np
 from pushplan.errors import PushplanError
 from pushplan.experiments import RESULTS, failed, load_results
 from pushplan.plan import Plan
+from pushplan.poses import quat_to_mat
+from pushplan.scene.kinds import make_object
 from pushplan.scene.obstacles import MOVABLE_RGBA, STATIC_RGBA, Obstacle
 
 FIGURES = (
@@ -151,6 +153,58 @@ def plot_tree(plan: Plan, path: Path) -> Path:
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     fig.savefig(path.with_suffix(".pdf"))
+    plt.close(fig)
+    return path
+
+
+def plot_plan_2d(plan: Plan, path: Path) -> Path:
+    """Top view of one plan (`pushplan plot2d`): the object's outline at the start (blue), after each push (grey,
+    numbered) and at the end (red), the goal's (green, dashed), every push's line as an arrow from where the finger
+    started to where it stopped, obstacles and the workspace. Written as PNG, or PDF/SVG by `path`'s suffix."""
+    from scipy.spatial import ConvexHull
+
+    plt = _pyplot()
+    hull, dt = make_object(plan.problem.scene).hull, plan.problem.planner.dt
+
+    def outline(pose: np.ndarray) -> np.ndarray:
+        points = (hull @ quat_to_mat(pose[3:]).T + pose[:3])[:, :2]
+        return points[ConvexHull(points).vertices]
+
+    fig, ax = plt.subplots(figsize=(7, 7))
+    x0, x1, y0, y1 = plan.problem.scene.workspace
+    ax.add_patch(plt.Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, linestyle="--", color="0.3", label="workspace"))
+    for obstacle in plan.problem.scene.obstacles:
+        ax.add_patch(_footprint(plt, obstacle))
+    ax.add_patch(plt.Polygon(outline(plan.goal_pose), fill=False, ls="--", lw=2, color="tab:green", label="goal"))
+    ax.add_patch(plt.Polygon(outline(plan.start_pose), alpha=0.35, color="tab:blue", label="start"))
+    for i, planned in enumerate(plan.pushes[:-1]):
+        ax.add_patch(plt.Polygon(outline(planned.pose), fill=False, color="0.55", lw=0.8))
+        ax.annotate(str(i + 1), planned.pose[:2], color="0.4", fontsize=8, ha="center", va="center")
+    ax.add_patch(plt.Polygon(outline(plan.final_pose), alpha=0.45, color="tab:red", label="end"))
+    for i, planned in enumerate(plan.pushes):
+        line = planned.push
+        run = min(planned.periods * dt * line.speed, line.length)  # it stops where rho rose, or at the line's end
+        stop = line.start + (line.end - line.start) * (run / line.length)
+        ax.annotate(
+            "", stop[:2], line.start[:2], arrowprops={"arrowstyle": "-|>", "color": "tab:orange", "lw": 1.8}, zorder=5
+        )
+        ax.annotate(
+            f"{i + 1}", line.start[:2], color="tab:orange", fontsize=8, xytext=(-8, 3), textcoords="offset points"
+        )
+    ax.plot([], [], color="tab:orange", label="pushes (finger: start to stop)")
+    ax.set_aspect("equal")
+    margin = 0.05
+    ax.set_xlim(x0 - margin, x1 + margin)
+    ax.set_ylim(y0 - margin, y1 + margin)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    word = "reaches the goal" if plan.success else "does not reach the goal"
+    ax.set_title(
+        f"{len(plan.pushes)} pushes, {word}: {plan.translation_error_m * 100:.1f} cm, {plan.rotation_error_deg:.1f} deg"
+    )
+    ax.legend(loc="upper right", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
 
