@@ -23,6 +23,7 @@ from pushplan.problem import FILE_KEYS, Problem, dict_digest, file_key, files_re
 from pushplan.pushes import Push
 from pushplan.robots.base import Robot
 from pushplan.robots.registry import robot_for
+from pushplan.scene.kinds import make_object
 from pushplan.world import World
 
 SCHEMA = "pushplan.plan/1"
@@ -85,6 +86,8 @@ class PlannedPush:
         if "obstacle_poses" in data:
             obstacles = finite_numbers(data["obstacle_poses"], (-1, 7), "obstacle_poses", "rows of 7 numbers")
             obstacles = np.array([as_pose(p, "obstacle_poses") for p in obstacles]).reshape(-1, 7)
+        if "duration_s" in data:
+            _check_kind(data["duration_s"], "float", "duration_s")
         face = data["resting_face"]
         if face is not None and not isinstance(face, str):
             raise ValueError(f"resting_face must be a face's name or null, got {short(face)}")
@@ -155,9 +158,15 @@ class PlanStats:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> PlanStats:
-        """Read plan.json's stats; what a plan written before a field existed lacks keeps the field's default."""
+        """Read plan.json's stats; what a plan written before a field existed lacks keeps the field's default.
+
+        A value not of its field's kind (a finite number, an integer, a string; null where the field may be None)
+        raises ValueError naming it."""
         names = {f.name for f in fields(cls)} - {"extra"}
         known = {k: v for k, v in data.items() if k in names}
+        for f in fields(cls):
+            if f.name in known:
+                _check_kind(known[f.name], str(f.type), f"stats.{f.name}")
         return cls(**known, extra={k: v for k, v in data.items() if k not in names})
 
 
@@ -285,21 +294,26 @@ class Plan:
         pushes = data.get("pushes")
         if not isinstance(pushes, list):
             raise PushplanError(f"{source} is not a valid plan: pushes must be a list of pushes, got {short(pushes)}")
-        read = []
+        read, faces = [], [face.name for face in make_object(problem.scene).faces]
         for i, entry in enumerate(pushes):
             try:
-                read.append(PlannedPush.from_dict(entry, robot))
+                planned = PlannedPush.from_dict(entry, robot)
+                if planned.face is not None and planned.face not in faces:
+                    raise ValueError(f"resting_face {planned.face!r} is not a face of the object ({', '.join(faces)})")
+                read.append(planned)
             except (KeyError, TypeError, ValueError, PushplanError) as err:
                 raise PushplanError(f"{source}: push {i + 1} (pushes[{i}]): {_reason(err)}") from None
         try:
+            _check_summary(data)
+            path = [_integer(n, "path") for n in _list(data.get("path", []), "path")]
             return cls(
                 problem=problem,
                 start_pose=as_pose(data["start_pose"], "start_pose"),
                 goal_pose=as_pose(data["goal_pose"], "goal_pose"),
                 pushes=read,
                 success=_boolean(data["success"], "success"),
-                tree=_table(data.get("tree", {}), "tree"),
-                path=[_integer(n, "path") for n in _list(data.get("path", []), "path")],
+                tree=_tree(data.get("tree", {}), path),
+                path=path,
                 stats=PlanStats.from_dict(_table(data.get("stats", {}), "stats")),
                 written=_written(data),
             )
@@ -333,6 +347,52 @@ class Plan:
         if not isinstance(data, dict):
             raise PushplanError(f"{path} is not a pushplan plan")
         return cls.from_dict(data, str(path), path.parent)
+
+
+def _check_kind(value: Any, kind: str, name: str) -> None:
+    """`value` is of the kind a field's annotation `kind` names (`float`, `int | None`, `str`), else ValueError."""
+    if value is None and "None" in kind:
+        return
+    number = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    if kind.startswith("float") and not number:
+        raise ValueError(f"{name} must be a finite number, got {short(value)}")
+    if kind.startswith("int") and not (number and isinstance(value, int)):
+        raise ValueError(f"{name} must be an integer, got {short(value)}")
+    if kind.startswith("str") and not isinstance(value, str):
+        raise ValueError(f"{name} must be a string, got {short(value)}")
+
+
+SUMMARY = {"goal_distance": "float", "translation_error_m": "float", "rotation_error_deg": "float", "seed": "int"}
+"""plan.json's keys that repeat what its pushes and problem say, for a reader's convenience: checked for their kind."""
+
+
+def _check_summary(data: dict[str, Any]) -> None:
+    """The summary keys (`SUMMARY`, `cost`) of the right kind where present, else ValueError naming the key."""
+    for key, kind in SUMMARY.items():
+        if key in data:
+            _check_kind(data[key], kind, key)
+    cost = _table(data.get("cost", {}), "cost")
+    for key, value in cost.items():
+        _check_kind(value, "int" if key == "pushes" else "float | None", f"cost.{key}")
+
+
+def _tree(value: Any, path: list[int]) -> dict[str, list]:
+    """plan.json's `tree`, checked: `poses` rows of 7 numbers, `parents` a node (or -1) for each, its lists as long;
+    `path` nodes of it. ValueError naming what is wrong."""
+    tree = _table(value, "tree")
+    if not tree:
+        return tree
+    poses = finite_numbers(tree.get("poses"), (-1, 7), "tree.poses", "rows of 7 numbers")
+    n = len(poses)
+    for key in ("parents", "iterations"):
+        items = _list(tree.get(key), f"tree.{key}")
+        if len(items) != n or not all(isinstance(v, int) and not isinstance(v, bool) and -1 <= v < n for v in items):
+            raise ValueError(f"tree.{key} must be {n} integers (one per node), got {short(items)}")
+    if "time_s" in tree:
+        finite_numbers(tree["time_s"], (n,), "tree.time_s", f"{n} numbers (one per node)")
+    if any(not 0 <= node < n for node in path):
+        raise ValueError(f"path must name nodes of the tree (0 to {n - 1}), got {short(path)}")
+    return tree
 
 
 def _not_a_json_number(word: str) -> float:

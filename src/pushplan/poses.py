@@ -25,13 +25,20 @@ def finite_numbers(value: object, shape: tuple[int, ...], name: str, what: str) 
     """
     try:
         array = np.asarray(value, dtype=float)
-        numeric = np.asarray(value).dtype.kind in "iuf"
+        numeric = np.asarray(value).dtype.kind in "iuf" and not _holds_bool(value)
     except (TypeError, ValueError):
         array, numeric = np.zeros(0), False
     fits = array.ndim == len(shape) and all(n in (-1, m) for n, m in zip(shape, array.shape, strict=True))
     if not (numeric and fits and np.all(np.isfinite(array))):
         raise ValueError(f"{name} must be {what}, finite, got {short(value)}")
     return array
+
+
+def _holds_bool(value: object) -> bool:
+    """Is there a True or False among `value`'s items (nested lists too)? JSON's `true` is no number."""
+    if isinstance(value, (list, tuple)):
+        return any(_holds_bool(v) for v in value)
+    return isinstance(value, (bool, np.bool_))
 
 
 def as_pose(value: object, name: str = "pose") -> Pose:

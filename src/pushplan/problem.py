@@ -20,7 +20,7 @@ from typing import Any, Literal
 
 import tomli_w
 
-from pushplan.errors import InvalidSetting, PushplanError, did_you_mean
+from pushplan.errors import InvalidSetting, PushplanError, did_you_mean, short
 from pushplan.poses import SYMMETRIES, Symmetry
 from pushplan.robots.registry import RobotName, robot_for
 from pushplan.scene.kinds import make_object
@@ -416,7 +416,7 @@ def validate_planner(cfg: PlannerConfig) -> None:
         if not isinstance(value, int) or isinstance(value, bool) or value < 1:
             raise InvalidSetting(f"planner.{name}", f"must be a positive integer, got {value!r}")
     # The line's start must leave the finger outside the object: d above the tip radius.
-    if not (isinstance(cfg.push_distance, (int, float)) and 0.02 <= cfg.push_distance <= 1.0):
+    if not (_number(cfg.push_distance) and 0.02 <= cfg.push_distance <= 1.0):
         raise InvalidSetting("planner.push_distance", f"must be a number from 0.02 to 1 m, got {cfg.push_distance!r}")
     _positive("planner.push_speed", cfg.push_speed, upper=2.0)
     _positive("planner.dt", cfg.dt, upper=1.0)
@@ -435,8 +435,13 @@ def validate_planner(cfg: PlannerConfig) -> None:
         raise InvalidSetting("planner.sampling", f"must be stable or uniform, got {cfg.sampling!r}")
 
 
+def _number(value: Any) -> bool:
+    """Is `value` a finite number (not a boolean)?"""
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
 def _positive(name: str, value: Any, upper: float, allow_zero: bool = False) -> None:
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    ok = _number(value)
     if not ok or value < 0 or (value == 0 and not allow_zero) or value > upper:
         within = f"from 0 to {upper:g}" if allow_zero else f"above 0 and at most {upper:g}"
         raise InvalidSetting(name, f"must be a number {within}, got {value!r}")
@@ -496,13 +501,22 @@ def _build(kind: type, data: Any, where: str) -> Any:
     _check_keys(data, set(fields), where)
     kwargs = {}
     for key, value in data.items():
-        if isinstance(value, list):
-            value = tuple(value)
-        kwargs[key] = value
+        if isinstance(value, dict):  # no setting is a table of its own
+            raise PushplanError(f"{where}: {key} must be a value, not a table, got {short(value)}")
+        kwargs[key] = _frozen(value)
     missing = [f.name for f in fields.values() if f.default is dataclasses.MISSING and f.name not in kwargs]
     if missing:
         raise PushplanError(f"{where}: missing key {missing[0]!r}")
     return kind(**kwargs)
+
+
+def _frozen(value: Any) -> Any:
+    """A TOML or JSON value as a setting holds it: lists (nested too) as tuples, so that a config stays hashable."""
+    if isinstance(value, list):
+        return tuple(_frozen(v) for v in value)
+    if isinstance(value, dict):
+        return {k: _frozen(v) for k, v in value.items()}
+    return value
 
 
 def _drop_none(value: Any) -> Any:
