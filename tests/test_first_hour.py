@@ -194,3 +194,45 @@ def test_help_shows_each_value_by_its_own_name(command, capsys):
         main([command, "--help"])
     shown = capsys.readouterr().out
     assert "{None}" not in shown and "{[" not in shown and "{None," not in shown
+
+
+def test_calibrate_refuses_pushes_from_different_worlds_and_fits_one_by_trial(easy_plan, tmp_path, capsys):
+    from pushplan.execution import ExecutionConfig, execute_remote
+    from test_live import robot_sim
+
+    plan_file, record = tmp_path / "plan.json", tmp_path / "pushes.jsonl"
+    easy_plan.save(plan_file)
+    rows: list[dict] = []
+    with robot_sim(plan_file, "--perturb", "friction=0.4", "--seed", "5", "--connections", "2") as (address, proc):
+        report = execute_remote(easy_plan, address, ExecutionConfig(trials=2), record=rows.append)
+        said = [proc.stdout.readline() for _ in range(2)]  # robot-sim says what it drew for each world
+    for trial, line in enumerate(said):
+        friction = report["per_trial"][trial]["factors"]["friction"]
+        assert line.startswith(f"robot-sim: trial {trial}, perturbed friction=0.4 seed 5 trial {trial}: "), line
+        assert f"friction x{friction:.3f}, finger friction x" in line
+    pushes = [row for row in rows if row["kind"] == "push"]
+    assert {row["world"] for row in pushes} == {f"perturbed friction=0.4 seed 5 trial {t}" for t in (0, 1)}
+    record.write_text("".join(json.dumps(row) + "\n" for row in rows))
+    args = ["calibrate", str(record), "--problem", str(plan_file), "--out", str(tmp_path / "c.toml")]
+    assert main([*args, "--max-evaluations", "5"]) == 2
+    line = one_line_error(capsys)
+    assert "holds pushes from 2 different worlds" in line and "fit one world with --trial T (trials here: 0, 1)" in line
+    assert not (tmp_path / "c.toml").exists()
+    assert main([*args, "--max-evaluations", "5", "--trial", "1"]) == 0 and (tmp_path / "c.toml").exists()
+
+
+def test_calibrate_fits_the_pushes_of_one_unperturbed_world_together(easy_plan, tmp_path):
+    from pushplan.calibrate import read_records
+    from pushplan.execution import ExecutionConfig, execute_plan
+    from pushplan.perturbation import Perturbation
+
+    record = tmp_path / "pushes.jsonl"
+    with record.open("w") as rows:  # only the start moves: the same physics in every trial
+        execute_plan(
+            easy_plan,
+            Perturbation(pose=0.002),
+            ExecutionConfig(trials=2),
+            record=lambda r: rows.write(json.dumps(r) + "\n"),
+        )
+    pushes, _ = read_records(record, easy_plan.problem)
+    assert {p.world for p in pushes} == {"the model"} and {p.trial for p in pushes} == {0, 1}

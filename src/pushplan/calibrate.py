@@ -25,7 +25,7 @@ import numpy as np
 from scipy.optimize import minimize
 
 from pushplan import pushes as push_ops
-from pushplan.errors import PushplanError
+from pushplan.errors import PushplanError, short
 from pushplan.live import Observation, observation_of, push_of
 from pushplan.perturbation import movable_com
 from pushplan.poses import rotation_error_deg, translation_error
@@ -57,13 +57,21 @@ class RecordedPush:
     periods: int
     dt: float
     after: Observation
+    trial: int | None = None
+    """The execution (`execute`'s trial) it was recorded in ..."""
+    world: str | None = None
+    """... and the world that execution ran on (`execution.in_world`; None: one a robot did not name)."""
+    factors: dict[str, Any] | None = None
+    """That world's drawn factors, where known (`perturbation.Perturbation.draw`)."""
 
 
-def read_records(path: Path, problem: Problem) -> tuple[list[RecordedPush], list[int]]:
-    """The pushes recorded in `path` (`execute --record`), and the rows of those that never touched the object.
+def read_records(path: Path, problem: Problem, trial: int | None = None) -> tuple[list[RecordedPush], list[int]]:
+    """The pushes recorded in `path` (`execute --record`), those of execution `trial` if given, and the rows of those
+    that never touched the object.
 
     PushplanError naming the row for a row that is not a recorded push (not JSON, keys
-    missing, a pose not 7 finite numbers ...), or when no push is recorded.
+    missing, a pose not 7 finite numbers ...), when no push is recorded, or when the pushes come from more than one
+    world (`one_world`).
     """
     robot = World(problem.scene).robot
     pushes, untouched = [], []
@@ -80,17 +88,55 @@ def read_records(path: Path, problem: Problem) -> tuple[list[RecordedPush], list
                 continue  # `failed` (outcome unseen) and `end` rows carry no outcome to fit
             before, after = observation_of(row["before"]), observation_of(row["after"])
             push, periods, dt = push_of(robot, row["performed"])
+            recorded = RecordedPush(number, before, push, periods, dt, after, *_provenance(row))
         except (ValueError, KeyError, TypeError, AttributeError, PushplanError) as err:
             raise PushplanError(f"{path} row {number} is not a recorded push: {err}") from None
-        recorded = RecordedPush(number, before, push, periods, dt, after)
+        if trial is not None and recorded.trial != trial:
+            continue
         moved_m = translation_error(before.pose, after.pose)
         if moved_m < UNTOUCHED_M and rotation_error_deg(before.pose, after.pose, problem.symmetry) < UNTOUCHED_DEG:
             untouched.append(number)
         else:
             pushes.append(recorded)
     if not pushes:
-        raise PushplanError(f"{path} has no recorded push that moved the object (rows {untouched or 'none'})")
+        which = "" if trial is None else f" in trial {trial}"
+        raise PushplanError(f"{path} has no recorded push{which} that moved the object (rows {untouched or 'none'})")
+    one_world(pushes, path)
     return pushes, untouched
+
+
+def _provenance(row: dict[str, Any]) -> tuple[int | None, str | None, dict[str, Any] | None]:
+    """A record row's trial, world and factors (None where a row written before they were recorded has none)."""
+    trial, world, factors = row.get("trial"), row.get("world"), row.get("factors")
+    if trial is not None and not (isinstance(trial, int) and not isinstance(trial, bool)):
+        raise ValueError(f"trial must be an integer, got {short(trial)}")
+    if world is not None and not isinstance(world, str):
+        raise ValueError(f"world must be a string, got {short(world)}")
+    if factors is not None and not isinstance(factors, dict):
+        raise ValueError(f"factors must be a table, got {short(factors)}")
+    return trial, world, factors
+
+
+def one_world(pushes: list[RecordedPush], path: Path) -> None:
+    """Refuse pushes recorded in different worlds (`execute --trials K` on perturbed worlds, or against a
+    `robot-sim --perturb`): one fit of friction and mass over them all describes none of them (three worlds of
+    friction x0.74, x0.77 and x1.19 fit x0.65), so the user picks one with `--trial`. Pushes of a robot that names
+    no world are one table's, whatever their trial, and fit together."""
+    worlds: dict[str | None, RecordedPush] = {}
+    for rec in pushes:
+        worlds.setdefault(rec.world, rec)
+    if len(worlds) < 2:
+        return
+    said = []
+    for world, rec in worlds.items():
+        f = rec.factors
+        drawn = f": friction x{f['friction']:.3f}, mass x{f['mass']:.3f}" if isinstance(f, dict) and "mass" in f else ""
+        said.append(f"trial {rec.trial} ({world or 'unnamed'}{drawn})")
+    trials = sorted({rec.trial for rec in pushes if rec.trial is not None})
+    raise PushplanError(
+        f"{path} holds pushes from {len(worlds)} different worlds, {', '.join(said)}: one fit of them all would "
+        f"describe none of them; fit one world with --trial T (trials here: {', '.join(map(str, trials))})"
+    )
 
 
 class Fit:

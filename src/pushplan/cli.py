@@ -691,7 +691,7 @@ def robot_sim(
         connections: Serve this many connections, then stop; 0: until interrupted.
     """
     from pushplan.live import SimulatedRobot
-    from pushplan.perturbation import Perturbation, drawn_world
+    from pushplan.perturbation import Perturbation, drawn_world, factors_text, world_name
     from pushplan.protocol import serve
 
     problem = Problem.load(plan) if plan.suffix == ".toml" else Plan.load(plan).problem
@@ -707,13 +707,15 @@ def robot_sim(
         if not (isinstance(trial, int) and trial >= 0):
             raise PushplanError(f"a hello's trial must be a non-negative integer, got {trial!r}")
         world, factors = drawn_world(problem, perturbation, seed, trial)
-        print(f"robot-sim: trial {trial}", flush=True)
+        name = world_name(perturbation, seed, trial)
+        print(f"robot-sim: trial {trial}, {name}: {factors_text(factors)}", flush=True)
         return (
             SimulatedRobot(world, problem.planner.settle_time),
             world.robot,
             {
                 "robot": problem.scene.robot,
                 "trial": trial,
+                "world": name,
                 "factors": factors,
             },
         )
@@ -733,14 +735,19 @@ def calibrate(
     problem: Path,
     out: Path,
     max_evaluations: int = 300,
+    trial: Annotated[int | None, tyro.conf.arg(help_behavior_hint="(default: every push recorded)")] = None,
 ) -> int:
     """Fit the scene's friction, mass and centre of mass to recorded pushes; write the problem with the fitted values.
+
+    Pushes recorded in different worlds (execute --trials K on perturbed worlds, or against robot-sim --perturb,
+    each trial a world of its own) are refused: fit one world with --trial.
 
     Args:
         records: Pushes recorded by `execute --record` (JSON lines).
         problem: The problem they were executed on: a plan.json, or a problem file (.toml).
         out: The calibrated problem file (.toml) to write.
         max_evaluations: Most simulations of the whole record the optimiser (Nelder-Mead) may run.
+        trial: Fit only the pushes of this execution (execute's trial, as the records' `trial` names it).
     """
     from pushplan.calibrate import calibrate as fit
     from pushplan.calibrate import fitted_scene, read_records
@@ -751,7 +758,9 @@ def calibrate(
     if out.suffix != ".toml":
         raise PushplanError(f"--out must be a .toml problem file, got {out}")
     _writable(out.parent)
-    pushes, untouched = read_records(records, loaded)
+    if trial is not None and trial < 0:
+        raise PushplanError(f"--trial must be a non-negative integer, got {trial}")
+    pushes, untouched = read_records(records, loaded, trial)
     if untouched:
         print(f"not fitted: rows {', '.join(map(str, untouched))} of {records} never moved the object")
     with console.status(f"fitting {len(pushes)} pushes ..."):

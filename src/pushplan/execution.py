@@ -35,7 +35,7 @@ from pushplan import pushes as push_ops
 from pushplan.errors import PushplanError
 from pushplan.live import Guarded, Observation, Record, RobotFailure, RobotIO, SimulatedRobot
 from pushplan.local_planner import LocalPushPlanner
-from pushplan.perturbation import Perturbation, drawn_world
+from pushplan.perturbation import Perturbation, drawn_world, world_name
 from pushplan.plan import Plan, PlannedPush, obstacle_prediction
 from pushplan.poses import Pose, rotation_error_deg, translation_error
 from pushplan.problem import PlannerConfig
@@ -90,7 +90,8 @@ def execute_plan(
     for trial in range(cfg.trials):
         world, factors = drawn_world(plan.problem, perturbation, cfg.seed, trial)
         robot = SimulatedRobot(world, plan.problem.planner.settle_time)
-        results.append({**execute_live(plan, robot, cfg, trial=trial, record=record), "factors": factors})
+        named = in_world(record, world_name(perturbation, cfg.seed, trial), factors)
+        results.append({**execute_live(plan, robot, cfg, trial=trial, record=named), "factors": factors})
     return report(plan, cfg, results, dataclasses.asdict(perturbation))
 
 
@@ -108,11 +109,23 @@ def execute_remote(plan: Plan, address: str, cfg: ExecutionConfig, *, record: Re
             results.append(execute_live(plan, _Unreachable(failure), cfg, trial=trial, record=record))
             continue
         try:
-            result = execute_live(plan, robot, cfg, trial=trial, record=record)
+            named = in_world(record, robot.hello.get("world"), robot.hello.get("factors"))
+            result = execute_live(plan, robot, cfg, trial=trial, record=named)
         finally:
             robot.close()
         results.append({**result, "factors": robot.hello.get("factors")})
     return report(plan, cfg, results, None)
+
+
+def in_world(record: Record | None, world: str | None, factors: dict[str, Any] | None) -> Record | None:
+    """`record`, every row of it naming the world it was recorded in: `world` (`perturbation.world_name`, or what a
+    robot's hello says; None: a robot that names none, one table) and the `factors` drawn for it, where known.
+
+    `calibrate` reads them: pushes from different worlds are not one table's, and it will not fit them as one.
+    """
+    if record is None:
+        return None
+    return lambda row: record({**row, "world": world, **({"factors": factors} if factors else {})})
 
 
 class _Unreachable:

@@ -122,6 +122,28 @@ def displaced(pose: Pose, factors: dict[str, Any]) -> Pose:
     return out
 
 
+def world_name(perturbation: Perturbation, seed: int, trial: int) -> str:
+    """Which physics trial `trial`'s world (`drawn_world`) has, as records name it (`execute --record`): the model's
+    own when neither friction, mass nor the centre of mass is perturbed (a moved start changes no physics), else
+    one of its own, named by the ranges, the seed and the trial."""
+    physics = {"friction": perturbation.friction, "mass": perturbation.mass, "com": perturbation.com}
+    if not any(physics.values()):
+        return "the model"
+    ranges = ",".join(f"{name}={value:g}" for name, value in physics.items() if value)
+    return f"perturbed {ranges} seed {seed} trial {trial}"
+
+
+def factors_text(factors: dict[str, Any]) -> str:
+    """A drawn world's factors (`Perturbation.draw`) for people: `friction x0.735, finger friction x1.052, ...`."""
+    com = ", ".join(f"{v * 1000:+.1f}" for v in factors["com_shift"])
+    shift = ", ".join(f"{v * 1000:+.1f}" for v in factors["start_shift"])
+    return (
+        f"friction x{factors['friction']:.3f}, finger friction x{factors['finger_friction']:.3f}, "
+        f"mass x{factors['mass']:.3f}, centre of mass moved ({com}) mm, start moved ({shift}) mm and turned "
+        f"{math.degrees(factors['start_yaw']):+.2f} deg"
+    )
+
+
 def drawn_world(problem: Problem, perturbation: Perturbation, seed: int, trial: int) -> tuple[World, dict[str, Any]]:
     """Trial `trial`'s "real" world for `problem` (seed `seed`): perturbed, the object settled at its displaced start.
 
