@@ -236,3 +236,81 @@ def test_calibrate_fits_the_pushes_of_one_unperturbed_world_together(easy_plan, 
         )
     pushes, _ = read_records(record, easy_plan.problem)
     assert {p.world for p in pushes} == {"the model"} and {p.trial for p in pushes} == {0, 1}
+
+
+PRISMS = {
+    "hexagonal, flat": (6, 0.08, 0.04),
+    "hexagonal, tall": (6, 0.05, 0.12),
+    "octagonal, flat": (8, 0.08, 0.04),
+    "octagonal, tall": (8, 0.05, 0.12),
+    "32-sided cylinder": (32, 0.06, 0.10),
+    "32-sided disc": (32, 0.06, 0.02),
+}
+"""Prisms as mesh files: sides, across corners [m], height [m]. Each rests on both caps and on its sides."""
+
+
+def prism_scene(folder: Path, name: str):
+    import trimesh
+
+    from pushplan import SceneConfig
+
+    sides, across, height = PRISMS[name]
+    path = folder / f"{name.replace(' ', '_').replace(',', '')}.obj"
+    trimesh.creation.cylinder(radius=across / 2, height=height, sections=sides).export(path)
+    return SceneConfig(object="mesh", mesh=str(path))
+
+
+@pytest.fixture
+def own_mesh_cache(tmp_path_factory, monkeypatch):
+    from pushplan.scene import mesh as mesh_module
+
+    monkeypatch.setenv(mesh_module.CACHE_ENV, str(tmp_path_factory.getbasetemp() / "mesh-cache"))
+
+
+@pytest.mark.parametrize("name", sorted(PRISMS))
+def test_a_prism_mesh_rests_on_its_caps_and_its_sides(name, tmp_path, own_mesh_cache):
+    """Every face a person calls stable is: both caps (its centre of mass half its height up) and the sides
+    (the inscribed radius up); a hexagonal cap's contact chatters in MuJoCo, and still it rests."""
+    import math
+
+    from pushplan import World
+
+    sides, across, height = PRISMS[name]
+    world = World(prism_scene(tmp_path, name))
+    faces = world.shape.faces
+    assert set(world.rest) == {f.name for f in faces}, f"not stable: {set(f.name for f in faces) - set(world.rest)}"
+    caps = [f for f in faces if abs(f.normal[2]) > 0.99]
+    assert len(caps) == 2 and len(faces) > 2
+    for face in faces:
+        up = height / 2 if face in caps else across / 2 * math.cos(math.pi / sides)
+        assert world.rest[face.name][0] == pytest.approx(up, abs=0.002), face.name
+
+
+def test_a_hexagonal_prism_plans_a_slide_on_its_cap_and_replays(tmp_path, own_mesh_cache):
+    import dataclasses
+
+    import pushplan
+
+    scene = prism_scene(tmp_path, "hexagonal, flat")
+    problem = pushplan.Problem(
+        scene=scene, start=pushplan.Placement(0.0, -0.03, 0.0, 0), goal=pushplan.Placement(0.0, 0.03, 0.0, 0)
+    )
+    problem = dataclasses.replace(problem, planner=dataclasses.replace(problem.planner, goal_tolerance_deg=20.0))
+    result = pushplan.plan(problem, workers=1, improve=0.0, time_limit=60.0)
+    assert result.success and result.pushes[-1].resting_face == "0"
+    assert pushplan.replay(result).agrees
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(PRISMS))
+def test_every_stable_face_of_a_prism_mesh_plans_from_and_to_it(name, tmp_path, own_mesh_cache):
+    import pushplan
+    from pushplan import World
+
+    scene = prism_scene(tmp_path, name)
+    for face in World(scene).rest:
+        start, goal = pushplan.Placement(0.0, -0.03, 0.0, face), pushplan.Placement(0.0, 0.03, 0.0, face)
+        problem = pushplan.Problem(scene=scene, start=start, goal=goal, seed=1)
+        result = pushplan.plan(problem, workers=1, improve=0.0, time_limit=120.0, goal_tolerance_deg=20.0)
+        assert result.success, (name, face)
+        assert pushplan.replay(result).agrees

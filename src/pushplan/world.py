@@ -18,7 +18,16 @@ import mujoco
 import numpy as np
 
 from pushplan.errors import InvalidSetting, PushplanError
-from pushplan.poses import Pose, quat_between, quat_mul, rotate, transform_points, yaw_quat
+from pushplan.poses import (
+    Pose,
+    quat_between,
+    quat_mul,
+    rotate,
+    rotation_error_deg,
+    transform_points,
+    translation_error,
+    yaw_quat,
+)
 from pushplan.problem import Placement, SceneConfig
 from pushplan.robots.base import TIP_GEOM, Driver, Robot
 from pushplan.robots.registry import robot_for
@@ -31,7 +40,12 @@ STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 REST_SPEED = 2e-3
 """The object is at rest below this linear speed [m/s] ..."""
 REST_SPIN = 2e-2
-"""... and this angular speed [rad/s]."""
+"""... and this angular speed [rad/s]; or (`World.settle`) it moved less than these would move it in a check's
+interval while its speeds stay below REST_CHATTER times them."""
+REST_CHATTER = 10.0
+"""A flat face of a mesh on the table can chatter: the contact points MuJoCo picks among its corners (a hexagonal
+cap's six, all as deep) change from step to step, and the object rocks in place at about 1.2 REST_SPIN for ever
+without going anywhere. Rest is then told by where it is, not how fast it shakes."""
 FACE_TOLERANCE_DEG = 15.0
 """A face rests on the table when its normal is within this angle of straight down."""
 OVERLAP_M = 1e-3
@@ -198,14 +212,39 @@ class World:
         return True
 
     def settle(self, max_time: float, check_every: float = 0.05) -> bool:
-        """Simulate until every free body is at rest, at most `max_time` [s]; True if they came to rest."""
+        """Simulate until every free body is at rest, at most `max_time` [s]; True if they came to rest.
+
+        At rest: slower than REST_SPEED and REST_SPIN now (`at_rest`), or moved no more than those speeds would move
+        it since the last check every `check_every` [s], shaking in place below REST_CHATTER times them.
+        """
         nsteps = self.steps_for(check_every)
+        before = self._free_poses()
         for _ in range(max(1, math.ceil(max_time / check_every))):
             self.step(nsteps)
-            if self.at_rest():
+            after = self._free_poses()
+            if self.at_rest() or self._still(before, after, check_every):
                 return True
+            before = after
         self.settle_cap_hits += 1
         return False
+
+    def _free_poses(self) -> np.ndarray:
+        """`(k, 7)`: the object's pose and each movable obstacle's, now."""
+        starts = [self._pose.start, *self._movable_qpos]
+        return np.array([self.data.qpos[a : a + 7] for a in starts])
+
+    def _still(self, before: np.ndarray, after: np.ndarray, interval: float) -> bool:
+        """Has every free body stayed where it was (`before`, `interval` [s] ago), only shaking in place?"""
+        moved = translation_error(before, after)
+        turned = np.radians(rotation_error_deg(before, after))
+        if np.any(moved >= REST_SPEED * interval) or np.any(turned >= REST_SPIN * interval):
+            return False
+        qvel = self.data.qvel
+        for adr in self._free_dofs:
+            v, w = qvel[adr : adr + 3], qvel[adr + 3 : adr + 6]
+            if v @ v >= (REST_CHATTER * REST_SPEED) ** 2 or w @ w >= (REST_CHATTER * REST_SPIN) ** 2:
+                return False
+        return True
 
     # --- the robot's tip --------------------------------------------------------------------
     def in_reach(self, x: float, y: float) -> bool:
