@@ -314,3 +314,118 @@ def test_every_stable_face_of_a_prism_mesh_plans_from_and_to_it(name, tmp_path, 
         result = pushplan.plan(problem, workers=1, improve=0.0, time_limit=120.0, goal_tolerance_deg=20.0)
         assert result.success, (name, face)
         assert pushplan.replay(result).agrees
+
+
+def in_view(points, camera, fovy_deg: float, aspect: float) -> bool:
+    """Do all `points` lie inside the picture of MuJoCo's free camera `camera`?"""
+    import math
+
+    import numpy as np
+
+    az, el = math.radians(camera.azimuth), math.radians(camera.elevation)
+    forward = np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    rel = np.asarray(points) - (np.array(camera.lookat) - camera.distance * forward)
+    depth = rel @ forward
+    tan_y = math.tan(math.radians(fovy_deg) / 2)
+    return bool(np.all(depth > 0) and np.all(np.abs(rel @ up) <= tan_y * depth * 1.0001)) and bool(
+        np.all(np.abs(rel @ right) <= tan_y * aspect * depth * 1.0001)
+    )
+
+
+def test_an_arm_plans_key_frames_frame_the_whole_arm_and_the_object(tmp_path):
+    import numpy as np
+
+    from pushplan import Plan, Problem, SceneConfig, World
+    from pushplan.viz.render import CameraConfig, Renderer, plan_camera, scene_points
+
+    problem = Problem(scene=SceneConfig(robot="katana"), seed=0)
+    world = World(problem.scene)
+    start = world.place_at_rest(problem.start, 3.0)
+    still = Plan(problem, start, world.placement_pose(problem.goal), [], False)
+    camera = plan_camera(still, 640, 480)
+    fovy = float(world.model.vis.global_.fovy)
+    assert in_view(scene_points(world), camera, fovy, 640 / 480)
+    assert not in_view(scene_points(world), CameraConfig(), fovy, 640 / 480)  # the fixed camera cut the arm off
+    # Drawn: the arm's pixels (a render with it against one without) keep off the picture's edges.
+    renderer = Renderer(world, None, 640, 480, camera)
+    with_arm = renderer.render()
+    arm = world.model.geom_bodyid >= world.model.body("object").id + 1
+    world.model.geom_rgba[arm, 3] = 0.0
+    without = renderer.render()
+    renderer.close()
+    drawn = np.any(with_arm != without, axis=2)
+    assert drawn.sum() > 2000 and not (drawn[0].any() or drawn[-1].any() or drawn[:, 0].any() or drawn[:, -1].any())
+
+
+def test_a_push_arrow_is_as_thick_in_pixels_however_far_the_camera_is(easy_plan):
+    import numpy as np
+
+    from pushplan import World
+    from pushplan.viz.render import CameraConfig, PushMark, Renderer
+
+    def orange_pixels(distance: float) -> int:
+        world = World(easy_plan.problem.scene)
+        world.place_object(easy_plan.start_pose)
+        renderer = Renderer(world, None, 640, 480, CameraConfig(distance=distance, lookat=(0.0, -0.15, 0.03)))
+        start, end = np.array([0.0, -0.25, 0.03]), np.array([0.0, -0.15, 0.03])
+        renderer.mark = PushMark(1, 1, start, end, end, None)
+        image = renderer.render().astype(int)
+        renderer.close()
+        r, g, b = image[..., 0], image[..., 1], image[..., 2]
+        return int(((r > 200) & (g > 70) & (g < 160) & (b < 60)).sum())
+
+    near, far = orange_pixels(0.95), orange_pixels(1.9)
+    assert near > 150  # 10 cm of arrow at the default distance: plainly visible at 640 x 480
+    assert far > 0.35 * near  # twice as far: half as long, as thick
+
+
+def test_a_face_picture_shows_the_objects_axes(tmp_path):
+    import imageio.v3 as iio
+
+    from pushplan import Problem, World
+    from pushplan.viz.render import render_faces
+
+    world = World(Problem().scene)
+    written = render_faces(world, tmp_path)
+    assert len(written) == len(world.rest)
+    for path in written:
+        image = iio.imread(path)[..., :3].astype(int)
+        r, g, b = image[..., 0], image[..., 1], image[..., 2]
+        red = (r > 150) & (g < 70) & (b < 70)
+        blue = (b > 150) & (r < 90) & (g < 120)
+        assert red.sum() > 30 and blue.sum() > 30, path.name
+
+
+def test_the_viewer_says_the_face_and_frames_every_tree_node(easy_plan):
+    viser = pytest.importorskip("viser", reason="the viewer's optional extra: pip install 'pushplan[view]'")
+    import math
+
+    import numpy as np
+
+    from pushplan.view.page import PAGE_ASPECT, TREE_LIFT, PlanPage, start_server, stop_server
+    from pushplan.view.scene import record
+    from pushplan.viz.render import CameraConfig
+
+    assert viser
+    server = start_server("127.0.0.1", 0)
+    try:
+        world, rec = record(easy_plan)
+        page = PlanPage(server, easy_plan, world, rec)
+        try:
+            assert f"resting on face {easy_plan.pushes[0].resting_face}" in page.panel.content
+            camera = server.initial_camera
+            position, look_at = np.asarray(camera.position), np.asarray(camera.look_at)
+            offset = look_at - position
+            distance = float(np.linalg.norm(offset))
+            az = math.degrees(math.atan2(offset[1], offset[0]))
+            el = math.degrees(math.asin(offset[2] / distance))
+            seen = CameraConfig(azimuth=az, elevation=el, distance=distance, lookat=tuple(look_at))
+            nodes = np.asarray(easy_plan.tree["poses"])[:, :3] + [0.0, 0.0, TREE_LIFT]
+            assert in_view(nodes, seen, math.degrees(camera.fov), PAGE_ASPECT)
+        finally:
+            page.close()
+    finally:
+        stop_server(server)

@@ -223,7 +223,8 @@ def replay_plan(
         fps: Video frame rate (real time).
         width: Frame width [pixels].
         height: Frame height [pixels].
-        camera: Where the fixed camera looks from (default: framing the workspace).
+        camera: Where the fixed camera looks from (default: from this direction, as near as frames the workspace,
+            the goal, the object and the arm's links all through the replay).
         json_output: Print the result as one JSON object (full precision) instead of a summary.
     """
     loaded = Plan.load(plan)
@@ -274,7 +275,8 @@ def _render(loaded: Plan, video: Path | None, frames: Path | None, width: int, h
         def tick(done: float, total: float, push: int) -> None:
             bar.update(task, completed=done, total=total, push=f"push {push} of {len(loaded.pushes)}")
 
-        written = render_plan(loaded, video, frames, width, height, fps, camera, tick)
+        fitted = None if camera == DEFAULT_CAMERA else camera  # no --camera.* given: framing the whole replay
+        written = render_plan(loaded, video, frames, width, height, fps, fitted, tick)
     console.print(f"wrote {len(written)} files" + (f" (video {video})" if video is not None else ""))
 
 

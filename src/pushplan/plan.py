@@ -377,17 +377,20 @@ def _check_summary(data: dict[str, Any]) -> None:
 
 
 def _tree(value: Any, path: list[int]) -> dict[str, list]:
-    """plan.json's `tree`, checked: `poses` rows of 7 numbers, `parents` a node (or -1) for each, its lists as long;
-    `path` nodes of it. ValueError naming what is wrong."""
+    """plan.json's `tree`, checked: `poses` rows of 7 numbers, `parents` a node (or -1) for each, `iterations` the
+    iteration that added each, `time_s` when; `path` nodes of it. ValueError naming what is wrong."""
     tree = _table(value, "tree")
     if not tree:
         return tree
     poses = finite_numbers(tree.get("poses"), (-1, 7), "tree.poses", "rows of 7 numbers")
     n = len(poses)
-    for key in ("parents", "iterations"):
+    for key, low, high, what in (("parents", -1, n, "nodes (root: -1)"), ("iterations", 0, None, "iterations")):
         items = _list(tree.get(key), f"tree.{key}")
-        if len(items) != n or not all(isinstance(v, int) and not isinstance(v, bool) and -1 <= v < n for v in items):
-            raise ValueError(f"tree.{key} must be {n} integers (one per node), got {short(items)}")
+        ok = all(
+            isinstance(v, int) and not isinstance(v, bool) and low <= v and (high is None or v < high) for v in items
+        )
+        if len(items) != n or not ok:
+            raise ValueError(f"tree.{key} must be {n} {what}, one per node, got {short(items)}")
     if "time_s" in tree:
         finite_numbers(tree["time_s"], (n,), "tree.time_s", f"{n} numbers (one per node)")
     if any(not 0 <= node < n for node in path):

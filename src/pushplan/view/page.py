@@ -16,7 +16,7 @@ from pushplan.poses import Pose, rho, rotation_error_deg, translation_error
 from pushplan.problem import Problem
 from pushplan.rrt import Progress
 from pushplan.view.scene import OBJECT_BODY, Recording, SceneNodes, add_phantom, body_poses, record
-from pushplan.viz.render import CameraConfig
+from pushplan.viz.render import CameraConfig, fitted_camera, scene_points
 from pushplan.world import World
 
 TREE_LIFT = 0.2
@@ -52,7 +52,27 @@ def start_server(host: str, port: int) -> viser.ViserServer:
     server.initial_camera.position = np.array(camera.lookat) - CAMERA_ZOOM * camera.distance * forward
     server.initial_camera.look_at = camera.lookat
     server.initial_camera.up = (0.0, 0.0, 1.0)
+    # Docked to the right, the panel is clear of the notices viser shows at the top left (software WebGL ...).
+    server.gui.main_panel.dock_right()
     return server
+
+
+PAGE_ASPECT = 4 / 3
+"""The page's first camera frames what it must for a browser window this wide for its height (or wider)."""
+
+
+def frame_camera(server: viser.ViserServer, world: World, points: np.ndarray) -> None:
+    """Point the page's first camera, from the videos' direction, so that it frames the workspace, everything in
+    sight in `world` (the object, the arm, obstacles) and `points` `(n, 3)` (the tree's nodes) [m]."""
+    x0, x1, y0, y1 = world.scene.workspace
+    corners = np.array([[x0, y0, 0.0], [x0, y1, 0.0], [x1, y0, 0.0], [x1, y1, 0.0]])
+    seen = np.concatenate([corners, scene_points(world), np.asarray(points, float).reshape(-1, 3)])
+    fovy = math.degrees(server.initial_camera.fov)
+    camera = fitted_camera(seen, fovy, PAGE_ASPECT, CameraConfig())
+    az, el = math.radians(camera.azimuth), math.radians(camera.elevation)
+    forward = np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
+    server.initial_camera.position = np.array(camera.lookat) - camera.distance * forward
+    server.initial_camera.look_at = camera.lookat
 
 
 def stop_server(server: viser.ViserServer) -> None:
@@ -126,6 +146,8 @@ class PlanPage:
         self.scene = SceneNodes(server, world.model, recording.frames[0])
         add_phantom(server, world.model, plan.goal_pose)
         self._draw_tree()
+        tree = np.asarray(plan.tree.get("poses", []), dtype=float).reshape(-1, 7)[:, :3] + [0.0, 0.0, TREE_LIFT]
+        frame_camera(server, world, np.concatenate([tree, [plan.start_pose[:3], plan.goal_pose[:3]]]))
         self._lock = threading.RLock()
         self._playing = threading.Event()
         self._closed = threading.Event()
@@ -249,12 +271,13 @@ class PlanPage:
         )
         goal, pose, symmetry = self.plan.goal_pose, planned.pose, self.plan.problem.symmetry
         where = f"{contact[0]:.3f}, {contact[1]:.3f}, {contact[2]:.3f} m" if contact is not None else "none"
+        resting = f"resting on face {planned.resting_face}" if planned.resting_face else "resting on no face"
         self.panel.content = (
             f"**push {push} of {self.n}** (tree node {planned.node})  \n"
             f"after it: rho to the goal {float(rho(pose, goal, self.diameter, symmetry)):.4f}, "
             f"{float(translation_error(pose, goal)) * 100:.2f} cm and "
             f"{float(rotation_error_deg(pose, goal, symmetry)):.1f} deg "
-            f"from it, resting on {planned.resting_face or 'no face'}  \n"
+            f"from it, {resting}  \n"
             f"duration {planned.periods * self.plan.problem.planner.dt:.2f} s at {planned.push.speed:.2f} m/s; "
             f"contact at {where}"
         )

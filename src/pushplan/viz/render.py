@@ -31,6 +31,8 @@ LINE_RGBA = (1.0, 0.45, 0.0, 1.0)
 """A key frame's push line, from the finger's start to where it stopped: orange ..."""
 CONTACT_RGBA = (0.0, 0.85, 0.95, 1.0)
 """... with a cyan ball where the finger first touched the object."""
+AXIS_RGBA = ((0.9, 0.1, 0.1, 1.0), (0.1, 0.75, 0.1, 1.0), (0.15, 0.3, 0.95, 1.0))
+"""The object's x, y and z axes in a face's picture (`render_faces`)."""
 
 
 @dataclass(frozen=True)
@@ -45,6 +47,53 @@ class CameraConfig:
     """From the point looked at [m]."""
     lookat: tuple[float, float, float] = (-0.1, 0.0, 0.05)
     """The point looked at [m]."""
+
+
+MIN_DISTANCE = 0.4
+"""A fitted camera stands at least this far from what it looks at [m]: a small slide still shows the table round it."""
+FIT_MARGIN = 1.08
+"""A fitted camera (`fitted_camera`) leaves this much room around what it frames."""
+ARROW_WIDTH = 0.008
+"""A push's arrow head is this wide at the default camera's distance [m], its shaft half as thick, both thicker as
+the camera is further: the shaft about 5 pixels at 640 x 480 however far the camera frames."""
+
+
+def fitted_camera(points: np.ndarray, fovy_deg: float, aspect: float, like: CameraConfig) -> CameraConfig:
+    """`like`'s view direction (azimuth, elevation), its look-at point and distance (at least MIN_DISTANCE) chosen so
+    that every one of `points` `(n, 3)` [m] is in the picture, with FIT_MARGIN to spare; `aspect`: width / height."""
+    az, el = np.radians(like.azimuth), np.radians(like.elevation)
+    forward = np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])  # MuJoCo's free camera
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    tan_y = np.tan(np.radians(fovy_deg) / 2) / FIT_MARGIN
+    tan_x = tan_y * aspect
+    # Centre the view on the points' spread across it, then back off until the widest of them fits.
+    x, y = points @ right, points @ up
+    centre = right * (x.max() + x.min()) / 2 + up * (y.max() + y.min()) / 2
+    depth = points @ forward
+    centre = centre + forward * (depth.max() + depth.min()) / 2
+    rel = points - centre
+    x, y, z = rel @ right, rel @ up, rel @ forward
+    distance = float(np.max(np.maximum(np.abs(x) / tan_x, np.abs(y) / tan_y) - z))
+    return dataclasses.replace(like, distance=max(distance, MIN_DISTANCE), lookat=tuple(float(v) for v in centre))
+
+
+def scene_points(world: World) -> np.ndarray:
+    """`(n, 3)` points that a picture of `world` as it is now must show: the corners of the boxes round every
+    geom in sight (the object, the robot's links, obstacles; not the table, nor what the robot keeps out of sight)."""
+    import mujoco
+
+    model, data = world.model, world.data
+    mujoco.mj_forward(model, data)
+    hidden, table = set(world.driver.out_of_sight()), model.geom("table").id
+    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
+    points = []
+    for g in range(model.ngeom):
+        if g == table or model.geom_bodyid[g] in hidden or model.geom_rgba[g][3] == 0 or model.geom_bodyid[g] == 0:
+            continue
+        points.append(data.geom_xpos[g] + corners * model.geom_rbound[g])
+    return np.concatenate(points)
 
 
 @dataclass(frozen=True)
@@ -94,9 +143,13 @@ class Renderer:
         self._camera = mujoco.MjvCamera()
         self._camera.azimuth, self._camera.elevation = camera.azimuth, camera.elevation
         self._camera.distance, self._camera.lookat[:] = camera.distance, camera.lookat
+        self._arrow = ARROW_WIDTH * camera.distance / CameraConfig.distance
         self._phantom = [] if goal_pose is None else self._phantom_geoms(goal_pose)
         self.mark: PushMark | None = None
         """The push drawn into the next frames (None: none)."""
+        self.axes: float = 0.0
+        """Draw the object's own x, y and z axes (red, green, blue arrows beside it) this long [m]; 0: not drawn.
+        They show which way an object lies where its colours alone cannot (`render_faces`)."""
 
     def _phantom_geoms(self, pose: np.ndarray) -> list[tuple]:
         mujoco, rot = self._mujoco, quat_to_mat(pose[3:])
@@ -126,6 +179,8 @@ class Renderer:
             geom = self._add(kind, size, pos, mat, PHANTOM_RGBA)
             if data and geom is not None:
                 geom.dataid = data[0]
+        if self.axes:
+            self._draw_axes()
         if self.mark is None:
             return self._renderer.render().copy()
         self._draw_mark(self.mark)
@@ -160,23 +215,62 @@ class Renderer:
                 geom.size[:] = 0.0
                 geom.pos[2] = -100.0
 
+    def _draw_axes(self) -> None:
+        """The object's body axes, x red, y green, z blue, turned as the object is, beside it (to the camera's right,
+        where the object hides none of them)."""
+        mujoco, data = self._mujoco, self.world.data
+        body = self.world.model.body("object").id
+        az = np.radians(self._camera.azimuth)
+        right = np.array([np.sin(az), -np.cos(az), 0.0])
+        origin = data.xipos[body] * [1, 1, 0] + right * 1.6 * self.axes + [0, 0, self.axes]
+        rot = data.xmat[body].reshape(3, 3)
+        for axis, rgba in enumerate(AXIS_RGBA):
+            geom = self._add(mujoco.mjtGeom.mjGEOM_ARROW, [0, 0, 0], origin, np.eye(3).flatten(), rgba)
+            if geom is not None:
+                tip = origin + rot[:, axis] * self.axes
+                mujoco.mjv_connector(geom, mujoco.mjtGeom.mjGEOM_ARROW, self.axes / 25, origin, tip)
+
     def _draw_mark(self, mark: PushMark) -> None:
-        """Push `mark`: its whole line thin, the part the finger ran as an arrow, the first contact as a ball."""
+        """Push `mark`: its whole line thin, the part the finger ran as an arrow (a shaft and a head at where it
+        stopped), the first contact as a ball; all as thick in pixels however far the camera is."""
         mujoco = self._mujoco
-        sphere, eye = mujoco.mjtGeom.mjGEOM_SPHERE, np.eye(3).flatten()
-        self._add(sphere, [0.005, 0, 0], mark.start, eye, LINE_RGBA)
-        for kind, width, end, rgba in (
-            (mujoco.mjtGeom.mjGEOM_CAPSULE, 0.002, mark.line_end, (*LINE_RGBA[:3], 0.45)),
-            (mujoco.mjtGeom.mjGEOM_ARROW, 0.005, mark.end, LINE_RGBA),
+        sphere, eye, width = mujoco.mjtGeom.mjGEOM_SPHERE, np.eye(3).flatten(), self._arrow
+        self._add(sphere, [0.6 * width, 0, 0], mark.start, eye, LINE_RGBA)
+        ran = mark.end - mark.start
+        head = mark.end - ran * min(1.0, 4 * width / max(float(np.linalg.norm(ran)), 1e-9))
+        for kind, thick, start, end, rgba in (
+            (mujoco.mjtGeom.mjGEOM_CAPSULE, width / 4, mark.start, mark.line_end, (*LINE_RGBA[:3], 0.45)),
+            (mujoco.mjtGeom.mjGEOM_CAPSULE, width / 2, mark.start, head, LINE_RGBA),
+            (mujoco.mjtGeom.mjGEOM_ARROW, width, head, mark.end, LINE_RGBA),
         ):
-            geom = self._add(kind, [0, 0, 0], mark.start, eye, rgba)
-            if geom is not None and np.linalg.norm(end - mark.start) > 1e-6:
-                mujoco.mjv_connector(geom, kind, width, mark.start, end)
+            geom = self._add(kind, [0, 0, 0], start, eye, rgba)
+            if geom is not None and np.linalg.norm(end - start) > 1e-6:
+                mujoco.mjv_connector(geom, kind, thick, start, end)
         if mark.contact is not None:
-            self._add(sphere, [0.007, 0, 0], mark.contact, eye, CONTACT_RGBA)
+            self._add(sphere, [0.8 * width, 0, 0], mark.contact, eye, CONTACT_RGBA)
 
     def close(self) -> None:
         self._renderer.close()
+
+
+def plan_camera(plan: Plan, width: int, height: int, like: CameraConfig | None = None) -> CameraConfig:
+    """The camera that frames all of `plan`'s replay: the goal and everything in sight (the object, the arm's links,
+    the finger while it pushes, obstacles) at the start, every quarter of a simulated second and after every push,
+    from `like`'s direction (default: `CameraConfig`'s), no nearer than MIN_DISTANCE. A replay of its own, on a
+    fresh World."""
+    like = like or CameraConfig()
+    cfg = plan.problem.planner
+    world = World(plan.problem.scene)
+    seen = [world.shape.hull @ quat_to_mat(plan.goal_pose[3:]).T + plan.goal_pose[:3]]
+    world.observe_every = max(1, round(0.25 / world.model.opt.timestep))
+    world.observer = lambda w: seen.append(scene_points(w))
+    world.place_at_rest(plan.problem.start, cfg.settle_time)
+    seen.append(scene_points(world))
+    for planned in plan.pushes:
+        push_ops.execute(world, planned.push, planned.periods, cfg.dt, cfg.settle_time)
+        seen.append(scene_points(world))
+    fovy = float(world.model.vis.global_.fovy)
+    return fitted_camera(np.concatenate(seen), fovy, width / height, like)
 
 
 def render_plan(
@@ -189,7 +283,8 @@ def render_plan(
     camera: CameraConfig | None = None,
     progress: Callable[[int, int, int], None] | None = None,
 ) -> list[Path]:
-    """Replay `plan` on a fresh World, writing a video and/or PNG key frames; the files written.
+    """Replay `plan` on a fresh World, writing a video and/or PNG key frames; the files written. Without a `camera`,
+    one that frames the whole replay (`plan_camera`).
 
     Key frames: `00_start.png`, then `NN_push.png` with the object where push NN left it and that
     push drawn (`PushMark`), and `sheet.png`, all of them on one page. The video shows the replay in
@@ -202,7 +297,7 @@ def render_plan(
         raise PushplanError(f"fps must be between 1 and 240, got {fps}")
     cfg = plan.problem.planner
     world = World(plan.problem.scene)
-    renderer = Renderer(world, plan.goal_pose, width, height, camera or CameraConfig())
+    renderer = Renderer(world, plan.goal_pose, width, height, camera or plan_camera(plan, width, height))
     written: list[Path] = []
     images: list[np.ndarray] = []
     writer = None
@@ -280,31 +375,37 @@ def render_faces(world: World, folder: Path, width: int = 480, height: int = 360
         raise PushplanError(f"cannot write pictures there: {err}") from None
     camera = CameraConfig(distance=max(0.25, 4 * world.shape.radius), lookat=(0.0, 0.0, world.shape.radius / 2))
     renderer = Renderer(world, None, width, height, camera)
+    renderer.axes = 0.7 * world.shape.radius
     written = []
     try:
-        names = [f.name for f in world.shape.faces]
+        faces = world.shape.faces
         for name, (z, quat) in world.rest.items():
             world.place_object(np.concatenate([[0.0, 0.0, z], quat]))
-            index = names.index(name)
+            index = [f.name for f in faces].index(name)
+            down = ", ".join(f"{v:.2f}" for v in faces[index].normal)
             path = folder / f"face_{index}.png"
-            iio.imwrite(path, caption(renderer.render(), f"face {index} ({name})"))
+            image = caption(renderer.render(), f"face {index} ({name}): down [{down}]")
+            iio.imwrite(path, caption(image, "axes: x red, y green, z blue", bottom=True))
             written.append(path)
     finally:
         renderer.close()
     return written
 
 
-def caption(image: np.ndarray, text: str) -> np.ndarray:
-    """`image` `(h, w, 3)` with `text` written in its top left corner, white on a dark box."""
+def caption(image: np.ndarray, text: str, bottom: bool = False) -> np.ndarray:
+    """`image` `(h, w, 3)` with `text` written in its top (or bottom) left corner, white on a dark box."""
     from PIL import Image, ImageDraw
 
     picture = Image.fromarray(image)
     draw = ImageDraw.Draw(picture, "RGBA")
     font = _font(max(10, image.shape[0] // 18))
     margin = max(3, image.shape[0] // 80)
-    left, top, right, bottom = draw.textbbox((2 * margin, 2 * margin), text, font=font)
-    draw.rectangle((left - margin, top - margin, right + margin, bottom + margin), fill=(0, 0, 0, 150))
-    draw.text((2 * margin, 2 * margin), text, font=font, fill=(255, 255, 255, 255))
+    at = (2 * margin, 2 * margin)
+    if bottom:
+        at = (2 * margin, image.shape[0] - 2 * margin - (draw.textbbox((0, 0), text, font=font)[3]))
+    left, top, right, low = draw.textbbox(at, text, font=font)
+    draw.rectangle((left - margin, top - margin, right + margin, low + margin), fill=(0, 0, 0, 150))
+    draw.text(at, text, font=font, fill=(255, 255, 255, 255))
     return np.asarray(picture)
 
 
