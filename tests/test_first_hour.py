@@ -429,3 +429,13 @@ def test_the_viewer_says_the_face_and_frames_every_tree_node(easy_plan):
             page.close()
     finally:
         stop_server(server)
+
+
+def test_a_plan_whose_tree_skipped_iterations_loads(plan_file, capsys):
+    """An iteration that adds no node leaves a gap in tree.iterations: they are iteration numbers, not nodes."""
+    n = len(json.loads(plan_file.read_text())["tree"]["parents"])
+    edited(plan_file, lambda d: d["tree"].__setitem__("iterations", [3 * i for i in range(n)]))
+    assert main(["plot2d", str(plan_file)]) == 0
+    edited(plan_file, lambda d: d["tree"].__setitem__("parents", [n] * n))
+    assert main(["plot2d", str(plan_file)]) == 2
+    assert "tree.parents must be" in one_line_error(capsys)
