@@ -289,8 +289,6 @@ class Plan:
         except InvalidSetting as err:
             raise err.named(f"{source}: problem.{file_key(err.key)}") from None
         robot = robot_for(problem.scene)
-        if data.get("robot", robot.describe()) != robot.describe():
-            raise PushplanError(f"{source}: its robot {short(data['robot'])} is not its problem's, {robot.describe()}")
         pushes = data.get("pushes")
         if not isinstance(pushes, list):
             raise PushplanError(f"{source} is not a valid plan: pushes must be a list of pushes, got {short(pushes)}")
@@ -303,6 +301,8 @@ class Plan:
                 read.append(planned)
             except (KeyError, TypeError, ValueError, PushplanError) as err:
                 raise PushplanError(f"{source}: push {i + 1} (pushes[{i}]): {_reason(err)}") from None
+        if data.get("robot", robot.describe()) != robot.describe():
+            raise PushplanError(f"{source}: its robot {short(data['robot'])} is not its problem's, {robot.describe()}")
         try:
             _check_summary(data)
             path = [_integer(n, "path") for n in _list(data.get("path", []), "path")]
