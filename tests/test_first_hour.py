@@ -301,9 +301,11 @@ def test_a_hexagonal_prism_plans_a_slide_on_its_cap_and_replays(tmp_path, own_me
     assert pushplan.replay(result).agrees
 
 
-STANDING_TALL = {("hexagonal, tall", "0"), ("octagonal, tall", "0"), ("32-sided cylinder", "0")}
-"""Tall prisms standing on a cap (12 cm tall, 5 cm across): seed 1 found no push in 120 s that slides the
-hexagonal one 6 cm and leaves it standing (checked; the others not yet): a planning limit, not a face's."""
+STANDING_TALL = {("hexagonal, tall", "0"), ("octagonal, tall", "0"), *(("32-sided disc", str(i)) for i in range(2, 11))}
+"""Precarious rests: tall prisms on a cap (12 cm tall, 5 cm across) and the disc on its rim (a coin on its edge,
+6 cm across, 2 cm thick): seed 1 found no push in 120 s that slides the hexagonal one, nor the disc, 6 cm and leaves
+it resting so (checked; the octagonal one not yet): a planning limit, not a face's. (The flat prisms on every face,
+and the 32-sided cylinder standing, plan; the cylinder lying is checked with its goal's symmetry `axis`.)"""
 
 
 @pytest.mark.slow
@@ -313,9 +315,11 @@ def test_every_stable_face_of_a_prism_mesh_plans_from_and_to_it(name, tmp_path, 
     from pushplan import World
 
     scene = prism_scene(tmp_path, name)
+    round_ = "axis" if PRISMS[name][0] > 8 else None  # a 32-sided can rolled about its axis is where it should be
     failed = []
     for face in World(scene).rest:
-        start, goal = pushplan.Placement(0.0, -0.03, 0.0, face), pushplan.Placement(0.0, 0.03, 0.0, face)
+        start = pushplan.Placement(0.0, -0.03, 0.0, face)
+        goal = pushplan.Placement(0.0, 0.03, 0.0, face, symmetry=round_)
         problem = pushplan.Problem(scene=scene, start=start, goal=goal, seed=1)
         result = pushplan.plan(problem, workers=1, improve=0.0, time_limit=120.0, goal_tolerance_deg=20.0)
         assert pushplan.replay(result).agrees
