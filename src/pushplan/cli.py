@@ -15,7 +15,9 @@ import os
 import re
 import signal
 import sys
+import types
 import typing
+import warnings
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import Annotated, Any, Literal, TypeVar
@@ -29,7 +31,7 @@ from tyro.constructors import ConstructorRegistry, PrimitiveConstructorSpec, Pri
 from pushplan import pushes as push_ops
 from pushplan.baselines import PLANNERS, PlannerName, plan_with
 from pushplan.bench import DEFAULT_SUITE, BenchConfig
-from pushplan.errors import InvalidSetting, PushplanError
+from pushplan.errors import InvalidSetting, PushplanError, did_you_mean
 from pushplan.execution import ExecutionConfig
 from pushplan.experiments import Executor, ExperimentConfig, failed
 from pushplan.plan import Plan, replay, write_json_atomic
@@ -42,6 +44,7 @@ from pushplan.problem import (
     Problem,
     SceneConfig,
     file_key,
+    files_resolved,
     parse_placement,
     problem_path,
     read_problem_file,
@@ -109,7 +112,8 @@ class PlanCommand:
             return cls(), {}
         path = problem_path(path)
         data = read_problem_file(path)
-        prob = Problem.from_file_dict(data, path)
+        # Checked once the flags are in (`plan`): a flag may mend what the file has wrong, e.g. its robot_file.
+        prob = Problem.from_dict(files_resolved(data, path.parent), str(path))
         return cls(problem=path, seed=prob.seed, scene=prob.scene, settings=prob.planner), data
 
     def problem_of(self, tables: dict[str, Any]) -> Problem:
@@ -142,7 +146,9 @@ def plan(args: list[str], heard: list[int] | None = None) -> int:
     `heard`: the Ctrl-Cs noted so far (`pushplan.__main__`), which keep being noted until planning starts.
     """
     defaults, tables = PlanCommand.defaults(args)
-    command = tyro.cli(PlanCommand, args=args, prog="pushplan plan", default=defaults, registry=REGISTRY)
+    with warnings.catch_warnings():  # a file's value of the wrong type: named by the validation below, in one line
+        warnings.filterwarnings("ignore", module=r"tyro\.")
+        command = tyro.cli(PlanCommand, args=args, prog="pushplan plan", default=defaults, registry=REGISTRY)
     flags = _typed_flags(args)
     prob = _validated(command.problem_of(tables), flags, command.problem)
     if command.workers < 0:
@@ -238,7 +244,8 @@ def replay_plan(
 ) -> int:
     """Re-execute a plan open loop on a fresh simulator and compare with its final pose.
 
-    Exit 0 when the replay ends within 1e-6 m and 1e-4 deg of the plan's final_pose, 1 otherwise.
+    Exit 0 when the replay ends within 1e-6 m and 1e-4 deg of the plan's final_pose, with its success and
+    goal_distance (to 1e-6), 1 otherwise.
 
     Args:
         plan: A plan.json written by `pushplan plan`.
@@ -247,7 +254,8 @@ def replay_plan(
         fps: Video frame rate (real time).
         width: Frame width [pixels].
         height: Frame height [pixels].
-        camera: Where the fixed camera looks from (default: framing the workspace).
+        camera: Where the fixed camera looks from (default: from this direction, as near as frames the workspace,
+            the goal, the object and the arm's links all through the replay).
         json_output: Print the result as one JSON object (full precision) instead of a summary.
     """
     loaded = Plan.load(plan)
@@ -259,11 +267,14 @@ def replay_plan(
             json.dumps(
                 {
                     "final_pose": result.final_pose.tolist(),
-                    "planned_final_pose": loaded.final_pose.tolist(),
+                    "planned_final_pose": loaded.claimed.final_pose.tolist(),
                     "translation_diff_m": result.translation_diff_m,
                     "rotation_diff_deg": result.rotation_diff_deg,
                     **({"obstacle_diff_m": result.obstacle_diff_m} if len(result.obstacle_poses) else {}),
+                    "success": result.success,
+                    "goal_distance": result.goal_distance,
                     "agrees": result.agrees,
+                    "disagreements": result.disagreements,
                 }
             )
         )
@@ -273,10 +284,7 @@ def replay_plan(
         if result.agrees:
             verdict = "agrees with the plan (to 1e-6 m and 1e-4 deg)"
         else:
-            verdict = (
-                f"does NOT agree with the plan: {result.translation_diff_m * 100:.3f} cm and "
-                f"{result.rotation_diff_deg:.3f} deg from its final pose"
-            )
+            verdict = f"does NOT agree with the plan: {'; '.join(result.disagreements)}"
         print(
             f"replayed {len(loaded.pushes)} pushes: the {scene.object} ends {_pose_text(final, face)}, "
             f"{translation_error(final, loaded.goal_pose) * 100:.2f} cm and "
@@ -298,7 +306,8 @@ def _render(loaded: Plan, video: Path | None, frames: Path | None, width: int, h
         def tick(done: float, total: float, push: int) -> None:
             bar.update(task, completed=done, total=total, push=f"push {push} of {len(loaded.pushes)}")
 
-        written = render_plan(loaded, video, frames, width, height, fps, camera, tick)
+        fitted = None if camera == DEFAULT_CAMERA else camera  # no --camera.* given: framing the whole replay
+        written = render_plan(loaded, video, frames, width, height, fps, fitted, tick)
     console.print(f"wrote {len(written)} files" + (f" (video {video})" if video is not None else ""))
 
 
@@ -516,6 +525,9 @@ def bench(
     workers: int = 0,
     executor: Literal["local", "ray"] = "local",
     address: str | None = None,
+    problems: Annotated[
+        tuple[str, ...], tyro.conf.arg(metavar="NAME [NAME ...]", help_behavior_hint="(default: all)")
+    ] = (),
 ) -> int:
     """Compare planners on a suite of problems: OUT/table.md, OUT/solved_vs_time.png, OMPL logs in OUT/ompl/.
 
@@ -532,13 +544,14 @@ def bench(
         workers: Runs at once, in worker processes (each plans with one worker); 0: all cores.
         executor: local: worker processes on this machine; ray: Ray tasks (pip install 'pushplan[ray]').
         address: With --executor ray, the cluster's address (ray start --head prints it); none: a local Ray instance.
+        problems: Only these problems of the suite, by name (file stem, as table.md names them) or pattern ('box-*').
     """
     from pushplan.bench import run_bench, summary, table_markdown
 
     if workers < 0:
         raise PushplanError(f"--workers must be 0 (all cores) or more, got {workers}")
     names = tuple(p.strip() for p in planners.split(",") if p.strip())
-    cfg = BenchConfig(names, suite, repeats, time_limit).validated()
+    cfg = BenchConfig(names, suite, repeats, time_limit, tuple(problems)).validated()
     cfg.problems()  # a bad suite is refused before anything is written
     runner = Executor(executor, address).validated()
     _writable(out)
@@ -558,6 +571,34 @@ def plots(folder: Annotated[Path, tyro.conf.Positional]) -> int:
     from pushplan.viz.plots import make_plots
 
     print(f"wrote {make_plots(folder)}")
+    return 0
+
+
+def plot2d(
+    plan: Annotated[Path, tyro.conf.Positional],
+    out: Annotated[Path | None, tyro.conf.arg(help_behavior_hint="(default: PLAN with .png for .json)")] = None,
+) -> int:
+    """A top-down 2D picture of one plan: the object's outline at the start, after every push and at the end,
+    the goal, each push's line as an arrow, obstacles and the workspace (matplotlib).
+
+    Args:
+        plan: A plan.json written by `pushplan plan`.
+        out: The picture to write (.png, .pdf or .svg).
+    """
+    from pushplan.viz.plots import plot_plan_2d
+
+    loaded = Plan.load(plan)
+    target = out if out is not None else plan.with_suffix(".png")
+    if target.suffix.lower() not in (".png", ".pdf", ".svg"):
+        raise PushplanError(f"--out must end in .png, .pdf or .svg, got {target}")
+    _writable(target.parent)
+    partial = target.with_name(f".{target.name}.part{target.suffix}")  # whole or not at all
+    try:
+        plot_plan_2d(loaded, partial)
+        partial.replace(target)
+    finally:
+        partial.unlink(missing_ok=True)
+    print(f"wrote {target}")
     return 0
 
 
@@ -683,7 +724,7 @@ def robot_sim(
         connections: Serve this many connections, then stop; 0: until interrupted.
     """
     from pushplan.live import SimulatedRobot
-    from pushplan.perturbation import Perturbation, drawn_world
+    from pushplan.perturbation import Perturbation, drawn_world, factors_text, world_name
     from pushplan.protocol import serve
 
     problem = Problem.load(plan) if plan.suffix == ".toml" else Plan.load(plan).problem
@@ -699,13 +740,15 @@ def robot_sim(
         if not (isinstance(trial, int) and trial >= 0):
             raise PushplanError(f"a hello's trial must be a non-negative integer, got {trial!r}")
         world, factors = drawn_world(problem, perturbation, seed, trial)
-        print(f"robot-sim: trial {trial}", flush=True)
+        name = world_name(perturbation, seed, trial)
+        print(f"robot-sim: trial {trial}, {name}: {factors_text(factors)}", flush=True)
         return (
             SimulatedRobot(world, problem.planner.settle_time),
             world.robot,
             {
                 "robot": problem.scene.robot,
                 "trial": trial,
+                "world": name,
                 "factors": factors,
             },
         )
@@ -725,14 +768,19 @@ def calibrate(
     problem: Path,
     out: Path,
     max_evaluations: int = 300,
+    trial: Annotated[int | None, tyro.conf.arg(help_behavior_hint="(default: every push recorded)")] = None,
 ) -> int:
     """Fit the scene's friction, mass and centre of mass to recorded pushes; write the problem with the fitted values.
+
+    Pushes recorded in different worlds (execute --trials K on perturbed worlds, or against robot-sim --perturb,
+    each trial a world of its own) are refused: fit one world with --trial.
 
     Args:
         records: Pushes recorded by `execute --record` (JSON lines).
         problem: The problem they were executed on: a plan.json, or a problem file (.toml).
         out: The calibrated problem file (.toml) to write.
         max_evaluations: Most simulations of the whole record the optimiser (Nelder-Mead) may run.
+        trial: Fit only the pushes of this execution (execute's trial, as the records' `trial` names it).
     """
     from pushplan.calibrate import calibrate as fit
     from pushplan.calibrate import fitted_scene, read_records
@@ -743,7 +791,9 @@ def calibrate(
     if out.suffix != ".toml":
         raise PushplanError(f"--out must be a .toml problem file, got {out}")
     _writable(out.parent)
-    pushes, untouched = read_records(records, loaded)
+    if trial is not None and trial < 0:
+        raise PushplanError(f"--trial must be a non-negative integer, got {trial}")
+    pushes, untouched = read_records(records, loaded, trial)
     if untouched:
         print(f"not fitted: rows {', '.join(map(str, untouched))} of {records} never moved the object")
     with console.status(f"fitting {len(pushes)} pushes ..."):
@@ -916,6 +966,30 @@ def _comma_separated(info: PrimitiveTypeInfo) -> PrimitiveConstructorSpec | None
     )
 
 
+_optional_busy: list[bool] = []
+
+
+@REGISTRY.primitive_rule
+def _optional_metavar(info: PrimitiveTypeInfo) -> PrimitiveConstructorSpec | None:
+    """An optional setting (`T | None`) read as tyro reads it (`None` typed gives None), shown in --help as its
+    value alone (`--problem PATH`, `--scene.joints STR [STR ...]`): the default says when it may be left out."""
+    members = typing.get_args(info.type)
+    if _optional_busy or typing.get_origin(info.type) not in (typing.Union, types.UnionType):
+        return None
+    if type(None) not in members or len(members) != 2:
+        return None
+    _optional_busy.append(True)
+    try:
+        spec = ConstructorRegistry.get_primitive_spec(info)  # tyro's own (or ours above; this rule steps aside)
+    finally:
+        _optional_busy.pop()
+    if not isinstance(spec, PrimitiveConstructorSpec):
+        return None
+    metavar = re.sub(r"^\{None\}\|", "", spec.metavar).replace("{None,", "{")
+    metavar = re.sub(r"^\{\[(.*)\]\}$", r"\1", metavar)  # {[STR [STR ...]]}: one name or more
+    return dataclasses.replace(spec, metavar=metavar)
+
+
 _SHORT_FORMS = {
     ("planner", key.split(".")[1]) if key.startswith("planner") else ("scene", key.split(".")[1]): flag
     for flag, key in SHORT_FLAGS.items()
@@ -969,9 +1043,13 @@ def _parse_error(event: Any, args: list[str]) -> None:
         if kind == "UnrecognizedArgs":
             token = event.tokens[0]
             if prog == "pushplan" and not token.startswith("-"):
-                text = f"unknown command {token!r}; choose one of {', '.join(COMMANDS)}"
+                guess = did_you_mean(token, COMMANDS) or f"; choose one of {', '.join(COMMANDS)}"
+                text = f"unknown command {token!r}{guess}"
+            elif token.startswith("-"):
+                flag = token.split("=", 1)[0]
+                text = f"unknown option {flag}{did_you_mean(flag, _flags_of(prog))}"
             else:
-                text = f"unknown option {token}" if token.startswith("-") else f"unexpected argument {token!r}"
+                text = f"unexpected argument {token!r}"
         elif kind == "InvalidChoice":
             text = f"{name} must be one of {', '.join(event.choices)}, got {event.value!r}"
         elif kind == "BadValue":
@@ -987,6 +1065,21 @@ def _parse_error(event: Any, args: list[str]) -> None:
     except Exception:  # the event's internals are tyro's: never let reading them hide the error
         text = f"the command line is not understood ({kind})"
     raise PushplanError(f"{text} (see {prog} --help)")
+
+
+def _flags_of(prog: str) -> list[str]:
+    """Every flag of command `prog` (`pushplan plan`), for a "did you mean"; none where tyro cannot say."""
+    name = prog.removeprefix("pushplan").strip()
+    command = PlanCommand if name == "plan" else COMMANDS.get(name)
+    if command is None:
+        return []
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # get_parser is marked deprecated; it is the one way to list the flags
+            parser = tyro.extras.get_parser(command, registry=REGISTRY)
+    except Exception:  # tyro's internals: a missing suggestion must not hide the error itself
+        return []
+    return [flag for flag in parser._option_string_actions if flag.startswith("--")]
 
 
 def _typed_name(argument: Any, args: list[str]) -> str:
@@ -1024,6 +1117,7 @@ COMMANDS: dict[str, Callable[..., int]] = {
     "experiment": experiment,
     "bench": bench,
     "plots": plots,
+    "plot2d": plot2d,
 }
 COMMANDS |= {"pusht": pusht, "pusht-sim": pusht_sim}
 """Every command: a function whose parameters tyro makes into flags; `plan` reads its own (`PlanCommand`)."""
