@@ -1118,8 +1118,9 @@ COMMANDS: dict[str, Callable[..., int]] = {
     "bench": bench,
     "plots": plots,
     "plot2d": plot2d,
+    "pusht": pusht,
+    "pusht-sim": pusht_sim,
 }
-COMMANDS |= {"pusht": pusht, "pusht-sim": pusht_sim}
 """Every command: a function whose parameters tyro makes into flags; `plan` reads its own (`PlanCommand`)."""
 
 
