@@ -59,6 +59,7 @@ nav:
       - Robots: robots.md
       - Looking at a plan: viewer.md
       - plan.json: plan-json.md
+      - "Errors, Ctrl-C, plots and other conveniences": first-hour.md
   - Real tables:
       - Executing on a real table: real-table.md
       - "Push-T: gym-pusht as the table": pusht.md
