@@ -637,8 +637,9 @@ def robot_sim(
     perturb: Annotated[str, tyro.conf.arg(metavar="friction=F,mass=M,com=C,pose=P")] = "",
     seed: int = ExecutionConfig.seed,
     connections: int = 0,
+    engine: str = "mujoco",
 ) -> int:
-    """Be a "real table" for `execute --robot-address`: serve the robot protocol over a perturbed MuJoCo world.
+    """Be a "real table" for `execute --robot-address`: serve the robot protocol over a perturbed simulated world.
 
     Each connection is a fresh world, drawn as `execute` draws trial T's (T: the
     client's hello, `execute`'s trial), with the same --perturb and --seed.
@@ -650,10 +651,13 @@ def robot_sim(
         perturb: Ranges, as `execute --perturb`.
         seed: Seed of the perturbations, as `execute --seed`.
         connections: Serve this many connections, then stop; 0: until interrupted.
+        engine: The world's physics: mujoco (the planner's model) or pybullet (the same scene in PyBullet,
+            `pip install 'pushplan[pybullet]'`; an arm's push is its tip's line; docs/pybullet.md).
     """
-    from pushplan.live import SimulatedRobot
-    from pushplan.perturbation import Perturbation, drawn_world
+    from pushplan.perturbation import Perturbation
     from pushplan.protocol import serve
+    from pushplan.robots.registry import robot_for
+    from pushplan.tables import table_for
 
     problem = Problem.load(plan) if plan.suffix == ".toml" else Plan.load(plan).problem
     perturbation = Perturbation.parse(perturb)
@@ -661,17 +665,19 @@ def robot_sim(
         raise PushplanError(f"--seed must be a non-negative integer, got {seed}")
     if not 0 <= port < 65536 or connections < 0:
         raise PushplanError(f"--port must be from 0 to 65535 and --connections 0 or more, got {port} and {connections}")
+    table = table_for(engine)
+    kind = robot_for(problem.scene)
     served = iter(range(1 << 62))
 
-    def session(hello: dict) -> tuple[SimulatedRobot, Any, dict]:
+    def session(hello: dict) -> tuple[Any, Any, dict]:
         trial = hello.get("trial", next(served))
         if not (isinstance(trial, int) and trial >= 0):
             raise PushplanError(f"a hello's trial must be a non-negative integer, got {trial!r}")
-        world, factors = drawn_world(problem, perturbation, seed, trial)
+        robot, factors = table(problem, perturbation, seed, trial)
         print(f"robot-sim: trial {trial}", flush=True)
         return (
-            SimulatedRobot(world, problem.planner.settle_time),
-            world.robot,
+            robot,
+            kind,
             {
                 "robot": problem.scene.robot,
                 "trial": trial,

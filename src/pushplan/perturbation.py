@@ -128,8 +128,20 @@ def drawn_world(problem: Problem, perturbation: Perturbation, seed: int, trial: 
     The draw is made from `numpy.random.default_rng([seed, trial])`: `execute` and
     `robot-sim` with the same seed make the same worlds.
     """
+    world, start, factors = drawn_model(problem, perturbation, seed, trial)
+    world.settle_at(start, problem.planner.settle_time)
+    return world, factors
+
+
+def drawn_model(
+    problem: Problem, perturbation: Perturbation, seed: int, trial: int
+) -> tuple[World, Pose, dict[str, Any]]:
+    """`drawn_world`'s draw before settling: the perturbed World, the displaced start pose `(7,)`, the factors.
+
+    Another engine's table (`pushplan.tables.pybullet`) builds its scene from this World's model
+    and settles the object at that pose itself.
+    """
     movable = sum(o.movable for o in problem.scene.obstacles)
     factors = perturbation.draw(np.random.default_rng([seed, trial]), movable)
     world = real_world(problem.scene, factors)
-    world.settle_at(displaced(world.placement_pose(problem.start), factors), problem.planner.settle_time)
-    return world, factors
+    return world, displaced(world.placement_pose(problem.start), factors), factors
