@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import socket
@@ -12,10 +13,13 @@ import numpy as np
 import pytest
 
 from pushplan import Placement, Problem, Push, SceneConfig
+from pushplan.calibrate import RecordedPush, calibrate
 from pushplan.cli import main
+from pushplan.errors import InvalidSetting
 from pushplan.live import SimulatedRobot
 from pushplan.perturbation import Perturbation, drawn_world
 from pushplan.poses import rotation_error_deg
+from pushplan.problem import validate_scene
 from pushplan.scene.obstacles import Obstacle
 
 pytest.importorskip("pybullet", reason="the PyBullet table's optional extra: pip install 'pushplan[pybullet]'")
@@ -29,6 +33,8 @@ FLAT_BOX = Problem(
     start=Placement(-0.1, 0.0, 0.0, None),
     goal=Placement(0.1, 0.0, 0.0, None),
 )
+SMALL_FIT = 20
+"""Simulations of a two-push record a test's calibration may run."""
 SAME_SLIDE_M = 0.01
 """A 30 cm push through the flat box's centre moves it as far in both engines within this [m] (measured: 2.3 mm)."""
 
@@ -180,3 +186,42 @@ def test_robot_sim_names_the_engines_for_an_unknown_one(capsys, tmp_path):
     Problem().save(tmp_path / "problem.toml")
     assert main(["robot-sim", str(tmp_path / "problem.toml"), "--engine", "bullet"]) == 2
     assert "--engine must be one of mujoco, pybullet, got 'bullet'" in capsys.readouterr().err
+
+
+def test_a_box_bearing_nearer_its_centre_turns_further_and_rests_as_high():
+    turns = []
+    for support in (None, 1.0, 0.5):
+        problem = dataclasses.replace(FLAT_BOX, scene=dataclasses.replace(FLAT_BOX.scene, support=support))
+        world, _ = drawn_world(problem, Perturbation(), 0, 0)
+        start = world.object_pose()
+        line = np.array([start[0] - 0.1 - 0.017, 0.03, 0.025])
+        push = Push(line, line + [0.30, 0.0, 0.0], 0.1)
+        SimulatedRobot(world, 3.0).perform(push, periods=push.periods(0.05), dt=0.05)
+        turns.append(abs(yaw_deg(world.object_pose())))
+        assert start[2] == pytest.approx(0.025, abs=3e-4)  # on its face, plates or not
+    assert turns[1] == pytest.approx(turns[0], abs=1.0)  # on the corners: the box as MuJoCo makes it
+    assert turns[2] > turns[1] + 10.0
+
+
+def test_calibration_on_pybullet_records_fits_a_support_that_turns_the_box_as_pybullet_does():
+    # Pushed off its centre on either side, the box turns further in PyBullet both ways: no shift of the centre
+    # of mass explains that, and no friction or mass does (docs/pybullet.md); bearing nearer the centre does.
+    table, _ = drawn_table(FLAT_BOX, Perturbation(), 0, 0)
+    start = table.object_pose()
+    rows = []
+    for offset in (0.03, -0.03):
+        before = table.observe()
+        line = np.array([start[0] - 0.1 - 0.017, start[1] + offset, 0.025])
+        push = Push(line, line + [0.15, 0.0, 0.0], 0.1)
+        table.perform(push, periods=push.periods(0.05), dt=0.05)
+        rows.append(RecordedPush(len(rows) + 1, before, push, push.periods(0.05), 0.05, table.observe()))
+        table.settle_at(start)
+    fit = calibrate(FLAT_BOX, rows, max_evaluations=SMALL_FIT)
+    assert fit["support"] is not None and fit["support"] < 0.9
+    assert fit["after"]["rms_deg"] < fit["before"]["rms_deg"] / 2
+
+
+@pytest.mark.parametrize("support", [0.05, 1.5, "half"])
+def test_a_support_out_of_its_range_is_refused_naming_it(support):
+    with pytest.raises(InvalidSetting, match=r"scene\.support.* from 0\.1 to 1"):
+        validate_scene(SceneConfig(object="box", support=support))

@@ -1,12 +1,18 @@
-"""Calibration: the scene's friction, mass and centre of mass fitted to recorded pushes.
+"""Calibration: the scene's friction, mass, centre of mass and support fitted to recorded pushes.
 
 Each recorded push (`execute --record`: pose before, push as performed, pose after) is
 run on the model from its observed start; the fit moves the object-table and
-finger-object friction, the mass and the centre of mass until the simulated outcomes
-match the observed ones. The optimiser is scipy's Nelder-Mead: a simulated push's
-outcome is piecewise smooth in these parameters (contacts start and stop, the object
-sticks or slips), which makes finite-difference gradients (least_squares) unreliable;
-a derivative-free simplex over 6 numbers needs a few hundred simulations of the record,
+finger-object friction, the mass, the centre of mass and, for an object made of boxes,
+where its faces bear on the table (`SceneConfig.support`) until the simulated outcomes
+match the observed ones. The last is what lets the model turn as another engine's object
+does: MuJoCo's box bears on its corners, the most resistance to a turn a face can give,
+and PyBullet's box turns about half as much again under the same off-centre push
+(docs/pybullet.md); no friction, mass or centre of mass makes up for that.
+
+The optimiser is scipy's Nelder-Mead: a simulated push's outcome is piecewise smooth in
+these parameters (contacts start and stop, the object sticks or slips), which makes
+finite-difference gradients (least_squares) unreliable; a derivative-free simplex over 6
+or 7 numbers needs a few hundred simulations of the record,
 well within reach, and starting at the nominal model it stays there when the records
 agree with it.
 """
@@ -29,12 +35,15 @@ from pushplan.errors import PushplanError
 from pushplan.live import Observation, observation_of, push_of
 from pushplan.perturbation import movable_com
 from pushplan.poses import rotation_error_deg, translation_error
-from pushplan.problem import Problem, SceneConfig
+from pushplan.problem import SUPPORT_MIN, Problem, SceneConfig
 from pushplan.pushes import Push
+from pushplan.scene.build import set_support_inplace
+from pushplan.scene.kinds import make_object
 from pushplan.world import World
 
-PARAMETERS = ("friction", "finger_friction", "mass", "com_x", "com_y", "com_z")
-"""What is fitted: friction and mass as factors of the model's, the centre of mass's shift in the body frame [m]."""
+PARAMETERS = ("friction", "finger_friction", "mass", "com_x", "com_y", "com_z", "support")
+"""What is fitted: friction and mass as factors of the model's, the centre of mass's shift in the body frame [m],
+and (an object with boxes only) the support, from SUPPORT_MIN to 1."""
 COM_UNIT = 0.01
 """The optimiser moves the centre of mass in centimetres (so all six numbers are of order 1) ..."""
 COM_RANGE = 0.05
@@ -96,10 +105,17 @@ def read_records(path: Path, problem: Problem) -> tuple[list[RecordedPush], list
 class Fit:
     """The model of `problem` with parameters `x` (as `PARAMETERS`, the CoM in COM_UNIT), run on recorded pushes."""
 
-    def __init__(self, problem: Problem, pushes: list[RecordedPush]) -> None:
+    def __init__(self, problem: Problem, pushes: list[RecordedPush], *, support: bool = True) -> None:
+        """`support`: fit the support too, where the object has boxes (False: the model exactly as the scene is)."""
         self.problem = problem
         self.pushes = pushes
-        self.world = World(movable_com(problem.scene))
+        shape = make_object(problem.scene)
+        self.supported = support and any(g.type == "box" for g in shape.geoms)
+        """Whether the support is fitted (it shapes boxes' contacts alone); the model then has its plates."""
+        scene = movable_com(problem.scene)
+        if self.supported and scene.support is None:
+            scene = dataclasses.replace(scene, support=1.0)  # on the corners, as without plates
+        self.world = World(scene)
         model = self.world.model
         self.nominal = [model.geom_friction.copy(), model.body_mass.copy(), model.body_inertia.copy()]
         self.nominal.append(model.body_ipos.copy())
@@ -110,6 +126,8 @@ class Fit:
         world, model = self.world, self.world.model
         model.geom_friction[:], model.body_mass[:], model.body_inertia[:], model.body_ipos[:] = self.nominal
         world.perturb_inplace(x[0], x[1], x[2], np.asarray(x[3:6]) * COM_UNIT)
+        if self.supported:
+            set_support_inplace(model, world.shape, float(x[6]))
         self.evaluations += 1
         out = np.zeros((len(self.pushes), 2))
         for k, rec in enumerate(self.pushes):
@@ -130,37 +148,44 @@ class Fit:
 
 def calibrate(problem: Problem, pushes: list[RecordedPush], *, max_evaluations: int = 300) -> dict[str, Any]:
     """Fit `PARAMETERS` to `pushes`, from the nominal model; the fitted values and the residuals before and after."""
+    nominal = Fit(problem, pushes, support=False)
+    before = nominal.errors(np.array([1.0, 1.0, 1.0, 0.0, 0.0, 0.0]))
     fit = Fit(problem, pushes)
-    x0 = np.array([1.0, 1.0, 1.0, 0.0, 0.0, 0.0])
-    before = fit.errors(x0)
-    simplex = np.vstack([x0, x0 + np.diag([0.15, 0.15, 0.1, 0.5, 0.5, 0.5])])
+    support = 1.0 if problem.scene.support is None else problem.scene.support
+    x0 = np.array([1.0, 1.0, 1.0, 0.0, 0.0, 0.0, support][: 7 if fit.supported else 6])
+    steps = [0.15, 0.15, 0.1, 0.5, 0.5, 0.5, -0.2 if support > SUPPORT_MIN + 0.3 else 0.2][: len(x0)]
+    simplex = np.vstack([x0, x0 + np.diag(steps)])
     # The fitted centre of mass is written as the scene's com_offset, which must lie in the bounding box.
     offset = np.zeros(3) if problem.scene.com_offset is None else np.asarray(problem.scene.com_offset, dtype=float)
     low = np.maximum(fit.world.shape.hull.min(axis=0) - offset, -COM_RANGE) / COM_UNIT
     high = np.minimum(fit.world.shape.hull.max(axis=0) - offset, COM_RANGE) / COM_UNIT
-    bounds = [(0.1, 3.0)] * 3 + list(zip(low.tolist(), high.tolist(), strict=True))
+    bounds = [(0.1, 3.0)] * 3 + list(zip(low.tolist(), high.tolist(), strict=True)) + [(SUPPORT_MIN, 1.0)]
     result = minimize(
         fit.cost,
         x0,
         method="Nelder-Mead",
-        bounds=bounds,
+        bounds=bounds[: len(x0)],
         options={"maxfev": max_evaluations, "initial_simplex": simplex, "xatol": 1e-3, "fatol": 1e-4},
     )
-    x = result.x if result.fun < fit.cost(x0) else x0
-    after = fit.errors(x)
+    # Only a better fit than the model itself (without plates, where it has none) changes it.
+    better = result.fun < nominal.cost(x0[:6])
+    x = result.x if better else x0
+    after = fit.errors(x) if better else before
     factors = dict(zip(PARAMETERS[:3], (float(v) for v in x[:3]), strict=True))
     scene = problem.scene
+    fitted_support = float(x[6]) if fit.supported and better else scene.support
     body = mujoco.mj_name2id(fit.world.model, mujoco.mjtObj.mjOBJ_BODY, "object")
     mass = fit.nominal[1][body]  # the model's mass, the object's default or the scene's
     return {
         "factors": factors,
-        "com_shift_m": [float(v) * COM_UNIT for v in x[3:]],
-        "com_offset": _inside(offset + x[3:] * COM_UNIT, fit.world.shape.hull),
+        "com_shift_m": [float(v) * COM_UNIT for v in x[3:6]],
+        "com_offset": _inside(offset + x[3:6] * COM_UNIT, fit.world.shape.hull),
         "friction": scene.friction * factors["friction"],
         "finger_friction": scene.finger_friction * factors["finger_friction"],
         "mass_kg": float(mass) * factors["mass"],
+        "support": fitted_support,
         "pushes": len(pushes),
-        "evaluations": fit.evaluations,
+        "evaluations": nominal.evaluations + fit.evaluations,
         "before": _residual(before),
         "after": _residual(after),
     }
@@ -174,6 +199,7 @@ def fitted_scene(scene: SceneConfig, fit: dict[str, Any]) -> SceneConfig:
         finger_friction=fit["finger_friction"],
         mass=fit["mass_kg"],
         com_offset=tuple(fit["com_offset"]),
+        support=fit.get("support", scene.support),
     )
 
 

@@ -701,7 +701,7 @@ def calibrate(
     out: Path,
     max_evaluations: int = 300,
 ) -> int:
-    """Fit the scene's friction, mass and centre of mass to recorded pushes; write the problem with the fitted values.
+    """Fit the scene's friction, mass, centre of mass and support to recorded pushes; write the problem with them.
 
     Args:
         records: Pushes recorded by `execute --record` (JSON lines).
@@ -734,6 +734,7 @@ def calibrate(
         f"friction {fitted['friction']:.3f} (x{f['friction']:.3f}), finger friction {fitted['finger_friction']:.3f} "
         f"(x{f['finger_friction']:.3f}), mass {fitted['mass_kg']:.4f} kg (x{f['mass']:.3f}), "
         f"centre of mass shifted ({shift}) mm: com_offset ({offset}) mm"
+        + ("" if fitted["support"] is None else f", support {fitted['support']:.2f}")
     )
     scene = fitted_scene(loaded.scene, fitted)
     partial = out.with_name(out.name + ".part")

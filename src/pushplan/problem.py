@@ -27,6 +27,9 @@ from pushplan.scene.kinds import make_object
 from pushplan.scene.objects import DEFAULT_FACES, ObjectKind, ObjectShape
 from pushplan.scene.obstacles import Obstacle, obstacle_key, validate_obstacles
 
+SUPPORT_MIN = 0.1
+"""The least `SceneConfig.support`: a face bearing on a patch a tenth of its size."""
+
 
 @dataclass(frozen=True)
 class SceneConfig:
@@ -54,6 +57,11 @@ class SceneConfig:
     rolling_friction: float | None = None
     """Rolling and torsional friction of object-table contacts [m] (MuJoCo's condim 6: the resisting torque
     is this times the normal force); None: 0.002 for objects that roll (a cylinder, a mesh), none for others."""
+    support: float | None = None
+    """Where the object presses on the table, for its boxes (the box, the polyflap's flanges): a face on the
+    table bears on the corners of the face shrunk by this about its centre, from SUPPORT_MIN (0.1) to 1
+    (`scene.build.add_support`; calibration fits it); None: on the face's own corners, as MuJoCo's box contacts
+    do."""
     friction: float = 0.5
     """Sliding friction coefficient between object and table."""
     finger_friction: float = 0.3
@@ -387,6 +395,9 @@ def validate_scene(scene: SceneConfig) -> None:
         _check_com_offset(scene.com_offset, shape)
     if scene.rolling_friction is not None:
         _positive("scene.rolling_friction", scene.rolling_friction, upper=0.1, allow_zero=True)
+    support = scene.support
+    if support is not None and not (_number(support) and SUPPORT_MIN <= support <= 1.0):
+        raise InvalidSetting("scene.support", f"must be a number from {SUPPORT_MIN} to 1, got {support!r}")
     _positive("scene.friction", scene.friction, upper=5.0, allow_zero=True)
     _positive("scene.finger_friction", scene.finger_friction, upper=5.0, allow_zero=True)
     _positive("scene.timestep", scene.timestep, upper=0.01)
@@ -435,8 +446,12 @@ def validate_planner(cfg: PlannerConfig) -> None:
         raise InvalidSetting("planner.sampling", f"must be stable or uniform, got {cfg.sampling!r}")
 
 
+def _number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
 def _positive(name: str, value: Any, upper: float, allow_zero: bool = False) -> None:
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    ok = _number(value)
     if not ok or value < 0 or (value == 0 and not allow_zero) or value > upper:
         within = f"from 0 to {upper:g}" if allow_zero else f"above 0 and at most {upper:g}"
         raise InvalidSetting(name, f"must be a number {within}, got {value!r}")

@@ -6,7 +6,7 @@ import mujoco
 import numpy as np
 
 from pushplan.problem import SceneConfig
-from pushplan.robots.base import OBJECT_AFFINITY, OBJECT_BITS, TABLE_AFFINITY, TABLE_BITS, Robot
+from pushplan.robots.base import ARM_BITS, OBJECT_AFFINITY, OBJECT_BITS, TABLE_AFFINITY, TABLE_BITS, Robot
 from pushplan.scene.objects import PINK, ObjectShape
 from pushplan.scene.obstacles import add_obstacles
 
@@ -92,6 +92,8 @@ def build_model(scene: SceneConfig, shape: ObjectShape, robot: Robot) -> mujoco.
             conaffinity=OBJECT_AFFINITY,
             **extra,
         )
+    if scene.support is not None:
+        add_support(body, shape, scene.support)
     if shape.visual is not None:
         vertices, faces = shape.visual
         mesh = spec.add_mesh(name="visual", uservert=vertices.flatten().tolist(), userface=faces.flatten().tolist())
@@ -136,6 +138,83 @@ def move_com_inplace(model: mujoco.MjModel, shift: np.ndarray | tuple[float, flo
     model.body_ipos[body] += shift
     # mjSAMEFRAME_NONE: the inertial frame is computed from ipos, not taken for the body's.
     model.body_sameframe[body] = 0
+
+
+SUPPORT_BITS, SUPPORT_AFFINITY = TABLE_AFFINITY & ~ARM_BITS, TABLE_BITS
+"""The support's geoms touch the table (and the obstacles, as the object's faces do), never the finger."""
+OBJECT_ABOVE_BITS, OBJECT_ABOVE_AFFINITY = OBJECT_BITS & ~TABLE_AFFINITY, OBJECT_AFFINITY & ~TABLE_BITS
+"""With a support, the object's own geoms touch everything they touch without one but the table."""
+PLATE_HALF = 0.0005
+"""Half the thickness of a support plate [m]: it lies inside the box, flush with its face."""
+EDGE_INSET = 0.001
+"""The support's copy of a box, for the table alone, is this much smaller on every side [m]: it meets the table
+only once the box tilts onto an edge (so that it tips about its own edges), never while a face lies flat."""
+
+
+def add_support(body: mujoco.MjsBody, shape: ObjectShape, support: float) -> None:
+    """Make the object's boxes bear on the table through plates: their faces shrunk by `support` about the centre.
+
+    MuJoCo gives a box lying on a plane its four corners as contacts: its friction then
+    resists a turn as if all the weight stood on the corners, the most a face can. Here every
+    box geom of the object stops touching the table; instead, for the table, each of its six
+    faces gets a plate of its own (massless, hidden), flush with the face, `support` times its
+    size about the face's centre, so a face lying flat bears on the plate's corners; and a copy
+    of the box EDGE_INSET smaller bears once it tilts onto an edge. Cylinders and mesh parts keep
+    their own contacts. `set_support_inplace` resizes the plates (calibration).
+    """
+    for geom in shape.geoms:
+        if geom.type != "box":
+            continue
+        found = next(g for g in body.geoms if g.name == geom.name)
+        found.contype, found.conaffinity = OBJECT_ABOVE_BITS, OBJECT_ABOVE_AFFINITY
+        half = np.array(geom.size)
+        table_only = {"density": 0.0, "friction": [0.0, 0.0, 0.0], "group": 3}
+        table_only.update(contype=SUPPORT_BITS, conaffinity=SUPPORT_AFFINITY)
+        body.add_geom(
+            name=f"{geom.name}_edges",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=half - EDGE_INSET,
+            pos=geom.pos,
+            **table_only,
+        )
+        for (axis, sign), size in zip(_plates(), _plate_sizes(half, support), strict=True):
+            pos = np.array(geom.pos, dtype=float)
+            pos[axis] += sign * (half[axis] - PLATE_HALF)
+            body.add_geom(
+                name=f"{geom.name}_plate{axis}{'+' if sign > 0 else '-'}",
+                type=mujoco.mjtGeom.mjGEOM_BOX,
+                size=size,
+                pos=pos,
+                **table_only,
+            )
+
+
+def set_support_inplace(model: mujoco.MjModel, shape: ObjectShape, support: float) -> None:
+    """Resize the support plates of a model built with a `support` (`add_support`) to `support` (in place)."""
+    for geom in shape.geoms:
+        if geom.type != "box":
+            continue
+        for (axis, sign), size in zip(_plates(), _plate_sizes(np.array(geom.size), support), strict=True):
+            plate = model.geom(f"{geom.name}_plate{axis}{'+' if sign > 0 else '-'}").id
+            model.geom_size[plate] = size
+            # The broad and mid phases' bounds of the resized box.
+            model.geom_rbound[plate] = float(np.linalg.norm(size))
+            model.geom_aabb[plate, 3:] = size
+
+
+def _plates() -> list[tuple[int, int]]:
+    """Each face of a box: (axis of its normal, sign)."""
+    return [(axis, sign) for axis in range(3) for sign in (-1, 1)]
+
+
+def _plate_sizes(half: np.ndarray, support: float) -> list[np.ndarray]:
+    """The half-extents of each of `_plates()`' plates of a box of half-extents `half`."""
+    sizes = []
+    for axis, _ in _plates():
+        size = half * support
+        size[axis] = PLATE_HALF
+        sizes.append(size)
+    return sizes
 
 
 ROLLING_FRICTION = 0.002
