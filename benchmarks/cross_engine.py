@@ -102,7 +102,7 @@ def executions(
 def prediction_errors(problem: Problem, records: Path) -> np.ndarray:
     """`(n, 2)` [cm, deg]: each recorded push run on `problem`'s model from its observed start, against its outcome."""
     pushes, _ = read_records(records, problem)
-    errors = Fit(problem, pushes).errors(NOMINAL)
+    errors = Fit(problem, pushes, support=False).errors(NOMINAL)  # the model exactly as the problem has it
     return errors * [100.0, 1.0]
 
 
@@ -238,8 +238,12 @@ def main(
     jobs = [(p, k) for p in paths for k in range(draws) if (p.stem + suffix, k) not in done]
     with ProcessPoolExecutor(workers) as pool, rows_file.open("a") as rf, calibration_file.open("a") as cf:
         futures = [pool.submit(one, p, k, settings) for p, k in jobs]
-        for future in futures:
-            new, fitted = future.result()
+        for (path, draw), future in zip(jobs, futures, strict=True):
+            try:
+                new, fitted = future.result()
+            except Exception as err:  # one problem's failure is reported, the others still run
+                print(f"{path.stem} draw {draw} failed: {type(err).__name__}: {err}", flush=True)
+                continue
             for r in new:
                 rf.write(json.dumps(r) + "\n")
                 print(
