@@ -22,10 +22,12 @@ from pushplan.poses import rotation_error_deg
 from pushplan.problem import validate_scene
 from pushplan.scene.obstacles import Obstacle
 
-pytest.importorskip("pybullet", reason="the PyBullet table's optional extra: pip install 'pushplan[pybullet]'")
+pybullet = pytest.importorskip(
+    "pybullet", reason="the PyBullet table's optional extra: pip install 'pushplan[pybullet]'"
+)
 
-from pushplan.tables.pybullet import drawn_table
-from test_live import robot_sim
+from pushplan.tables.pybullet import drawn_table  # noqa: E402
+from test_live import robot_sim  # noqa: E402
 
 OBJECTS = Path(__file__).resolve().parents[1] / "examples" / "objects"
 FLAT_BOX = Problem(
@@ -80,6 +82,7 @@ def test_an_off_centre_push_turns_the_box_the_way_the_contacts_moment_says_in_bo
         (SceneConfig(object="polyflap"), "b"),
         (SceneConfig(object="cylinder"), None),
         (SceneConfig(object="box", size=(0.08, 0.08, 0.12), com_offset=(0.01, 0.0, -0.02)), "-z"),
+        (SceneConfig(object="box", support=0.5), "-z"),  # a calibrated model's plates are not the object's
         (
             SceneConfig(
                 obstacles=(
@@ -98,6 +101,9 @@ def test_every_object_rests_in_pybullet_where_it_rests_in_mujoco(scene, face):
     seen = table.observe()
     assert np.linalg.norm(seen.pose[:3] - world.object_pose()[:3]) < 0.002
     assert rotation_error_deg(seen.pose, world.object_pose()) < 1.0
+    assert pybullet.getNumBodies(physicsClientId=table.client) == 3 + len(scene.obstacles)  # table, object, finger
+    shapes = pybullet.getCollisionShapeData(table.object, -1, physicsClientId=table.client)
+    assert len(shapes) == len(world.shape.geoms)
     if world.movable:
         assert np.allclose(seen.obstacles, world.obstacle_poses(), atol=2e-3)
     else:

@@ -99,7 +99,9 @@ class BulletTable:
         self.table = pybullet.createMultiBody(0.0, plane, physicsClientId=c)
         pybullet.changeDynamics(self.table, -1, lateralFriction=root, physicsClientId=c)
 
-        self.object = _body(c, model, data, model.body("object").id)
+        # The object's own geoms: a support's plates (`scene.support`) are MuJoCo's model of contact, not the object.
+        own = [model.geom(g.name).id for g in world.shape.geoms]
+        self.object = _body(c, model, data, model.body("object").id, own)
         spin, roll = (model.geom_friction[table, 1:3] if model.geom_condim[table] == 6 else np.zeros(2)) / root
         pybullet.changeDynamics(
             self.object, -1, lateralFriction=root, spinningFriction=spin, rollingFriction=roll, physicsClientId=c
@@ -114,7 +116,7 @@ class BulletTable:
             geom = model.geom(f"obstacle{i}").id
             if ob.movable:
                 body = int(model.geom_bodyid[geom])
-                uid = _body(c, model, data, body)
+                uid = _body(c, model, data, body, [geom])
                 self.obstacles.append(uid)
                 self._obstacle_frames.append(_inertial_frame(model, body))
             else:
@@ -265,13 +267,8 @@ def _shape(model: mujoco.MjModel, geom: int, folder: Path) -> dict[str, Any]:
     raise ValueError(f"geom {model.geom(geom).name!r} of MuJoCo type {kind} has no PyBullet shape here")
 
 
-def _collision_geoms(model: mujoco.MjModel, body: int) -> list[int]:
-    return [g for g in range(model.ngeom) if model.geom_bodyid[g] == body and model.geom_contype[g] != 0]
-
-
-def _body(client: int, model: mujoco.MjModel, data: mujoco.MjData, body: int) -> int:
-    """A free MuJoCo body (the object, a movable obstacle) as a PyBullet body, where `data` has it."""
-    geoms = _collision_geoms(model, body)
+def _body(client: int, model: mujoco.MjModel, data: mujoco.MjData, body: int, geoms: list[int]) -> int:
+    """A free MuJoCo body (the object, a movable obstacle) as a PyBullet body of its `geoms`, where `data` has it."""
     with tempfile.TemporaryDirectory(prefix="pushplan-bullet-") as folder:
         shapes = [_shape(model, g, Path(folder)) for g in geoms]
         compound = pybullet.createCollisionShapeArray(
