@@ -144,6 +144,7 @@ def one(path: Path, draw: int, settings: Settings) -> tuple[list[dict], dict | N
             "fit_after": fit["after"],
             "factors": fit["factors"],
             "com_shift_m": fit["com_shift_m"],
+            "support": fit["support"],
             "held_out_errors": held_out,
         }
     wall = time.perf_counter() - clock
@@ -201,6 +202,7 @@ def main(
     suite: Path,
     out: Path,
     draws: int = 1,
+    first: int = 0,
     only: list[str] | None = None,
     robot: str | None = None,
     perturb: str = "friction=0.3,mass=0.2,com=0.01,pose=0.005",
@@ -215,6 +217,7 @@ def main(
     suite: A folder of problem files (.toml), or one problem file.
     out: Where rows.jsonl, calibration.jsonl, records/ and table.md go.
     draws: Plans (seeds) and tables (trials) per problem.
+    first: The first draw (to split a run: draws first to first + draws - 1).
     only: These problems of the suite (file names without .toml).
     robot: Plan and execute with this robot instead of the problem's (the table follows its tip's line).
     perturb: The ranges of the perturbed runs (as `execute --perturb`); empty: none.
@@ -235,7 +238,7 @@ def main(
     calibration = [json.loads(line) for line in calibration_file.open()] if calibration_file.exists() else []
     done = {(r["problem"], r["draw"]) for r in rows}
     suffix = "" if robot is None else f"-{robot}"
-    jobs = [(p, k) for p in paths for k in range(draws) if (p.stem + suffix, k) not in done]
+    jobs = [(p, k) for p in paths for k in range(first, first + draws) if (p.stem + suffix, k) not in done]
     with ProcessPoolExecutor(workers) as pool, rows_file.open("a") as rf, calibration_file.open("a") as cf:
         futures = [pool.submit(one, p, k, settings) for p, k in jobs]
         for (path, draw), future in zip(jobs, futures, strict=True):
