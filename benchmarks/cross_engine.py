@@ -152,8 +152,16 @@ def one(path: Path, draw: int, settings: Settings) -> tuple[list[dict], dict | N
 
 
 def summary(rows: list[dict], calibration: list[dict]) -> str:
-    """The table: per condition, success, median errors, replans per execution; then the prediction errors."""
-    lines = [
+    """The table: per condition, success, median errors, replans per execution; then the prediction errors.
+
+    Executions of plans that MuJoCo did not solve (within the time limit) are left out, and counted in a line.
+    """
+    unsolved = sorted({r["problem"] for r in rows if not r["planned"]})
+    rows = [r for r in rows if r["planned"]]
+    lines = []
+    if unsolved:
+        lines += [f"(left out: {', '.join(unsolved)}, not solved in MuJoCo within the time limit)", ""]
+    lines += [
         "| world | loop | calibrated | runs | success | median error cm / deg | replans / execution |",
         "|---|---|---|---|---|---|---|",
     ]
