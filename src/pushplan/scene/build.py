@@ -181,7 +181,7 @@ def add_support(body: mujoco.MjsBody, shape: ObjectShape, support: float) -> Non
             pos = np.array(geom.pos, dtype=float)
             pos[axis] += sign * (half[axis] - PLATE_HALF)
             body.add_geom(
-                name=f"{geom.name}_plate{axis}{'+' if sign > 0 else '-'}",
+                name=_plate_name(geom.name, axis, sign),
                 type=mujoco.mjtGeom.mjGEOM_BOX,
                 size=size,
                 pos=pos,
@@ -195,7 +195,7 @@ def set_support_inplace(model: mujoco.MjModel, shape: ObjectShape, support: floa
         if geom.type != "box":
             continue
         for (axis, sign), size in zip(_plates(), _plate_sizes(np.array(geom.size), support), strict=True):
-            plate = model.geom(f"{geom.name}_plate{axis}{'+' if sign > 0 else '-'}").id
+            plate = model.geom(_plate_name(geom.name, axis, sign)).id
             model.geom_size[plate] = size
             # The broad and mid phases' bounds of the resized box.
             model.geom_rbound[plate] = float(np.linalg.norm(size))
@@ -205,6 +205,10 @@ def set_support_inplace(model: mujoco.MjModel, shape: ObjectShape, support: floa
 def _plates() -> list[tuple[int, int]]:
     """Each face of a box: (axis of its normal, sign)."""
     return [(axis, sign) for axis in range(3) for sign in (-1, 1)]
+
+
+def _plate_name(geom: str, axis: int, sign: int) -> str:
+    return f"{geom}_plate{axis}{'+' if sign > 0 else '-'}"
 
 
 def _plate_sizes(half: np.ndarray, support: float) -> list[np.ndarray]:
