@@ -709,8 +709,9 @@ def robot_sim(
     perturb: Annotated[str, tyro.conf.arg(metavar="friction=F,mass=M,com=C,pose=P")] = "",
     seed: int = ExecutionConfig.seed,
     connections: int = 0,
+    engine: str = "mujoco",
 ) -> int:
-    """Be a "real table" for `execute --robot-address`: serve the robot protocol over a perturbed MuJoCo world.
+    """Be a "real table" for `execute --robot-address`: serve the robot protocol over a perturbed simulated world.
 
     Each connection is a fresh world, drawn as `execute` draws trial T's (T: the
     client's hello, `execute`'s trial), with the same --perturb and --seed.
@@ -722,29 +723,34 @@ def robot_sim(
         perturb: Ranges, as `execute --perturb`.
         seed: Seed of the perturbations, as `execute --seed`.
         connections: Serve this many connections, then stop; 0: until interrupted.
+        engine: The world's physics: mujoco (the planner's model) or pybullet (the same scene in PyBullet,
+            `pip install 'pushplan[pybullet]'`; an arm's push is its tip's line; docs/pybullet.md).
     """
-    from pushplan.live import SimulatedRobot
-    from pushplan.perturbation import Perturbation, drawn_world, factors_text, world_name
-    from pushplan.protocol import serve
+    from pushplan.perturbation import Perturbation, factors_text, world_name
+    from pushplan.protocol import serve_command
+    from pushplan.robots.registry import robot_for
+    from pushplan.tables import table_for
 
     problem = Problem.load(plan) if plan.suffix == ".toml" else Plan.load(plan).problem
     perturbation = Perturbation.parse(perturb)
     if not (isinstance(seed, int) and seed >= 0):
         raise PushplanError(f"--seed must be a non-negative integer, got {seed}")
-    if not 0 <= port < 65536 or connections < 0:
-        raise PushplanError(f"--port must be from 0 to 65535 and --connections 0 or more, got {port} and {connections}")
+    table = table_for(engine)
+    kind = robot_for(problem.scene)
     served = iter(range(1 << 62))
 
-    def session(hello: dict) -> tuple[SimulatedRobot, Any, dict]:
+    def session(hello: dict) -> tuple[Any, Any, dict]:
         trial = hello.get("trial", next(served))
         if not (isinstance(trial, int) and trial >= 0):
             raise PushplanError(f"a hello's trial must be a non-negative integer, got {trial!r}")
-        world, factors = drawn_world(problem, perturbation, seed, trial)
+        robot, factors = table(problem, perturbation, seed, trial)
+        # Another engine's world is never the model's, whatever its parameters: calibration keeps them apart.
         name = world_name(perturbation, seed, trial)
+        name = name if engine == "mujoco" else f"{engine}, {name}"
         print(f"robot-sim: trial {trial}, {name}: {factors_text(factors)}", flush=True)
         return (
-            SimulatedRobot(world, problem.planner.settle_time),
-            world.robot,
+            robot,
+            kind,
             {
                 "robot": problem.scene.robot,
                 "trial": trial,
@@ -753,13 +759,7 @@ def robot_sim(
             },
         )
 
-    def ready(bound: int) -> None:
-        print(f"robot-sim: serving on {host}:{bound}", flush=True)
-
-    try:
-        serve(session, host=host, port=port, connections=connections or None, ready=ready)
-    except OSError as err:
-        raise PushplanError(f"cannot serve on {host}:{port}: {err.strerror or err}") from None
+    serve_command(session, name="robot-sim", host=host, port=port, connections=connections)
     return 0
 
 
@@ -770,7 +770,7 @@ def calibrate(
     max_evaluations: int = 300,
     trial: Annotated[int | None, tyro.conf.arg(help_behavior_hint="(default: every push recorded)")] = None,
 ) -> int:
-    """Fit the scene's friction, mass and centre of mass to recorded pushes; write the problem with the fitted values.
+    """Fit the scene's friction, mass, centre of mass and support to recorded pushes; write the problem with them.
 
     Pushes recorded in different worlds (execute --trials K on perturbed worlds, or against robot-sim --perturb,
     each trial a world of its own) are refused: fit one world with --trial.
@@ -809,6 +809,7 @@ def calibrate(
         f"friction {fitted['friction']:.3f} (x{f['friction']:.3f}), finger friction {fitted['finger_friction']:.3f} "
         f"(x{f['finger_friction']:.3f}), mass {fitted['mass_kg']:.4f} kg (x{f['mass']:.3f}), "
         f"centre of mass shifted ({shift}) mm: com_offset ({offset}) mm"
+        + ("" if fitted["support"] is None else f", support {fitted['support']:.2f}")
     )
     scene = fitted_scene(loaded.scene, fitted)
     partial = out.with_name(out.name + ".part")
