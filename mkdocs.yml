@@ -63,6 +63,7 @@ nav:
   - Real tables:
       - Executing on a real table: real-table.md
       - "Push-T: gym-pusht as the table": pusht.md
+      - "PyBullet: a second engine as the table": pybullet.md
   - Planners:
       - How the planners work: planners.md
   - Benchmarks:
