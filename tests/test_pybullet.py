@@ -168,7 +168,10 @@ def test_robot_sim_over_pybullet_answers_every_message_as_over_mujoco(tmp_path):
             answers[engine] = converse(address, messages)
     mujoco_answers, bullet_answers = answers["mujoco"], answers["pybullet"]
     assert [shape_of(a) for a in bullet_answers] == [shape_of(a) for a in mujoco_answers]
-    # Everything but the physics' numbers is the same: the errors, the hello (its factors: the same draw).
+    # Everything but the physics' numbers is the same: the errors, the hello (its factors: the same draw), but for
+    # the world's name, which says the engine (calibration never mixes records of the two).
+    hello = 2
+    assert bullet_answers[hello].pop("world") == "pybullet, " + mujoco_answers[hello].pop("world")
     numbers = (3, 5)
     assert [a for k, a in enumerate(bullet_answers) if k not in numbers] == [
         a for k, a in enumerate(mujoco_answers) if k not in numbers
