@@ -37,10 +37,10 @@ from pushplan.improve import improve
 from pushplan.local_planner import LocalPushPlanner, moved_pose
 from pushplan.plan import Plan, PlannedPush, PlanStats, obstacle_prediction
 from pushplan.planner_base import Planner, TerminationCondition, Tree
-from pushplan.poses import Pose, rho_to
+from pushplan.poses import Pose, rho_to, within_tolerance
 from pushplan.problem import PlannerConfig, Problem
 from pushplan.pushes import PUSH_UNIFORMS, Push
-from pushplan.rrt import UNIFORM_HEIGHT, Progress, TwoLevelRRT, default_workers, greedy_step, paper, within_tolerance
+from pushplan.rrt import UNIFORM_HEIGHT, Progress, TwoLevelRRT, default_workers, greedy_step, paper
 from pushplan.world import World
 
 GREEDY_PATIENCE = 20

@@ -37,11 +37,11 @@ from pushplan.live import Guarded, Observation, Record, RobotFailure, RobotIO, S
 from pushplan.local_planner import LocalPushPlanner
 from pushplan.perturbation import Perturbation, drawn_world, world_name
 from pushplan.plan import Plan, PlannedPush, obstacle_prediction
-from pushplan.poses import Pose, rotation_error_deg, translation_error
+from pushplan.poses import Pose, rotation_error_deg, translation_error, within_tolerance
 from pushplan.problem import PlannerConfig
 from pushplan.protocol import RemoteRobot
 from pushplan.robots.registry import robot_for
-from pushplan.rrt import TwoLevelRRT, within_tolerance
+from pushplan.rrt import TwoLevelRRT
 from pushplan.world import World
 
 REPAIR_WIDTH = 2

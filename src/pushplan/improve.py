@@ -46,9 +46,9 @@ from pushplan import pushes as push_ops
 from pushplan.local_planner import LocalPushPlanner, Outcome
 from pushplan.plan import Plan, PlannedPush, PlanStats, cost_of, obstacle_prediction
 from pushplan.planner_base import TerminationCondition
-from pushplan.poses import Pose, rotation_error_deg, translation_error
+from pushplan.poses import Pose, rotation_error_deg, translation_error, within_tolerance
 from pushplan.problem import PlannerConfig, Problem
-from pushplan.rrt import Progress, greedy_step, within_tolerance
+from pushplan.rrt import Progress, greedy_step
 from pushplan.world import World
 
 AGREE_M, AGREE_DEG = 1e-6, 1e-4

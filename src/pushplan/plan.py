@@ -18,7 +18,15 @@ import numpy as np
 
 from pushplan import pushes as push_ops
 from pushplan.errors import InvalidSetting, PushplanError, short
-from pushplan.poses import Pose, as_pose, finite_numbers, rho, rotation_error_deg, translation_error
+from pushplan.poses import (
+    Pose,
+    as_pose,
+    finite_numbers,
+    rho,
+    rotation_error_deg,
+    translation_error,
+    within_tolerance,
+)
 from pushplan.problem import FILE_KEYS, Problem, dict_digest, file_key, files_resolved
 from pushplan.pushes import Push
 from pushplan.robots.base import Robot
@@ -570,8 +578,6 @@ class Replay:
 
 def replay(plan: Plan) -> Replay:
     """Execute the plan's pushes open loop on a fresh World built from the plan alone; compare with `plan.claimed`."""
-    from pushplan.rrt import within_tolerance  # the planners' goal test (rrt imports this module)
-
     cfg = plan.problem.planner
     world = World(plan.problem.scene)
     pose = world.place_at_rest(plan.problem.start, cfg.settle_time)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
@@ -243,3 +243,15 @@ def random_poses(rng: np.random.Generator, n: int, low: np.ndarray, high: np.nda
     """`(n, 7)` poses: positions uniform in the box [low, high] `(3,)`, rotations uniform."""
     positions = rng.uniform(low, high, size=(n, 3))
     return np.concatenate([positions, random_quat(rng, n)], axis=1)
+
+
+def within_tolerance(pose: Pose, goal: Pose, cfg: Any, symmetry: str = "none") -> bool:
+    """Is `pose` within the planner's goal tolerances (translation and rotation, up to `symmetry`) of `goal`?
+
+    `cfg`: the `PlannerConfig` (its `goal_tolerance_m` [m] and `goal_tolerance_deg` [deg]). The one goal test of
+    every planner, improvement, execution and replay.
+    """
+    return bool(
+        translation_error(pose, goal) <= cfg.goal_tolerance_m
+        and rotation_error_deg(pose, goal, symmetry) <= cfg.goal_tolerance_deg
+    )

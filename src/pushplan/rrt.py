@@ -24,6 +24,7 @@ from pushplan.poses import (
     rho_to,
     rotation_error_deg,
     translation_error,
+    within_tolerance,
     yaw_quat,
 )
 from pushplan.problem import PlannerConfig, Problem
@@ -265,14 +266,6 @@ def greedy_step(
     zeta = rho_to(target, world.diameter, world.symmetry, cfg.free_rotation)(pose.tolist())
     best = local.select_action(state, pose, target)
     return None if best is None or best.rho >= zeta else best
-
-
-def within_tolerance(pose: Pose, goal: Pose, cfg: PlannerConfig, symmetry: str = "none") -> bool:
-    """Is `pose` within the planner's goal tolerances (translation and rotation, up to `symmetry`) of `goal`?"""
-    return bool(
-        translation_error(pose, goal) <= cfg.goal_tolerance_m
-        and rotation_error_deg(pose, goal, symmetry) <= cfg.goal_tolerance_deg
-    )
 
 
 def default_workers() -> int:
