@@ -63,16 +63,7 @@ PROBLEM_COMMANDS = {
     "faces": lambda f, d: ["faces", "--problem", f, "--pictures", d + "/faces"],
     "simulate": lambda f, d: ["simulate", "--push=0,0,0.03:0,0,0.03", "--problem", f],
     "robot-sim": lambda f, d: ["robot-sim", f, "--port", "70000"],
-    "calibrate": lambda f, d: [
-        "calibrate",
-        d + "/r.jsonl",
-        "--problem",
-        f,
-        "--out",
-        d + "/c.toml",
-        "--max-evaluations",
-        "0",
-    ],
+    "calibrate": lambda f, d: ["calibrate", d + "/r.jsonl", "--problem", f, "--out", d + "/c.toml", *NO_EVALUATIONS],
     "bench": lambda f, d: ["bench", "--out", d + "/bench", "--suite", d, "--planners", "greedy", "--time-limit", "1"],
 }
 """The commands that read a problem file, each with its sentinel; bench checks its own flags first, so it goes
@@ -103,16 +94,7 @@ PLAN_COMMANDS = {
     "replay": lambda f, d: ["replay", f, "--video", d + "/v.txt"],
     "execute": lambda f, d: ["execute", f, "--workers", "-1"],
     "plot2d": lambda f, d: ["plot2d", f, "--out", d + "/p.gif"],
-    "calibrate": lambda f, d: [
-        "calibrate",
-        d + "/r.jsonl",
-        "--problem",
-        f,
-        "--out",
-        d + "/c.toml",
-        "--max-evaluations",
-        "0",
-    ],
+    "calibrate": lambda f, d: ["calibrate", d + "/r.jsonl", "--problem", f, "--out", d + "/c.toml", *NO_EVALUATIONS],
     "robot-sim": lambda f, d: ["robot-sim", f, "--port", "70000"],
 }
 SENTINELS = (
