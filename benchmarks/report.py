@@ -237,7 +237,9 @@ def provenance() -> str:
     """The commit, the MuJoCo version and the machine, as one line."""
     import mujoco
 
-    dirty = " (with uncommitted changes)" if _git("status", "--porcelain", "--untracked-files=no") else ""
+    # The page this run writes is not a change to the code it ran.
+    changed = _git("status", "--porcelain", "--untracked-files=no", "--", ".", ":!docs/results.md")
+    dirty = " (with uncommitted changes)" if changed else ""
     cpu = next(
         (
             line.split(":", 1)[1].strip()
