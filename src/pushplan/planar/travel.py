@@ -37,12 +37,6 @@ class Travel:
         """Where the disc's centre must not go while travelling, with the object at planar `pose`."""
         return self.footprint.placed(pose).buffer(self.radius + clearance, quad_segs=3)
 
-    def clear(self, pose: np.ndarray, points: np.ndarray, clearance: float = TIGHT_CLEARANCE_M) -> np.ndarray:
-        """Which disc centres `(K, 2)` are clear of the object by `clearance` and inside the arena, `(K,)`."""
-        out = self.keep_out(pose, clearance * 0.9)
-        x, y = points[:, 0], points[:, 1]
-        return ~shapely.contains_xy(out, x, y) & shapely.contains_xy(self.free, x, y)
-
     def reachable(self, pose: np.ndarray, disc: np.ndarray, points: np.ndarray) -> np.ndarray:
         """Which disc centres `(K, 2)` the disc at `disc` can travel to with the object at `pose`, `(K,)`: those in
         the same piece of the free plane (the object near a wall cuts it in two), `TIGHT_CLEARANCE_M` kept."""
