@@ -27,11 +27,11 @@ import tyro
 
 from calibration import recorded
 from pushplan import Plan, Problem
-from pushplan.baselines import plan_with
-from pushplan.calibrate import calibrate, fitted_scene
-from pushplan.execution import ExecutionConfig, execute_live
-from pushplan.live import SimulatedRobot
-from pushplan.perturbation import drawn_world
+from pushplan.execution.calibrate import calibrate, fitted_scene
+from pushplan.execution.loop import ExecutionConfig, execute_live
+from pushplan.execution.robot_io import SimulatedRobot
+from pushplan.planning.registry import plan_with
+from pushplan.sim.perturb import drawn_world
 from robustness import PERTURBATION, SUITE, suite_problems
 
 PLANNER = "two-level-paper"

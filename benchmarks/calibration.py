@@ -22,12 +22,12 @@ import numpy as np
 import tyro
 
 from pushplan import Placement, Problem
-from pushplan import pushes as push_ops
-from pushplan.calibrate import RecordedPush, calibrate
-from pushplan.execution import observe_on
-from pushplan.live import SimulatedRobot
-from pushplan.perturbation import Perturbation, drawn_world
-from pushplan.world import World
+from pushplan.actions import pushes as push_ops
+from pushplan.execution.calibrate import RecordedPush, calibrate
+from pushplan.execution.loop import observe_on
+from pushplan.execution.robot_io import SimulatedRobot
+from pushplan.sim.perturb import Perturbation, drawn_world
+from pushplan.sim.world import World
 
 
 def recorded(problem: Problem, trial: int, n: int) -> tuple[list[RecordedPush], dict]:

@@ -6,11 +6,11 @@
 
 Every problem of the suite (a folder of problem files, or one file; `--only` some of them by
 name) is planned in MuJoCo with the default planner, once per draw k (the problem's seed + k:
-K different plans), and executed on trial k's PyBullet table (`pushplan.tables.pybullet`,
+K different plans), and executed on trial k's PyBullet table (`pushplan.execution.tables.pybullet`,
 what `robot-sim --engine pybullet` serves), open and closed loop: with no perturbation (the
 engine is the perturbation), then with `--perturb` on top (as `robot-sim --perturb` draws
 trial k's world). The records of the first execution (open loop, no perturbation) are
-calibrated (`pushplan.calibrate`, as `pushplan calibrate` does), the problem planned again on the
+calibrated (`pushplan.execution.calibrate`, as `pushplan calibrate` does), the problem planned again on the
 calibrated model (same seed) and executed on the same tables again. The tables are always
 drawn from the problem as written: calibration changes the model, never the world.
 
@@ -38,11 +38,11 @@ import numpy as np
 import tyro
 
 from pushplan import Plan, Problem, plan
-from pushplan.calibrate import Fit, calibrate, fitted_scene, read_records
 from pushplan.errors import PushplanError
-from pushplan.execution import ExecutionConfig, execute_live
-from pushplan.perturbation import Perturbation
-from pushplan.tables.pybullet import drawn_table
+from pushplan.execution.calibrate import Fit, calibrate, fitted_scene, read_records
+from pushplan.execution.loop import ExecutionConfig, execute_live
+from pushplan.execution.tables.pybullet import drawn_table
+from pushplan.sim.perturb import Perturbation
 
 NOMINAL = np.array([1.0, 1.0, 1.0, 0.0, 0.0, 0.0])
 """Calibration's parameters at the model as it is (`calibrate.PARAMETERS`)."""

@@ -20,7 +20,7 @@ import statistics
 import tyro
 
 from pushplan import Plan, PlannerConfig, Problem, SceneConfig, replay
-from pushplan.baselines import plan_with
+from pushplan.planning.registry import plan_with
 from pushplan.robots.registry import RobotName
 
 

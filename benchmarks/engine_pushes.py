@@ -6,7 +6,7 @@ The box is 20 x 10 x 5 cm (0.2 kg: the box's default mass), lying on its large f
 finger (radius 1.5 cm, 0.1 m/s) starts 2 mm short of a face and pushes 30 cm along the
 face's normal, `offset` from the centre line. Prints the box's settled displacement and
 turn per engine: MuJoCo as the scene is (support None: its corners), with the support
-shrunk (`SceneConfig.support`), and the PyBullet table (`pushplan.tables.pybullet`).
+shrunk (`SceneConfig.support`), and the PyBullet table (`pushplan.execution.tables.pybullet`).
 No wall clock: the numbers are the engines' physics, the same on any machine.
 """
 
@@ -18,9 +18,9 @@ import math
 import numpy as np
 
 from pushplan import Placement, Problem, Push, SceneConfig
-from pushplan.live import SimulatedRobot
-from pushplan.perturbation import Perturbation, drawn_world
-from pushplan.tables.pybullet import drawn_table
+from pushplan.execution.robot_io import SimulatedRobot
+from pushplan.execution.tables.pybullet import drawn_table
+from pushplan.sim.perturb import Perturbation, drawn_world
 
 BOX = Problem(
     scene=SceneConfig(object="box", size=(0.2, 0.1, 0.05)),

@@ -16,7 +16,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from pushplan.experiments import Executor, ExperimentConfig, run_experiment
+from pushplan.studies.experiments import Executor, ExperimentConfig, run_experiment
 
 
 def without_timings(row: dict) -> dict:

@@ -23,8 +23,8 @@ from pathlib import Path
 import tyro
 
 from pushplan import Placement, PlannerConfig, Problem, plan
-from pushplan.execution import ExecutionConfig, execute_plan, execute_remote
-from pushplan.perturbation import Perturbation
+from pushplan.execution.loop import ExecutionConfig, execute_plan, execute_remote
+from pushplan.sim.perturb import Perturbation
 
 PERTURBATION = "friction=0.3,mass=0.2,com=0.01,pose=0.01"
 

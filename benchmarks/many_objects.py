@@ -23,7 +23,7 @@ import mujoco
 import tyro
 
 from pushplan import Problem, World, replay
-from pushplan.baselines import plan_with
+from pushplan.planning.registry import plan_with
 
 TWENTY = Path(__file__).parent / "clutter" / "clutter-14-cylinders-20.toml"
 

@@ -16,7 +16,7 @@ import time
 import tyro
 
 from pushplan import Problem, plan, replay
-from pushplan.scene import mesh
+from pushplan.sim import mesh
 
 
 def main(

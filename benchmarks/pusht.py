@@ -24,12 +24,12 @@ from pathlib import Path
 import numpy as np
 import tyro
 
+from pushplan.execution.protocol import serving
 from pushplan.planar.calibrate import StrokeRecord, fit, summary
 from pushplan.planar.episodes import run_episode, run_episodes, summary_table
 from pushplan.planar.model import PlanarModel, PlanarParams
 from pushplan.planar.pusht import AGENT_RADIUS_M, t_footprint, uniform_t_footprint
 from pushplan.planar.remote import pusht_session
-from pushplan.protocol import serving
 
 PUBLISHED = (
     "Diffusion Policy (LeRobot's diffusion_pusht model card, 500 episodes): success 63.8%, mean max coverage 0.959;"
@@ -81,17 +81,18 @@ def calibration(out: Path) -> None:
 
 def mujoco_rows(fitted_on: list[dict], held_out: list[dict], evaluations: int = 80) -> str:
     """MuJoCo's prediction of the same strokes: the T as a mesh (gym-pusht's polygons, 3 cm tall, its centre of
-    gravity), the free finger along each stroke's line, calibrated by `pushplan.calibrate` on the same records."""
+    gravity), the free finger along each stroke's line, calibrated by `execution.calibrate` on the same records."""
     import tempfile
 
     import trimesh
 
-    from pushplan.calibrate import Fit, RecordedPush, calibrate, fitted_scene
-    from pushplan.live import Observation
+    from pushplan.actions.pushes import TABLE_CLEARANCE, Push
+    from pushplan.config.problem import Problem
+    from pushplan.config.scene import SceneConfig
+    from pushplan.execution.calibrate import Fit, RecordedPush, calibrate, fitted_scene
+    from pushplan.execution.robot_io import Observation
     from pushplan.planar.pusht import COG_MM
     from pushplan.planar.shape import pose3d
-    from pushplan.problem import Problem, SceneConfig
-    from pushplan.pushes import TABLE_CLEARANCE, Push
 
     height = 0.03
     boxes = []
@@ -123,7 +124,7 @@ def mujoco_rows(fitted_on: list[dict], held_out: list[dict], evaluations: int = 
             out.append(RecordedPush(i, seen[0], push, push.periods(dt), dt, seen[1]))
         return out
 
-    from pushplan.world import World
+    from pushplan.sim.world import World
 
     z = float(next(iter(World(scene).rest.values()))[0])
     train, test = recorded(fitted_on), recorded(held_out)

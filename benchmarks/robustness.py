@@ -34,9 +34,9 @@ import numpy as np
 import tyro
 
 from pushplan import Plan, Problem, plan
-from pushplan.execution import ExecutionConfig, execute_plan, near
-from pushplan.perturbation import Perturbation, displaced, real_world
-from pushplan.pushes import closed_loop, run_planned
+from pushplan.actions.pushes import closed_loop, run_planned
+from pushplan.execution.loop import ExecutionConfig, execute_plan, near
+from pushplan.sim.perturb import Perturbation, displaced, real_world
 
 PERTURBATION = Perturbation(friction=0.3, mass=0.2, com=0.01, pose=0.005)
 MODES = ("open loop", "closed loop", "robust + closed loop")

@@ -25,7 +25,7 @@ import tyro
 from mujoco import rollout
 
 from pushplan import Plan, Problem, SceneConfig, World, plan
-from pushplan import pushes as push_ops
+from pushplan.actions import pushes as push_ops
 
 
 def raw_step_rate(result: Plan) -> float:

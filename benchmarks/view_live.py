@@ -26,7 +26,7 @@ import tyro
 
 from _browser import Chromium  # beside this script
 from pushplan import Plan, PlannerConfig, Problem, SceneConfig, TwoLevelRRT
-from pushplan.view.page import LIVE_PERIOD, LivePage, draw_tree, start_server, stop_server, url
+from pushplan.viewer.page import LIVE_PERIOD, LivePage, draw_tree, start_server, stop_server, url
 
 
 def main(

@@ -61,8 +61,10 @@ def _default(f: dataclasses.Field) -> str:
 
 def _tables() -> list[tuple[str, type | None, tuple[str, ...]]]:
     """(table as a problem file writes it, its dataclass, the fields it does not take) for every table."""
-    from pushplan.problem import Placement, PlannerConfig, SceneConfig
-    from pushplan.scene.obstacles import Obstacle
+    from pushplan.config.planner import PlannerConfig
+    from pushplan.config.problem import Placement
+    from pushplan.config.scene import SceneConfig
+    from pushplan.sim.obstacles import Obstacle
 
     return [
         ("[scene]", SceneConfig, ("obstacles",)),  # written as [[obstacle]] tables
@@ -100,7 +102,7 @@ def _rows(cls: type, skip: tuple[str, ...]) -> list[str]:
 
 def _top_level() -> tuple[type, tuple[str, ...]]:
     """The keys outside every table: the `Problem` fields that are not tables."""
-    from pushplan.problem import Problem
+    from pushplan.config.problem import Problem
 
     return Problem, ("scene", "start", "goal", "planner")
 

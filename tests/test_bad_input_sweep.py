@@ -23,8 +23,10 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from pushplan.cli import main
-from pushplan.problem import PlannerConfig, SceneConfig, dict_digest
-from pushplan.scene.obstacles import Obstacle
+from pushplan.config.files import dict_digest
+from pushplan.config.planner import PlannerConfig
+from pushplan.config.scene import SceneConfig
+from pushplan.sim.obstacles import Obstacle
 
 BAD = {
     "nan": math.nan,

@@ -13,13 +13,13 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
-from pushplan import Placement, PlannerConfig, Problem, baselines, replay
-from pushplan.baselines import PLANNERS, plan_with
-from pushplan.bench import solved
+from pushplan import Placement, PlannerConfig, Problem, replay
 from pushplan.cli import main
-from pushplan.planner_base import TerminationCondition
-from pushplan.poses import rho, rotation_error_deg, translation_error
-from pushplan.rrt import Progress
+from pushplan.geometry.poses import rho, rotation_error_deg, translation_error
+from pushplan.planning import greedy, ompl
+from pushplan.planning.base import Progress, TerminationCondition
+from pushplan.planning.registry import PLANNERS, plan_with
+from pushplan.studies.bench import solved
 
 
 def slide(seed: int = 3, dy: float = 0.04) -> Problem:
@@ -67,7 +67,7 @@ def test_an_ompl_planner_stops_where_the_same_termination_condition_says(name, m
         # Its iterations are the pushes it propagated, its nodes the poses they reached.
         assert result.stats.iterations == 2 if reason == "max_iterations" else result.stats.nodes == 4
     # Interrupted from outside OMPL's loop (here: while it simulates its third push).
-    stop, whole_push = TerminationCondition(time_limit=60), baselines.whole_push
+    stop, whole_push = TerminationCondition(time_limit=60), ompl.whole_push
     calls = itertools.count(1)
 
     def interrupting(*args):
@@ -75,7 +75,7 @@ def test_an_ompl_planner_stops_where_the_same_termination_condition_says(name, m
             stop.interrupt()
         return whole_push(*args)
 
-    monkeypatch.setattr(baselines, "whole_push", interrupting)
+    monkeypatch.setattr(ompl, "whole_push", interrupting)
     result = PLANNERS[name](far, workers=1).solve(stop)
     assert result.stats.stop_reason == "interrupted" and 3 <= result.stats.iterations <= 4
 
@@ -241,10 +241,10 @@ def test_the_default_planners_first_solution_is_greedys_chain_and_its_plan_is_th
 
 
 def test_ctrl_c_while_greedy_runs_stops_the_default_planner_without_the_tree(monkeypatch):
-    from pushplan.rrt import TwoLevelRRT
+    from pushplan.planning.two_level import TwoLevelRRT
 
     calls = []
-    real = baselines.greedy_step
+    real = greedy.greedy_step
 
     def step(*args):
         calls.append(1)
@@ -252,7 +252,7 @@ def test_ctrl_c_while_greedy_runs_stops_the_default_planner_without_the_tree(mon
             raise KeyboardInterrupt
         return real(*args)
 
-    monkeypatch.setattr(baselines, "greedy_step", step)
+    monkeypatch.setattr(greedy, "greedy_step", step)
     monkeypatch.setattr(TwoLevelRRT, "solve", lambda self, termination: pytest.fail("the tree ran after Ctrl-C"))
     result = PLANNERS["two-level"](slide(dy=0.15), workers=1).solve(TerminationCondition(time_limit=60))
     assert result.stats.stop_reason == "interrupted" and len(calls) == 2 and len(result.pushes) <= 1

@@ -73,7 +73,7 @@ def test_a_box_problem_with_no_faces_plans(tmp_path):
 
 def test_plan_help_shows_every_setting_with_its_real_default(tmp_path):
     from pushplan import PlannerConfig, SceneConfig
-    from pushplan.problem import shipped_problems
+    from pushplan.config.files import shipped_problems
 
     shown = run("plan", "--help").stdout
     for config, table in ((PlannerConfig, "planner"), (SceneConfig, "scene")):
@@ -154,7 +154,8 @@ def test_a_replay_that_disagrees_exits_1(easy_file, tmp_path):
 
 def test_shipped_problem_files_load():
     from pushplan import Problem, SceneConfig, World
-    from pushplan.problem import parse_placement, shipped_problems
+    from pushplan.config.files import shipped_problems
+    from pushplan.config.problem import parse_placement
 
     assert Problem.load("default") == Problem()  # the file lists the default problem
     assert Problem().start.face == "a" and Problem().goal.face == "b"  # the paper's flip

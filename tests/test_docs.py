@@ -11,7 +11,7 @@ import pytest
 
 from pushplan import PushplanError
 from pushplan.cli import COMMANDS, main
-from pushplan.problem import Problem
+from pushplan.config.problem import Problem
 
 ROOT = Path(__file__).resolve().parents[1]
 

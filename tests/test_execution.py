@@ -3,10 +3,10 @@ import numpy as np
 import pytest
 
 from pushplan import Placement, Push, PushplanError, SceneConfig
-from pushplan import pushes as push_ops
-from pushplan.execution import ExecutionConfig, execute_plan
-from pushplan.live import observed_in
-from pushplan.perturbation import Perturbation, real_world
+from pushplan.actions import pushes as push_ops
+from pushplan.execution.loop import ExecutionConfig, execute_plan
+from pushplan.execution.robot_io import observed_in
+from pushplan.sim.perturb import Perturbation, real_world
 
 
 @pytest.mark.parametrize("closed_loop", [False, True])
@@ -31,7 +31,7 @@ def test_closed_loop_reaches_the_goal_where_open_loop_misses(easy_plan):
 
 def test_the_rest_of_a_plan_still_reaches_the_goal_from_its_start_but_not_from_far_off(easy_plan):
     from pushplan import World
-    from pushplan.execution import befores_of, still_reaches
+    from pushplan.execution.loop import befores_of, still_reaches
 
     problem = easy_plan.problem
     model, world = World(problem.scene), World(problem.scene)
@@ -111,10 +111,10 @@ def test_robust_planning_is_deterministic_and_replays_on_the_model():
 
 def test_robust_score_runs_the_push_on_each_copy_as_executed_and_adds_the_spread():
     from pushplan import Placement, PlannerConfig, World
-    from pushplan.local_planner import LocalPushPlanner
-    from pushplan.perturbation import displaced
-    from pushplan.poses import rho
-    from pushplan.pushes import run_planned
+    from pushplan.actions.pushes import run_planned
+    from pushplan.geometry.poses import rho
+    from pushplan.planning.local import LocalPushPlanner
+    from pushplan.sim.perturb import displaced
 
     cfg = PlannerConfig(pushes=24, robust=3, robust_mode="expected")
     world = World(SceneConfig())
@@ -138,9 +138,9 @@ def test_robust_score_runs_the_push_on_each_copy_as_executed_and_adds_the_spread
 
 def test_a_repair_brings_the_object_back_near_the_prediction_it_missed(easy_plan):
     from pushplan import World
-    from pushplan.execution import near, repair
-    from pushplan.poses import translation_error
-    from pushplan.pushes import run_planned
+    from pushplan.actions.pushes import run_planned
+    from pushplan.execution.loop import near, repair
+    from pushplan.geometry.poses import translation_error
 
     problem, cfg = easy_plan.problem, easy_plan.problem.planner
     model, world = World(problem.scene), World(problem.scene)

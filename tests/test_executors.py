@@ -12,7 +12,15 @@ import pytest
 
 from conftest import hear_ctrl_c
 from pushplan.cli import main
-from pushplan.experiments import Executor, ExperimentConfig, Job, run_experiment, run_trial, run_trials, trial_problem
+from pushplan.studies.experiments import (
+    Executor,
+    ExperimentConfig,
+    Job,
+    run_experiment,
+    run_trial,
+    run_trials,
+    trial_problem,
+)
 
 ray = pytest.importorskip("ray")
 

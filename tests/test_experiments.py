@@ -4,8 +4,8 @@ import sys
 import pytest
 
 from pushplan import PushplanError
-from pushplan.experiments import ExperimentConfig, load_results, run_experiment, trial_problem
-from pushplan.viz.plots import make_plots, success_table
+from pushplan.render.plots import make_plots, success_table
+from pushplan.studies.experiments import ExperimentConfig, load_results, run_experiment, trial_problem
 
 TINY = ExperimentConfig(pushes=(4,), trials=2, time_limit=2.0, preset="random", seed=5)
 

@@ -150,7 +150,7 @@ def test_a_mistyped_key_in_a_problem_file_gets_a_did_you_mean(tmp_path, capsys):
 
 
 def test_bench_picks_problems_by_name_or_pattern():
-    from pushplan.bench import BenchConfig
+    from pushplan.studies.bench import BenchConfig
 
     assert list(BenchConfig(suite=SUITE, only=("box-04-turn-45",)).problems()) == ["box-04-turn-45"]
     assert list(BenchConfig(suite=SUITE, only=("box-0[12]*", "polyflap-01-*")).problems()) == [
@@ -197,7 +197,7 @@ def test_help_shows_each_value_by_its_own_name(command, capsys):
 
 
 def test_calibrate_refuses_pushes_from_different_worlds_and_fits_one_by_trial(easy_plan, tmp_path, capsys):
-    from pushplan.execution import ExecutionConfig, execute_remote
+    from pushplan.execution.loop import ExecutionConfig, execute_remote
     from test_live import robot_sim
 
     plan_file, record = tmp_path / "plan.json", tmp_path / "pushes.jsonl"
@@ -222,9 +222,9 @@ def test_calibrate_refuses_pushes_from_different_worlds_and_fits_one_by_trial(ea
 
 
 def test_calibrate_fits_the_pushes_of_one_unperturbed_world_together(easy_plan, tmp_path):
-    from pushplan.calibrate import read_records
-    from pushplan.execution import ExecutionConfig, execute_plan
-    from pushplan.perturbation import Perturbation
+    from pushplan.execution.calibrate import read_records
+    from pushplan.execution.loop import ExecutionConfig, execute_plan
+    from pushplan.sim.perturb import Perturbation
 
     record = tmp_path / "pushes.jsonl"
     with record.open("w") as rows:  # only the start moves: the same physics in every trial
@@ -262,7 +262,7 @@ def prism_scene(folder: Path, name: str):
 
 @pytest.fixture
 def own_mesh_cache(tmp_path_factory, monkeypatch):
-    from pushplan.scene import mesh as mesh_module
+    from pushplan.sim import mesh as mesh_module
 
     monkeypatch.setenv(mesh_module.CACHE_ENV, str(tmp_path_factory.getbasetemp() / "mesh-cache"))
 
@@ -351,7 +351,7 @@ def test_an_arm_plans_key_frames_frame_the_whole_arm_and_the_object(tmp_path):
     import numpy as np
 
     from pushplan import Plan, Problem, SceneConfig, World
-    from pushplan.viz.render import CameraConfig, Renderer, plan_camera, scene_points
+    from pushplan.render.frames import CameraConfig, Renderer, plan_camera, scene_points
 
     problem = Problem(scene=SceneConfig(robot="katana"), seed=0)
     world = World(problem.scene)
@@ -376,7 +376,7 @@ def test_a_push_arrow_is_as_thick_in_pixels_however_far_the_camera_is(easy_plan)
     import numpy as np
 
     from pushplan import World
-    from pushplan.viz.render import CameraConfig, PushMark, Renderer
+    from pushplan.render.frames import CameraConfig, PushMark, Renderer
 
     def orange_pixels(distance: float) -> int:
         world = World(easy_plan.problem.scene)
@@ -398,7 +398,7 @@ def test_a_face_picture_shows_the_objects_axes(tmp_path):
     import imageio.v3 as iio
 
     from pushplan import Problem, World
-    from pushplan.viz.render import render_faces
+    from pushplan.render.frames import render_faces
 
     world = World(Problem().scene)
     written = render_faces(world, tmp_path)
@@ -417,9 +417,9 @@ def test_the_viewer_says_the_face_and_frames_every_tree_node(easy_plan):
 
     import numpy as np
 
-    from pushplan.view.page import PAGE_ASPECT, TREE_LIFT, PlanPage, start_server, stop_server
-    from pushplan.view.scene import record
-    from pushplan.viz.render import CameraConfig
+    from pushplan.render.frames import CameraConfig
+    from pushplan.viewer.page import PAGE_ASPECT, TREE_LIFT, PlanPage, start_server, stop_server
+    from pushplan.viewer.scene import record
 
     assert viser
     server = start_server("127.0.0.1", 0)

@@ -8,13 +8,13 @@ import pytest
 
 from conftest import easy_problem, without_timings
 from pushplan import Placement, Plan, Problem, SceneConfig, replay
-from pushplan import pushes as push_ops
-from pushplan.baselines import plan_with
-from pushplan.improve import cost_key, improve, run
-from pushplan.local_planner import RHO_FALL, RHO_RISE, simulate_action
-from pushplan.poses import quat_mul, rho_to, yaw_quat
-from pushplan.problem import PlannerConfig
-from pushplan.world import World
+from pushplan.actions import pushes as push_ops
+from pushplan.config.planner import PlannerConfig
+from pushplan.geometry.poses import quat_mul, rho_to, yaw_quat
+from pushplan.planning.improve import cost_key, improve, run
+from pushplan.planning.registry import plan_with
+from pushplan.planning.simulate import RHO_FALL, RHO_RISE, simulate_action
+from pushplan.sim.world import World
 
 
 def test_a_push_is_cut_at_the_first_control_period_where_rho_rises_once_it_has_fallen():

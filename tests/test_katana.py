@@ -11,10 +11,10 @@ import pytest
 
 from conftest import easy_problem, without_timings
 from pushplan import Placement, Plan, SceneConfig, plan, replay
+from pushplan.actions.pushes import execute
+from pushplan.config.files import dict_digest
 from pushplan.errors import PushplanError
-from pushplan.live import observed_in
-from pushplan.problem import dict_digest
-from pushplan.pushes import execute
+from pushplan.execution.robot_io import observed_in
 from pushplan.robots.arm import RETREAT_STRIDE, ArmMotion
 from pushplan.robots.ik import ArmIK
 from pushplan.robots.katana import (
@@ -25,7 +25,7 @@ from pushplan.robots.katana import (
     katana_base,
 )
 from pushplan.robots.registry import robot_for
-from pushplan.world import World
+from pushplan.sim.world import World
 
 KATANA = SceneConfig(robot="katana")
 ARM = robot_for(KATANA)
@@ -212,8 +212,8 @@ def test_the_default_plan_command_plans_with_the_arm(tmp_path):
 
 
 def test_a_katana_plan_executed_on_the_unperturbed_model_ends_where_planned(katana_plan):
-    from pushplan.execution import ExecutionConfig, execute_plan
-    from pushplan.perturbation import Perturbation
+    from pushplan.execution.loop import ExecutionConfig, execute_plan
+    from pushplan.sim.perturb import Perturbation
 
     for closed_loop in (False, True):
         report = execute_plan(katana_plan, Perturbation(), ExecutionConfig(trials=1, closed_loop=closed_loop))
@@ -222,8 +222,8 @@ def test_a_katana_plan_executed_on_the_unperturbed_model_ends_where_planned(kata
 
 
 def test_a_katana_repair_pushes_the_object_back_with_joint_trajectories(katana_plan):
-    from pushplan.execution import ExecutionConfig, near, repair
-    from pushplan.pushes import run_planned
+    from pushplan.actions.pushes import run_planned
+    from pushplan.execution.loop import ExecutionConfig, near, repair
 
     cfg = katana_plan.problem.planner
     model, world = World(KATANA), World(KATANA)
@@ -240,7 +240,7 @@ def test_a_katana_repair_pushes_the_object_back_with_joint_trajectories(katana_p
 
 
 def test_a_katana_push_anchored_to_a_moved_object_is_realised_along_the_moved_line(katana_plan):
-    from pushplan.pushes import anchored, run_planned
+    from pushplan.actions.pushes import anchored, run_planned
 
     cfg = katana_plan.problem.planner
     world = World(KATANA)

@@ -14,10 +14,10 @@ import numpy as np
 import pytest
 
 from conftest import easy_problem
-from pushplan.execution import ExecutionConfig, execute_live, execute_plan, execute_remote
-from pushplan.live import SimulatedRobot
-from pushplan.perturbation import Perturbation, drawn_world
-from pushplan.protocol import RemoteRobot, serve
+from pushplan.execution.loop import ExecutionConfig, execute_live, execute_plan, execute_remote
+from pushplan.execution.protocol import RemoteRobot, serve
+from pushplan.execution.robot_io import SimulatedRobot
+from pushplan.sim.perturb import Perturbation, drawn_world
 
 PERTURBATION = "friction=0.3,mass=0.2,com=0.01,pose=0.01"
 
@@ -178,7 +178,7 @@ def test_execute_records_every_push_and_refuses_a_robot_with_perturbations(easy_
 
 
 def test_calibration_on_records_of_the_model_itself_returns_the_nominal_parameters(easy_plan, tmp_path):
-    from pushplan.calibrate import calibrate, read_records
+    from pushplan.execution.calibrate import calibrate, read_records
 
     record = tmp_path / "pushes.jsonl"
     with record.open("w") as rows:

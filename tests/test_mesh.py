@@ -14,10 +14,10 @@ import numpy as np
 import pytest
 
 from pushplan import Placement, Plan, PlannerConfig, Problem, Push, SceneConfig, World, plan, replay
-from pushplan import pushes as push_ops
+from pushplan.actions import pushes as push_ops
 from pushplan.errors import PushplanError
-from pushplan.poses import quat_conj, quat_from_axis_angle, quat_mul, rotate, rotation_error_deg
-from pushplan.scene import mesh as mesh_module
+from pushplan.geometry.poses import quat_conj, quat_from_axis_angle, quat_mul, rotate, rotation_error_deg
+from pushplan.sim import mesh as mesh_module
 
 OBJECTS = Path(__file__).resolve().parents[1] / "examples" / "objects"
 

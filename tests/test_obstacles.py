@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 
 from pushplan import Obstacle, Placement, PlannerConfig, Problem, PushplanError, SceneConfig, World, replay
-from pushplan import pushes as push_ops
-from pushplan.baselines import plan_with
-from pushplan.local_planner import simulate_action
-from pushplan.poses import quat_mul, yaw_quat
-from pushplan.rrt import TwoLevelRRT, paper
+from pushplan.actions import pushes as push_ops
+from pushplan.geometry.poses import quat_mul, yaw_quat
+from pushplan.planning.registry import plan_with
+from pushplan.planning.simulate import simulate_action
+from pushplan.planning.two_level import TwoLevelRRT, paper
 
 CUBE = (0.06, 0.06, 0.06)
 WALL = Obstacle("wall", size=(0.30, 0.02, 0.08), x=0.0, y=0.10)
@@ -189,11 +189,11 @@ def test_a_small_trap_that_the_rrt_solves_and_greedy_cannot(monkeypatch):
     # Every way round the wall first takes the cube further from the goal, so pushing at the goal is a
     # local minimum (round a narrower wall, or a can it may push aside 3 cm, greedy gets: towards a
     # position-only goal the turns on the way cost it nothing).
-    from pushplan import baselines
+    from pushplan.planning import greedy
 
     problem = wall_problem()
-    steps, real = [], baselines.greedy_step
-    monkeypatch.setattr(baselines, "greedy_step", lambda *args: steps.append(1) or real(*args))
+    steps, real = [], greedy.greedy_step
+    monkeypatch.setattr(greedy, "greedy_step", lambda *args: steps.append(1) or real(*args))
     greedy = plan_with("greedy", problem, workers=1)
     assert not greedy.success and greedy.stats.stop_reason == "local_minimum" and steps
     # The wall stands in the straight way, so the default planner does not try greedy first: the tree alone.
@@ -286,7 +286,7 @@ def test_simulate_places_the_object_among_a_problems_obstacles(tmp_path, capsys)
 def test_the_tree_view_draws_the_obstacles(tmp_path, monkeypatch):
     import matplotlib.axes
 
-    from pushplan.viz.plots import plot_tree
+    from pushplan.render.plots import plot_tree
 
     result = plan_with("greedy", can_problem(), workers=1)
     drawn = []
@@ -326,8 +326,8 @@ def test_the_goal_bias_backs_off_while_goal_directed_extensions_bring_the_tree_n
 def test_a_new_obstacle_kind_is_one_registry_entry_that_the_model_and_the_plots_follow(tmp_path, monkeypatch):
     import matplotlib.axes
 
-    from pushplan.scene import obstacles
-    from pushplan.viz.plots import plot_tree
+    from pushplan.render.plots import plot_tree
+    from pushplan.sim import obstacles
 
     # A round post of a kind nobody outside the registry has heard of: a disc in the model and on the plot.
     monkeypatch.setitem(obstacles.OBSTACLE_KINDS, "post", obstacles.ObstacleShape((0.03, 0.03, 0.12), round=True))
@@ -348,8 +348,8 @@ def test_a_new_obstacle_kind_is_one_registry_entry_that_the_model_and_the_plots_
 
 # --- perturbed worlds ----------------------------------------------------------------------
 def test_a_perturbed_world_scales_each_movable_obstacles_friction_and_mass_by_draws_of_its_own():
-    from pushplan.local_planner import LocalPushPlanner
-    from pushplan.perturbation import Perturbation, drawn_world
+    from pushplan.planning.local import LocalPushPlanner
+    from pushplan.sim.perturb import Perturbation, drawn_world
 
     problem = dataclasses.replace(
         can_problem(), scene=cube_scene(WALL, can(x=0.15, friction=0.4), can(x=-0.15, y=-0.05, mass=0.1))
@@ -388,7 +388,14 @@ def test_a_perturbed_world_scales_each_movable_obstacles_friction_and_mass_by_dr
 
 # --- executing among movable obstacles ------------------------------------------------------
 def test_an_observation_carries_the_movable_obstacles_and_one_without_them_is_read_as_before():
-    from pushplan.live import Guarded, RobotFailure, SimulatedRobot, observation_dict, observation_of, observed_in
+    from pushplan.execution.robot_io import (
+        Guarded,
+        RobotFailure,
+        SimulatedRobot,
+        observation_dict,
+        observation_of,
+        observed_in,
+    )
 
     world = World(cube_scene(WALL, can(x=0.15)))
     world.place_at_rest(Placement(0.0, -0.08, 0.0, "-z"), 3.0)
@@ -407,8 +414,8 @@ def test_an_observation_carries_the_movable_obstacles_and_one_without_them_is_re
 
 
 def test_the_closed_loops_model_puts_the_movable_obstacles_where_they_were_seen():
-    from pushplan.execution import observe_on
-    from pushplan.live import Observation
+    from pushplan.execution.loop import observe_on
+    from pushplan.execution.robot_io import Observation
 
     problem = can_problem()
     model = World(problem.scene)
@@ -423,10 +430,10 @@ def test_the_closed_loops_model_puts_the_movable_obstacles_where_they_were_seen(
 
 
 def test_a_replan_starts_from_the_movable_obstacles_where_the_robots_side_sees_them(monkeypatch):
-    from pushplan import rrt
-    from pushplan.execution import ExecutionConfig, execute_live
-    from pushplan.live import SimulatedRobot
-    from pushplan.plan import Plan
+    from pushplan.execution.loop import ExecutionConfig, execute_live
+    from pushplan.execution.robot_io import SimulatedRobot
+    from pushplan.planning import two_level as rrt
+    from pushplan.result.plan import Plan
 
     problem = can_problem()
     problem = dataclasses.replace(problem, planner=dataclasses.replace(problem.planner, max_iterations=2))
@@ -450,9 +457,9 @@ def test_a_replan_starts_from_the_movable_obstacles_where_the_robots_side_sees_t
 
 
 def test_without_obstacle_poses_from_the_robots_side_the_loop_assumes_the_plans_predictions(monkeypatch):
-    from pushplan import execution
-    from pushplan.execution import ExecutionConfig, execute_live
-    from pushplan.live import SimulatedRobot, observed_in
+    from pushplan.execution import loop as execution
+    from pushplan.execution.loop import ExecutionConfig, execute_live
+    from pushplan.execution.robot_io import SimulatedRobot, observed_in
 
     plan = plan_with("greedy", can_problem(), workers=1)
     assert plan.pushes and plan.final_obstacle_poses[0, 1] > 0.02  # the plan shoves the can
@@ -485,8 +492,8 @@ def test_without_obstacle_poses_from_the_robots_side_the_loop_assumes_the_plans_
 
 
 def test_over_the_protocol_the_movable_obstacles_are_observed_as_in_process(tmp_path):
-    from pushplan.execution import ExecutionConfig, execute_plan, execute_remote
-    from pushplan.perturbation import Perturbation
+    from pushplan.execution.loop import ExecutionConfig, execute_plan, execute_remote
+    from pushplan.sim.perturb import Perturbation
     from test_live import robot_sim, without_times
 
     plan = plan_with("greedy", can_problem(), workers=1)
@@ -504,8 +511,8 @@ def test_over_the_protocol_the_movable_obstacles_are_observed_as_in_process(tmp_
 
 
 def test_a_repairs_pushes_predict_the_movable_obstacles_as_a_plans_do():
-    from pushplan.execution import ExecutionConfig, repair
-    from pushplan.live import observed_in
+    from pushplan.execution.loop import ExecutionConfig, repair
+    from pushplan.execution.robot_io import observed_in
 
     plan = plan_with("greedy", can_problem(), workers=1)
     model = World(plan.problem.scene)
@@ -521,8 +528,8 @@ def test_a_repairs_pushes_predict_the_movable_obstacles_as_a_plans_do():
 def test_a_repair_towards_a_position_only_goal_turns_the_object_back_to_the_pose_it_missed():
     # The goal leaves the orientation free, but the plan's later pushes were planned from the missed
     # pose: seen there turned 10 degrees, the object is pushed back within the drift tolerance, turn and all.
-    from pushplan.execution import ExecutionConfig, near, repair
-    from pushplan.live import observed_in
+    from pushplan.execution.loop import ExecutionConfig, near, repair
+    from pushplan.execution.robot_io import observed_in
 
     problem = can_problem()
     problem = dataclasses.replace(problem, planner=dataclasses.replace(problem.planner, improve=0.0))

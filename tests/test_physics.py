@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from pushplan import Placement, Push, SceneConfig, World
-from pushplan import pushes as push_ops
-from pushplan.poses import rotation_error_deg
+from pushplan.actions import pushes as push_ops
+from pushplan.geometry.poses import rotation_error_deg
 
 MU = 0.5
 
@@ -72,7 +72,7 @@ def test_a_centre_of_mass_moved_towards_the_leading_face_lowers_the_tipping_heig
 def test_moving_the_centre_of_mass_after_compiling_is_compiling_it_there():
     import mujoco
 
-    from pushplan.scene.build import move_com_inplace
+    from pushplan.sim.build import move_com_inplace
 
     def model(simple: bool, inertial: tuple | None = None) -> mujoco.MjModel:
         spec = mujoco.MjSpec()
@@ -104,7 +104,7 @@ def test_moving_the_centre_of_mass_after_compiling_is_compiling_it_there():
 
 def test_a_push_anchored_to_the_moved_object_moves_it_as_planned():
     # A uniform table: the physics is the same after a turn and shift in the plane.
-    from pushplan.poses import quat_mul, translation_error, yaw_quat
+    from pushplan.geometry.poses import quat_mul, translation_error, yaw_quat
 
     world = World(SceneConfig(object="box", size=(0.1, 0.1, 0.1), friction=MU))
     planned = world.place_at_rest(Placement(0.0, 0.0, 0.0, "-z"), 3.0)

@@ -10,10 +10,10 @@ import pytest
 
 from conftest import easy_problem, without_timings
 from pushplan import LocalPushPlanner, Placement, Plan, PlannerConfig, PlanStats, SceneConfig, World, plan, replay
-from pushplan import pushes as push_ops
+from pushplan.actions import pushes as push_ops
 from pushplan.errors import PushplanError
-from pushplan.local_planner import simulate_action
-from pushplan.poses import rho, rotation_error_deg, translation_error
+from pushplan.geometry.poses import rho, rotation_error_deg, translation_error
+from pushplan.planning.simulate import simulate_action
 
 
 def test_easy_problem_is_solved_and_replays_to_its_final_pose(easy_plan):
@@ -238,7 +238,7 @@ def test_towards_a_position_only_goal_a_push_that_turns_the_object_runs_on_while
 
 def _patch_try_candidate(monkeypatch, before):
     """Make every candidate first call `before(in_worker)`: True in a worker process, False in the planner's."""
-    from pushplan import local_planner
+    from pushplan.planning import pool as local_planner
 
     planner, real = os.getpid(), local_planner.try_candidate
 

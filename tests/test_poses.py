@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from pushplan.poses import (
+from pushplan.geometry.poses import (
     quat_conj,
     quat_from_axis_angle,
     quat_mul,

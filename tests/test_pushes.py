@@ -1,7 +1,7 @@
 import numpy as np
 
 from pushplan import Placement, SceneConfig, World
-from pushplan.pushes import TABLE_CLEARANCE, free_surfaces, push_through, sample_pushes_inplace
+from pushplan.actions.pushes import TABLE_CLEARANCE, free_surfaces, push_through, sample_pushes_inplace
 
 
 def surface_names(world, face):

@@ -12,6 +12,7 @@ pytest.importorskip("gym_pusht")
 from shapely.geometry import LineString, Point
 
 from pushplan.cli import main
+from pushplan.execution.protocol import serving
 from pushplan.planar.calibrate import StrokeRecord, fit
 from pushplan.planar.episodes import run_episode
 from pushplan.planar.model import PlanarModel, PlanarParams
@@ -28,7 +29,6 @@ from pushplan.planar.pusht import (
 from pushplan.planar.remote import pusht_session
 from pushplan.planar.shape import polygons_footprint
 from pushplan.planar.travel import TIGHT_CLEARANCE_M
-from pushplan.protocol import serving
 
 BOX = polygons_footprint([[[-0.05, -0.03], [0.05, -0.03], [0.05, 0.03], [-0.05, 0.03]]])
 

@@ -13,20 +13,20 @@ import numpy as np
 import pytest
 
 from pushplan import Placement, Problem, Push, SceneConfig
-from pushplan.calibrate import RecordedPush, calibrate
 from pushplan.cli import main
+from pushplan.config.scene import validate_scene
 from pushplan.errors import InvalidSetting
-from pushplan.live import SimulatedRobot
-from pushplan.perturbation import Perturbation, drawn_world
-from pushplan.poses import rotation_error_deg
-from pushplan.problem import validate_scene
-from pushplan.scene.obstacles import Obstacle
+from pushplan.execution.calibrate import RecordedPush, calibrate
+from pushplan.execution.robot_io import SimulatedRobot
+from pushplan.geometry.poses import rotation_error_deg
+from pushplan.sim.obstacles import Obstacle
+from pushplan.sim.perturb import Perturbation, drawn_world
 
 pybullet = pytest.importorskip(
     "pybullet", reason="the PyBullet table's optional extra: pip install 'pushplan[pybullet]'"
 )
 
-from pushplan.tables.pybullet import drawn_table  # noqa: E402
+from pushplan.execution.tables.pybullet import drawn_table  # noqa: E402
 from test_live import robot_sim  # noqa: E402
 
 OBJECTS = Path(__file__).resolve().parents[1] / "examples" / "objects"
@@ -112,7 +112,7 @@ def test_every_object_rests_in_pybullet_where_it_rests_in_mujoco(scene, face):
 
 def test_a_mesh_object_is_built_from_its_convex_parts_and_rests_as_in_mujoco(tmp_path, monkeypatch):
     pytest.importorskip("coacd")
-    from pushplan.scene import mesh as mesh_module
+    from pushplan.sim import mesh as mesh_module
 
     monkeypatch.setenv(mesh_module.CACHE_ENV, str(tmp_path))
     scene = SceneConfig(object="mesh", mesh=str(OBJECTS / "cube.obj"), mass=0.5)
@@ -184,7 +184,7 @@ def test_robot_sim_over_pybullet_answers_every_message_as_over_mujoco(tmp_path):
 
 def test_robot_sim_without_pybullet_says_how_to_install_it_in_one_line(monkeypatch, capsys, tmp_path):
     monkeypatch.setitem(sys.modules, "pybullet", None)  # `import pybullet` now fails as if it were not installed
-    monkeypatch.delitem(sys.modules, "pushplan.tables.pybullet", raising=False)
+    monkeypatch.delitem(sys.modules, "pushplan.execution.tables.pybullet", raising=False)
     Problem().save(tmp_path / "problem.toml")
     assert main(["robot-sim", str(tmp_path / "problem.toml"), "--engine", "pybullet"]) == 2
     err = capsys.readouterr().err

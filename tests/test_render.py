@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from pushplan import World
-from pushplan.pushes import Push
-from pushplan.viz.render import CameraConfig, PushMark, Renderer, render_plan
+from pushplan.actions.pushes import Push
+from pushplan.render.frames import CameraConfig, PushMark, Renderer, render_plan
 
 W, H = 320, 240
 

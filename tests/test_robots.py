@@ -15,7 +15,7 @@ import tomli_w
 
 from conftest import easy_problem, without_timings
 from pushplan import Placement, Plan, PlannerConfig, Problem, SceneConfig, plan, replay
-from pushplan import pushes as push_ops
+from pushplan.actions import pushes as push_ops
 from pushplan.errors import PushplanError
 from pushplan.robots.arm import NEAR_GAP, STANDOFF
 from pushplan.robots.base import TIP_RADIUS
@@ -23,7 +23,7 @@ from pushplan.robots.ik import LINE_TOLERANCE, REACH_TOLERANCE, ArmIK
 from pushplan.robots.motion import ApproachPlanner
 from pushplan.robots.panda import PANDA_HOME, PANDA_LIMITS, PANDA_SPEEDS, dh_frames, panda_spec
 from pushplan.robots.registry import robot_for
-from pushplan.world import World
+from pushplan.sim.world import World
 
 ARMS = ("katana", "panda")
 PANDA = SceneConfig(robot="panda")
@@ -331,9 +331,9 @@ def test_a_tip_radius_other_than_the_fingers_keeps_pushes_above_the_table(panda_
 
 
 def test_a_panda_plan_executes_as_planned_open_and_closed_loop_and_renders(panda_plan, tmp_path):
-    from pushplan.execution import ExecutionConfig, execute_plan
-    from pushplan.perturbation import Perturbation
-    from pushplan.viz.render import render_plan
+    from pushplan.execution.loop import ExecutionConfig, execute_plan
+    from pushplan.render.frames import render_plan
+    from pushplan.sim.perturb import Perturbation
 
     for closed_loop in (False, True):
         report = execute_plan(panda_plan, Perturbation(), ExecutionConfig(trials=1, closed_loop=closed_loop))
@@ -346,7 +346,7 @@ def test_a_panda_plan_executes_as_planned_open_and_closed_loop_and_renders(panda
 
 
 def test_the_shipped_mjcf_problem_is_the_built_in_panda_written_out():
-    from pushplan.problem import SHIPPED
+    from pushplan.config.files import SHIPPED
 
     assert (SHIPPED / "panda.xml").read_text().split("\n", 1)[1] == panda_spec().to_xml()
     scene = Problem.load("mjcf_panda").scene

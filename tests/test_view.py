@@ -15,14 +15,14 @@ import pytest
 
 from pushplan import replay
 from pushplan.cli import main
-from pushplan.plan import Plan
-from pushplan.poses import rotation_error_deg, translation_error
+from pushplan.geometry.poses import rotation_error_deg, translation_error
+from pushplan.result.plan import Plan
 from pushplan.robots.base import TIP_RADIUS as FINGER_RADIUS
 
 viser = pytest.importorskip("viser", reason="the viewer's optional extra: pip install 'pushplan[view]'")
 
-from pushplan.view.page import LivePage, PlanPage, start_server, stop_server  # noqa: E402
-from pushplan.view.scene import SceneNodes, record  # noqa: E402
+from pushplan.viewer.page import LivePage, PlanPage, start_server, stop_server  # noqa: E402
+from pushplan.viewer.scene import SceneNodes, record  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))  # _browser: headless Chromium
 SHAPES = """

@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 
 from pushplan import Placement, Push, SceneConfig, World
-from pushplan import pushes as push_ops
-from pushplan.poses import rotation_error_deg
+from pushplan.actions import pushes as push_ops
+from pushplan.geometry.poses import rotation_error_deg
 
 
 def test_snapshot_restore_is_bit_exact():

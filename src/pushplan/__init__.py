@@ -12,49 +12,52 @@ The two-level RRT of Zito et al. (IROS 2012) on MuJoCo. Build a `Problem`, `plan
 from __future__ import annotations
 
 import importlib
-import sys
-import types
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from pushplan.baselines import plan
+    from pushplan.actions.pushes import Push
+    from pushplan.config.planner import PlannerConfig
+    from pushplan.config.problem import Placement, Problem
+    from pushplan.config.scene import SceneConfig
     from pushplan.errors import PushplanError
-    from pushplan.execution import ExecutionConfig, execute_live
-    from pushplan.live import Observation, RobotFailure, RobotIO, SimulatedRobot
-    from pushplan.local_planner import LocalPushPlanner, Outcome
-    from pushplan.plan import Plan, PlannedPush, PlanStats, Replay, replay
-    from pushplan.poses import Pose, rho
-    from pushplan.problem import Placement, PlannerConfig, Problem, SceneConfig
-    from pushplan.pushes import Push
-    from pushplan.rrt import TwoLevelRRT
-    from pushplan.scene.obstacles import Obstacle
-    from pushplan.world import World
+    from pushplan.execution.loop import ExecutionConfig, execute_live
+    from pushplan.execution.robot_io import Observation, RobotFailure, RobotIO, SimulatedRobot
+    from pushplan.geometry.poses import Pose, rho
+    from pushplan.planning.local import LocalPushPlanner
+    from pushplan.planning.registry import plan
+    from pushplan.planning.simulate import Outcome
+    from pushplan.planning.two_level import TwoLevelRRT
+    from pushplan.result.plan import Plan, PlannedPush, PlanStats
+    from pushplan.result.replay import Replay, replay
+    from pushplan.sim.obstacles import Obstacle
+    from pushplan.sim.world import World
 
 WHERE = {
+    "plan": "planning.registry",
     "PushplanError": "errors",
-    "ExecutionConfig": "execution",
-    "execute_live": "execution",
-    "Observation": "live",
-    "RobotFailure": "live",
-    "RobotIO": "live",
-    "SimulatedRobot": "live",
-    "LocalPushPlanner": "local_planner",
-    "Outcome": "local_planner",
-    "Plan": "plan",
-    "PlannedPush": "plan",
-    "PlanStats": "plan",
-    "Replay": "plan",
-    "replay": "plan",
-    "Pose": "poses",
-    "rho": "poses",
-    "Placement": "problem",
-    "PlannerConfig": "problem",
-    "Problem": "problem",
-    "SceneConfig": "problem",
-    "Push": "pushes",
-    "TwoLevelRRT": "rrt",
-    "Obstacle": "scene.obstacles",
-    "World": "world",
+    "ExecutionConfig": "execution.loop",
+    "execute_live": "execution.loop",
+    "Observation": "execution.robot_io",
+    "RobotFailure": "execution.robot_io",
+    "RobotIO": "execution.robot_io",
+    "SimulatedRobot": "execution.robot_io",
+    "LocalPushPlanner": "planning.local",
+    "Outcome": "planning.simulate",
+    "Plan": "result.plan",
+    "PlannedPush": "result.plan",
+    "PlanStats": "result.plan",
+    "Replay": "result.replay",
+    "replay": "result.replay",
+    "Pose": "geometry.poses",
+    "rho": "geometry.poses",
+    "Placement": "config.problem",
+    "PlannerConfig": "config.planner",
+    "Problem": "config.problem",
+    "SceneConfig": "config.scene",
+    "Push": "actions.pushes",
+    "TwoLevelRRT": "planning.two_level",
+    "Obstacle": "sim.obstacles",
+    "World": "sim.world",
 }
 """Where each public name lives: loaded on first use (PEP 562), so that `import pushplan` is instant and the
 command hears Ctrl-C before MuJoCo loads (`pushplan.__main__`)."""
@@ -69,25 +72,7 @@ def __getattr__(name: str) -> Any:
 
 
 def __dir__() -> list[str]:
-    return sorted([*globals(), *WHERE, "plan"])
-
-
-class _Package(types.ModuleType):
-    """The package, whose `plan` is the planning function, not the submodule `pushplan.plan` of the same name
-    (importing a submodule sets the package's attribute; `from pushplan.plan import Plan` is unaffected)."""
-
-    @property
-    def plan(self) -> Any:
-        from pushplan.baselines import plan
-
-        return plan
-
-    @plan.setter
-    def plan(self, value: Any) -> None:
-        pass  # the submodule, set by the import system: it stays reachable as sys.modules["pushplan.plan"]
-
-
-sys.modules[__name__].__class__ = _Package
+    return sorted([*globals(), *WHERE])
 
 
 __version__ = "0.1.0"

@@ -28,34 +28,27 @@ from rich import progress as rich_progress
 from rich.console import Console
 from tyro.constructors import ConstructorRegistry, PrimitiveConstructorSpec, PrimitiveTypeInfo, StructTypeInfo
 
-from pushplan import pushes as push_ops
-from pushplan.baselines import PLANNERS, PlannerName, plan_with
-from pushplan.bench import DEFAULT_SUITE, BenchConfig
+from pushplan.actions import pushes as push_ops
+from pushplan.config.files import file_key, files_resolved, problem_path, read_problem_file, write_json_atomic
+from pushplan.config.planner import PlannerConfig
+from pushplan.config.problem import Placement, Problem, parse_placement
+from pushplan.config.scene import SceneConfig
 from pushplan.errors import InvalidSetting, PushplanError, did_you_mean
-from pushplan.execution import ExecutionConfig
-from pushplan.experiments import Executor, ExperimentConfig, failed
-from pushplan.plan import Plan, replay, write_json_atomic
+from pushplan.execution.loop import ExecutionConfig
+from pushplan.geometry.poses import Symmetry, rotation_error_deg, translation_error
 from pushplan.planar.commands import pusht, pusht_sim
-from pushplan.planner_base import TerminationCondition
-from pushplan.poses import Symmetry, rotation_error_deg, translation_error
-from pushplan.problem import (
-    Placement,
-    PlannerConfig,
-    Problem,
-    SceneConfig,
-    file_key,
-    files_resolved,
-    parse_placement,
-    problem_path,
-    read_problem_file,
-)
+from pushplan.planning.base import Progress, TerminationCondition, default_workers
+from pushplan.planning.registry import PLANNERS, PlannerName, plan_with
+from pushplan.render.frames import CameraConfig
+from pushplan.result.plan import Plan
+from pushplan.result.replay import replay
 from pushplan.robots.registry import KEYS as ROBOT_KEYS
 from pushplan.robots.registry import RobotName
-from pushplan.rrt import Progress, default_workers
-from pushplan.scene.kinds import make_object
-from pushplan.scene.objects import ObjectKind
-from pushplan.viz.render import CameraConfig
-from pushplan.world import World, resting_face
+from pushplan.sim.kinds import make_object
+from pushplan.sim.objects import ObjectKind
+from pushplan.sim.world import World, resting_face
+from pushplan.studies.bench import DEFAULT_SUITE, BenchConfig
+from pushplan.studies.experiments import Executor, ExperimentConfig, failed
 
 console = Console(stderr=True)
 T = TypeVar("T")
@@ -175,7 +168,7 @@ def _plan(command: PlanCommand, prob: Problem, target: Path, heard: list[int] | 
 
         watch = None
         if command.view:
-            from pushplan.view import LiveView
+            from pushplan.viewer import LiveView
 
             watch = LiveView(prob)
         progress = show if watch is None else lambda p: (show(p), watch.progress(p))
@@ -295,7 +288,7 @@ def replay_plan(
 
 def _render(loaded: Plan, video: Path | None, frames: Path | None, width: int, height: int, fps: int, camera) -> None:
     """Render `loaded`'s replay to a video and/or key frames, with a progress bar of simulated time."""
-    from pushplan.viz.render import render_plan
+    from pushplan.render.frames import render_plan
 
     if video is not None and video.suffix.lower() not in (".mp4", ".mkv", ".avi", ".mov", ".gif"):
         raise PushplanError(f"--video must end in .mp4, .mkv, .avi, .mov or .gif, got {video}")
@@ -341,7 +334,7 @@ def view(plan: Annotated[Path, tyro.conf.Positional], port: int = 8080, host: st
         host: Address to serve on (127.0.0.1: this machine only; from elsewhere, forward the port:
             ssh -L 8080:127.0.0.1:8080 HOST).
     """
-    from pushplan.view import require_viser, view_plan
+    from pushplan.viewer import require_viser, view_plan
 
     loaded = Plan.load(plan)
     require_viser()
@@ -462,7 +455,7 @@ def faces(
         where = f"centre of mass {stable[face.name][0] * 100:.1f} cm high" if face.name in stable else "not stable"
         print(f"{i}: {face.name:<8} down [{down}]{' (its axis; it lies on its side)' if face.round else ''}: {where}")
     if pictures is not None:
-        from pushplan.viz.render import render_faces
+        from pushplan.render.frames import render_faces
 
         written = render_faces(world, pictures)
         print(f"wrote {len(written)} pictures to {pictures}")
@@ -500,8 +493,8 @@ def experiment(
         executor: local: worker processes on this machine; ray: Ray tasks (pip install 'pushplan[ray]').
         address: With --executor ray, the cluster's address (ray start --head prints it); none: a local Ray instance.
     """
-    from pushplan.experiments import run_experiment
-    from pushplan.viz.plots import make_plots, success_table, table_markdown
+    from pushplan.render.plots import make_plots, success_table, table_markdown
+    from pushplan.studies.experiments import run_experiment
 
     if workers < 0:
         raise PushplanError(f"--workers must be 0 (all cores) or more, got {workers}")
@@ -546,7 +539,7 @@ def bench(
         address: With --executor ray, the cluster's address (ray start --head prints it); none: a local Ray instance.
         problems: Only these problems of the suite, by name (file stem, as table.md names them) or pattern ('box-*').
     """
-    from pushplan.bench import run_bench, summary, table_markdown
+    from pushplan.studies.bench import run_bench, summary, table_markdown
 
     if workers < 0:
         raise PushplanError(f"--workers must be 0 (all cores) or more, got {workers}")
@@ -568,7 +561,7 @@ def plots(folder: Annotated[Path, tyro.conf.Positional]) -> int:
     Args:
         folder: An experiment's output folder (with results.jsonl).
     """
-    from pushplan.viz.plots import make_plots
+    from pushplan.render.plots import make_plots
 
     print(f"wrote {make_plots(folder)}")
     return 0
@@ -585,7 +578,7 @@ def plot2d(
         plan: A plan.json written by `pushplan plan`.
         out: The picture to write (.png, .pdf or .svg).
     """
-    from pushplan.viz.plots import plot_plan_2d
+    from pushplan.render.plots import plot_plan_2d
 
     loaded = Plan.load(plan)
     target = out if out is not None else plan.with_suffix(".png")
@@ -637,8 +630,8 @@ def execute(
         robot_timeout: The most the robot may take to answer, beyond a push's own duration [s].
         record: Write every push as a JSON line: pose before, push as performed, pose after, times.
     """
-    from pushplan.execution import execute_plan, execute_remote
-    from pushplan.perturbation import Perturbation
+    from pushplan.execution.loop import execute_plan, execute_remote
+    from pushplan.sim.perturb import Perturbation
 
     loaded = Plan.load(plan)
     perturbation = Perturbation.parse(perturb)
@@ -726,10 +719,10 @@ def robot_sim(
         engine: The world's physics: mujoco (the planner's model) or pybullet (the same scene in PyBullet,
             `pip install 'pushplan[pybullet]'`; an arm's push is its tip's line; docs/pybullet.md).
     """
-    from pushplan.perturbation import Perturbation, factors_text, world_name
-    from pushplan.protocol import serve_command
+    from pushplan.execution.protocol import serve_command
+    from pushplan.execution.tables import table_for
     from pushplan.robots.registry import robot_for
-    from pushplan.tables import table_for
+    from pushplan.sim.perturb import Perturbation, factors_text, world_name
 
     problem = Problem.load(plan) if plan.suffix == ".toml" else Plan.load(plan).problem
     perturbation = Perturbation.parse(perturb)
@@ -782,8 +775,8 @@ def calibrate(
         max_evaluations: Most simulations of the whole record the optimiser (Nelder-Mead) may run.
         trial: Fit only the pushes of this execution (execute's trial, as the records' `trial` names it).
     """
-    from pushplan.calibrate import calibrate as fit
-    from pushplan.calibrate import fitted_scene, read_records
+    from pushplan.execution.calibrate import calibrate as fit
+    from pushplan.execution.calibrate import fitted_scene, read_records
 
     loaded = Problem.load(problem) if problem.suffix == ".toml" else Plan.load(problem).problem
     if max_evaluations < 1:

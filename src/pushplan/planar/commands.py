@@ -29,8 +29,8 @@ def pusht(
         robot_address: Execute through the protocol against `pushplan pusht-sim` (or a robot) at HOST:PORT
             instead of gym-pusht in process.
     """
+    from pushplan.execution.protocol import parse_address
     from pushplan.planar import require_pusht
-    from pushplan.protocol import parse_address
 
     require_pusht()  # missing: said before anything is made
     if robot_address is not None:
@@ -59,8 +59,8 @@ def pusht_sim(port: int = 8766, host: str = "127.0.0.1", first_seed: int = 0, co
     from pushplan.planar import require_pusht
 
     require_pusht()
+    from pushplan.execution.protocol import serve_command
     from pushplan.planar.remote import pusht_session
-    from pushplan.protocol import serve_command
 
     if first_seed < 0:
         raise PushplanError(f"--first-seed must be 0 or more, got {first_seed}")

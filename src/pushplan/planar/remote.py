@@ -1,4 +1,4 @@
-"""A planar table over pushplan's robot protocol (`pushplan.protocol`): the client's and the server's side.
+"""A planar table over pushplan's robot protocol (`pushplan.execution.protocol`): the client's and the server's side.
 
 The messages are the protocol's, version 1, with what a disc in the plane needs in its optional keys:
 - an observation's `configuration` is the disc's centre [x, y] in the table frame [m] (a disc's joints are its
@@ -15,11 +15,11 @@ from typing import Any
 
 import numpy as np
 
+from pushplan.actions.pushes import Push
 from pushplan.errors import PushplanError
-from pushplan.live import Observation
+from pushplan.execution.robot_io import Observation
 from pushplan.planar.planner import Stroke
 from pushplan.planar.shape import pose2d
-from pushplan.pushes import Push
 
 PUSH_HEIGHT_M = 0.01
 """The height of a planar push's line above the table [m] (the disc pushes the object's side, never its top)."""
@@ -55,7 +55,7 @@ class RemoteTable:
     """A planar table (`planner.PlanarTable`) served at `address` (`HOST:PORT`): `pushplan pusht-sim`, or a robot."""
 
     def __init__(self, address: str, *, timeout: float = 30.0, trial: int = 0) -> None:
-        from pushplan.protocol import RemoteRobot
+        from pushplan.execution.protocol import RemoteRobot
 
         self.robot = RemoteRobot(address, Disc(), timeout=timeout, trial=trial)  # type: ignore[arg-type]
         self.hello = self.robot.hello

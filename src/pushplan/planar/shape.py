@@ -18,7 +18,7 @@ import shapely
 from shapely import affinity
 from shapely.geometry import MultiPolygon, Polygon
 
-from pushplan.poses import Pose
+from pushplan.geometry.poses import Pose
 
 
 @dataclass(frozen=True)

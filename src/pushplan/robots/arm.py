@@ -34,7 +34,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from pushplan.poses import finite_numbers
+from pushplan.geometry.poses import finite_numbers
 from pushplan.robots.base import TABLE_GAP, Line, Sim, near_start, span
 from pushplan.robots.ik import ArmIK
 from pushplan.robots.motion import ApproachPlanner, timed

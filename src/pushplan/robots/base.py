@@ -45,7 +45,7 @@ TRACE_ITERATIONS = 32
 
 
 class SceneLike(Protocol):
-    """What a robot reads from the scene (`pushplan.problem.SceneConfig`)."""
+    """What a robot reads from the scene (`pushplan.config.scene.SceneConfig`)."""
 
     robot: str
     workspace: tuple[float, float, float, float]
@@ -53,7 +53,7 @@ class SceneLike(Protocol):
 
 
 class Sim(Protocol):
-    """What a Driver uses of its World (`pushplan.world.World`)."""
+    """What a Driver uses of its World (`pushplan.sim.world.World`)."""
 
     model: mujoco.MjModel
     data: mujoco.MjData
@@ -66,7 +66,7 @@ class Sim(Protocol):
 
 
 class Line(Protocol):
-    """A push line (`pushplan.pushes.Push`): the tip's centre from `start` to `end` at `speed`, and its motion."""
+    """A push line (`actions.pushes.Push`): the tip's centre from `start` to `end` at `speed`, and its motion."""
 
     start: np.ndarray
     end: np.ndarray

@@ -1,0 +1,107 @@
+"""Every planner behind one interface, `plan_with(name, problem, budget) -> Plan`, on the same push action space.
+
+- `two-level`: greedy's chain first (`greedy_start`: where greedy reaches the goal, the first
+  solution; not where a fixture crosses the straight way), then the paper's planner
+  (`pushplan.planning.two_level`), whose plan replaces the chain; then shortened (`pushplan.planning.improve`), as
+  every planner's plan here is unless `improve` is 0.
+- `two-level-paper`: the paper's planner as published: no improvement.
+- `single-level`: the same RRT with one best-of-N push per edge (the paper's section
+  II-B: without the local search the tree clusters near what it has explored).
+- `greedy`: no tree; take the best of N pushes towards the goal while rho falls, and
+  stop when GREEDY_PATIENCE rounds in a row find no push that lowers it (a local minimum).
+- `ompl-rrt`, `ompl-kpiece`, `ompl-est`: OMPL's control-based planners. The OMPL state
+  is the object's pose (SE(3)); the simulator state that goes with it is kept beside,
+  keyed by the pose, so that a propagation restores it exactly. The control is a
+  vector of PUSH_UNIFORMS numbers in [0, 1] that `pushes.push_at_inplace` maps to a
+  push line, the same map the two-level planner's sampler draws through; one
+  propagation simulates that whole push, then withdraws the finger and settles.
+
+All planners share the World, the settling rule, the goal tolerance and the budget
+(`planner.time_limit`, which `budget` overrides), and each is deterministic from the
+problem's seed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from typing import ClassVar
+
+import numpy as np
+
+from pushplan.config.problem import Problem
+from pushplan.geometry.poses import within_tolerance
+from pushplan.planning.base import Link, Progress, TerminationCondition, chain_plan
+from pushplan.planning.local import LocalPushPlanner, greedy_step
+from pushplan.result.plan import Plan, PlanStats, obstacle_prediction
+from pushplan.sim.world import World
+
+GREEDY_PATIENCE = 20
+"""Rounds of N pushes in a row with none lowering rho after which greedy is at a local minimum."""
+
+
+class Greedy:
+    """`greedy`: best of N pushes towards the goal, again and again, while rho falls; no tree, no backtracking."""
+
+    improves: ClassVar[bool] = True
+    draws_n: ClassVar[bool] = True
+    reports_progress: ClassVar[bool] = True
+
+    def __init__(
+        self,
+        problem: Problem,
+        progress: Callable[[Progress], None] | None = None,
+        workers: int = 1,
+        patience: int = GREEDY_PATIENCE,
+    ) -> None:
+        """`progress` is told after every round, as the tree's is after every iteration: its chain is a tree
+        whose node i is the parent of node i + 1 (the start is node 0)."""
+        self.problem, self.progress, self.workers, self.patience = problem, progress, workers, patience
+
+    def solve(self, termination: TerminationCondition) -> Plan:
+        problem, workers = self.problem, self.workers
+        cfg = problem.planner
+        world = World(problem.scene, problem.symmetry)
+        goal = world.placement_pose(problem.goal, "goal")
+        start = world.place_at_rest(problem.start, cfg.settle_time, "start")
+        local = LocalPushPlanner(
+            world, cfg, np.random.default_rng(problem.seed), workers, stop=lambda: termination.interrupted
+        )
+        state, pose = world.snapshot(), start
+        chain: list[Link] = []
+        failures = iterations = 0
+        try:
+            while True:
+                reached = within_tolerance(pose, goal, cfg, problem.symmetry)
+                stop_reason = termination.reason(iterations, len(chain) + 1, reached)
+                if stop_reason is None and failures >= self.patience:
+                    stop_reason = "local_minimum"
+                if stop_reason is not None:
+                    break
+                iterations += 1
+                best = greedy_step(local, world, state, pose, goal, cfg)
+                if best is None:
+                    failures += 1
+                else:
+                    failures = 0
+                    obstacles = obstacle_prediction(world, best.state)
+                    chain.append(Link(best.push, best.periods, best.pose, iterations, termination.elapsed(), obstacles))
+                    state, pose = best.state, best.pose
+                if self.progress is not None:
+                    added, now = (pose, len(chain) - 1) if best is not None else (None, -1), termination.elapsed()
+                    told = Progress.at(pose, goal, world, iterations, len(chain) + 1, now, *added)
+                    there = within_tolerance(pose, goal, cfg, problem.symmetry)
+                    self.progress(dataclasses.replace(told, phase="greedy", pushes=len(chain) if there else 0))
+        except KeyboardInterrupt:
+            stop_reason = "interrupted"
+        finally:
+            local.close()
+        stats = PlanStats(
+            iterations=iterations,
+            pushes_simulated=local.pushes_simulated,
+            sim_steps=local.sim_steps,
+            settle_cap_hits=local.settle_cap_hits,
+            nodes=len(chain) + 1,
+            workers=workers,
+        )
+        return chain_plan(problem, world, start, goal, chain, stop_reason, termination.elapsed(), stats)

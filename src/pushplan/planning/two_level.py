@@ -1,0 +1,312 @@
+"""The global planner: BUILD RRT (Algorithm 1) over object poses, extended by the local push planner."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+from typing import ClassVar
+
+import numpy as np
+
+from pushplan.config.problem import Problem
+from pushplan.errors import PushplanError
+from pushplan.geometry.poses import (
+    Pose,
+    as_pose,
+    quat_mul,
+    random_poses,
+    rho,
+    translation_error,
+    within_tolerance,
+    yaw_quat,
+)
+from pushplan.planning.base import Progress, TerminationCondition, Tree, default_workers
+from pushplan.planning.greedy import Greedy
+from pushplan.planning.local import LocalPushPlanner
+from pushplan.planning.simulate import Outcome
+from pushplan.result.plan import Plan, PlannedPush, PlanStats, obstacle_prediction
+from pushplan.sim.world import World
+
+UNIFORM_HEIGHT = 0.2
+"""Uniform SE(3) sampling draws heights from the table top up to this [m]."""
+GOAL_PATIENCE = 3
+"""A node from which this many extensions towards the goal found no push is no longer extended towards it."""
+
+
+class TwoLevelRRT:
+    """The paper's two-level planner on one problem; `plan()` runs it."""
+
+    def __init__(
+        self,
+        problem: Problem,
+        progress: Callable[[Progress], None] | None = None,
+        workers: int | None = None,
+        start_pose: Pose | None = None,
+        start_configuration: np.ndarray | None = None,
+        start_obstacles: np.ndarray | None = None,
+    ) -> None:
+        """`start_pose` `(7,)`, if given, replaces the problem's start placement (replanning from an observed
+        pose); `start_configuration` `(n,)` [rad], if given, is where the robot is at the start instead of
+        where it waits; `start_obstacles` `(m, 7)`, if given, where the movable obstacles are at the start
+        (observed) instead of where the problem puts them."""
+        self.problem = problem.validated()
+        self.start_pose = None if start_pose is None else as_pose(start_pose, "start_pose")
+        self.start_configuration = None if start_configuration is None else np.asarray(start_configuration, float)
+        self.start_obstacles = None if start_obstacles is None else np.asarray(start_obstacles, float)
+        self.progress = progress
+        self.workers = default_workers() if workers is None else workers
+        if not isinstance(self.workers, int) or self.workers < 1:
+            raise PushplanError(f"workers must be a positive integer, got {workers!r}")
+        self.world = World(problem.scene, problem.symmetry)
+        self.goal = self.world.placement_pose(problem.goal, "goal")
+        """The goal pose, `(7,)`."""
+
+    def distance(self, poses: np.ndarray, target: Pose) -> np.ndarray:
+        """What nearest-neighbour selection and the best node minimise: rho, or where the goal leaves the
+        orientation free (`PlannerConfig.free_rotation`) the distance [m]."""
+        if self.problem.planner.free_rotation:
+            return translation_error(poses, target)
+        return rho(poses, target, self.world.diameter, self.world.symmetry)
+
+    def satisfied(self, pose: Pose) -> bool:
+        """SATISFIED: within the goal's translation and rotation tolerances."""
+        return within_tolerance(pose, self.goal, self.problem.planner, self.world.symmetry)
+
+    def random_state(self, rng: np.random.Generator, goal_bias: float | None = None) -> Pose:
+        """RANDOM STATE: the goal with probability `goal_bias` (default the planner's), else a stable (or uniform
+        SE(3)) pose.
+
+        A pose is drawn again while the object there would be out of the robot's reach or overlap a fixed obstacle.
+        """
+        cfg, world = self.problem.planner, self.world
+        if rng.random() < (cfg.goal_bias if goal_bias is None else goal_bias):
+            return self.goal
+        x0, x1, y0, y1 = self.problem.scene.workspace
+        while True:  # only where the robot reaches (the finger: anywhere, at the first draw)
+            if cfg.sampling == "uniform":
+                pose = random_poses(rng, 1, np.array([x0, y0, 0.0]), np.array([x1, y1, UNIFORM_HEIGHT]))[0]
+            else:
+                faces = list(world.rest)
+                z, quat = world.rest[faces[rng.integers(len(faces))]]
+                yaw = rng.uniform(-math.pi, math.pi)
+                x, y = rng.uniform(x0, x1), rng.uniform(y0, y1)
+                pose = np.concatenate([[x, y, z], quat_mul(yaw_quat(yaw), quat)])
+            if world.in_reach(pose[0], pose[1]) and not world.overlaps_static(pose):
+                return pose
+
+    improves: ClassVar[bool] = True
+    draws_n: ClassVar[bool] = True
+    reports_progress: ClassVar[bool] = True
+
+    def plan(self) -> Plan:
+        """BUILD RRT until the goal is reached or the planner settings' budget is spent (see `solve`)."""
+        return self.solve(TerminationCondition.of(self.problem.planner))
+
+    def solve(self, termination: TerminationCondition) -> Plan:
+        """BUILD RRT until `termination` says stop; the best plan found so far.
+
+        Ctrl-C stops the search and returns the best plan so far, marked as interrupted.
+        """
+        problem, cfg, world = self.problem, self.problem.planner, self.world
+        rng = np.random.default_rng(problem.seed)
+        world.place_object(world.placement_pose(problem.start, "start") if self.start_pose is None else self.start_pose)
+        if self.start_obstacles is not None:
+            world.place_obstacles(self.start_obstacles)
+        if self.start_configuration is not None:
+            world.driver.hold(self.start_configuration)
+        world.settle(cfg.settle_time)
+        start = world.object_pose()
+        local = LocalPushPlanner(world, cfg, rng, self.workers, stop=lambda: termination.interrupted)
+
+        tree = Tree()
+        tree.add(start, -1, 0, 0.0)
+        states = [world.snapshot()]
+        edges: list[list[Outcome]] = [[]]
+        distances = [float(self.distance(start, self.goal))]
+        goal_failures = [0]
+        best = 0
+        reached = self.satisfied(start)
+        iteration = stalls = 0
+        try:
+            while (stop_reason := termination.reason(iteration, len(tree), reached)) is None:
+                iteration += 1
+                bias = cfg.goal_bias
+                if cfg.goal_backoff:
+                    bias *= 0.5 ** min(3, stalls // cfg.goal_backoff)
+                target = self.random_state(rng, bias)
+                to_goal = target is self.goal
+                # The nearest node may be a dead end for the goal (no push there brings the object
+                # closer): after GOAL_PATIENCE failures the goal is sought from the next nearest.
+                patient = to_goal and min(goal_failures) < GOAL_PATIENCE
+                near = tree.nearest(target, self.distance, np.array(goal_failures) < GOAL_PATIENCE if patient else None)
+                chain = local.extend(
+                    states[near],
+                    tree.poses[near],
+                    target,
+                    done=self.satisfied,
+                    deadline=termination.deadline,
+                    most=cfg.max_pushes_to_goal if to_goal else None,
+                )
+                if to_goal and not chain:
+                    goal_failures[near] += 1
+                closest = distances[best]
+                if chain:
+                    goal_failures.append(0)
+                    node = tree.add(chain[-1].pose, near, iteration, termination.elapsed())
+                    states.append(chain[-1].state)
+                    edges.append(chain)
+                    distances.append(float(self.distance(chain[-1].pose, self.goal)))
+                    if distances[-1] < distances[best]:
+                        best = node
+                    # extend() stops at the first push that reaches the goal: only the last can.
+                    if self.satisfied(chain[-1].pose):
+                        best, reached = node, True
+                # Goal-directed extensions that stop bringing the tree closer back the goal bias off.
+                stalls = 0 if distances[best] < closest else stalls + to_goal
+                if self.progress is not None:
+                    added, now = (chain[-1].pose, near) if chain else (None, -1), termination.elapsed()
+                    self.progress(Progress.at(tree.poses[best], self.goal, world, iteration, len(tree), now, *added))
+        except KeyboardInterrupt:
+            stop_reason = "interrupted"
+        finally:
+            local.close()
+
+        path = tree.path_to(best)
+        planned = [
+            PlannedPush(
+                o.push, o.periods, o.pose, world.resting_face(o.pose), node, obstacle_prediction(world, o.state)
+            )
+            for node in path[1:]
+            for o in edges[node]
+        ]
+        wall = termination.elapsed()
+        times = local.times()
+        stats = PlanStats(
+            wall_time_s=wall,
+            sim_steps=local.sim_steps,
+            sim_steps_per_s=local.sim_steps / wall if wall > 0 else 0.0,
+            nodes=len(tree),
+            iterations=iteration,
+            pushes_simulated=local.pushes_simulated,
+            settle_cap_hits=local.settle_cap_hits,
+            stop_reason=stop_reason,
+            workers=self.workers,
+            planner="two-level",
+            physics_s=times["physics"],
+            ik_s=times["ik"],
+            ompl_s=times["ompl"],
+        )
+        return Plan(problem, start, self.goal, planned, stop_reason == "goal", tree.to_dict(), path, stats)
+
+
+def plan(problem: Problem, progress: Callable[[Progress], None] | None = None, workers: int | None = None) -> Plan:
+    """Plan pushes for `problem` with the paper's two-level RRT as published (`two-level-paper`: no improvement).
+
+    `workers` simulate candidates (default: all cores); `pushplan.plan` is the default planner, which improves it.
+    """
+    result = TwoLevelRRT(paper(problem), progress, workers).plan()
+    result.stats = dataclasses.replace(result.stats, planner="two-level-paper")  # stats.planner says how it was made
+    return result
+
+
+def paper(problem: Problem) -> Problem:
+    """`problem` with the paper's local planner: an edge towards the goal chains no more pushes than any other."""
+    cfg = dataclasses.replace(problem.planner, max_pushes_to_goal=problem.planner.max_pushes_per_edge)
+    return dataclasses.replace(problem, planner=cfg)
+
+
+class TwoLevel(TwoLevelRRT):
+    """`two-level`, the default: greedy's chain first, then the tree.
+
+    With `greedy_start` P > 0, the greedy planner (patience P) runs first, unless a fixture crosses the straight
+    way from start to goal (`World.way_blocked`: on every such trap of the clutter suite greedy pushed the object
+    into it and waited out its patience there); where it reaches the goal, its chain
+    is the first solution, found as fast as greedy finds it. The tree then searches from the start as
+    `greedy_start = 0` would (the same plan, seed for seed), and its plan, which improvement shortens far more
+    than a greedy chain (on the default flip 8 pushes against about 20), replaces the chain once found; if the
+    budget runs out (or Ctrl-C comes) before it does, the chain is the plan (its stop reason "goal", or
+    "interrupted"). Both searches share the time limit; an iteration or node limit applies to each on its own.
+    Ctrl-C while greedy runs stops there. `start_pose` and the like are the tree's alone: replanning from an
+    observed state (`pushplan.execution.loop`) runs `TwoLevelRRT` itself.
+    """
+
+    def solve(self, termination: TerminationCondition) -> Plan:
+        patience, world = self.problem.planner.greedy_start, self.world
+        if not patience or world.way_blocked(world.placement_pose(self.problem.start, "start"), self.goal):
+            return super().solve(termination)
+        chain = Greedy(self.problem, self.progress, self.workers, patience).solve(termination)
+        if chain.stats.stop_reason == "interrupted":
+            return chain  # Ctrl-C while greedy ran: no tree
+        report, shift = self.progress, chain.stats.nodes - 1
+        end = Progress.at(chain.final_pose, self.goal, world, 0, 0, 0.0)  # greedy's best: where its chain ends
+        found = len(chain.pushes) if chain.success else 0
+
+        def after_greedy(p: Progress) -> None:
+            """Told after greedy's nodes: the tree's node k > 0 is node k + shift of both, the best the better one."""
+            best = p if p.best_rho <= end.best_rho else end
+            kept = {k: getattr(best, k) for k in ("best_rho", "best_translation_m", "best_rotation_deg")}
+            parent = p.node_parent + shift if p.node_parent > 0 else p.node_parent
+            report(dataclasses.replace(p, nodes=p.nodes + shift, node_parent=parent, pushes=p.pushes or found, **kept))
+
+        self.progress = None if report is None else after_greedy
+        try:
+            tree = super().solve(termination)
+        finally:
+            self.progress = report
+        result = _joined(chain, tree, tree.success or not chain.success)
+        counted = {k: getattr(chain.stats, k) + getattr(tree.stats, k) for k in SUMMED}
+        wall = termination.elapsed()
+        first = {"first_solution_s": chain.stats.wall_time_s, "first_solution_sim_steps": chain.stats.sim_steps}
+        result.stats = dataclasses.replace(
+            result.stats,  # its iterations and stop reason (the tree's, or the chain's)
+            **counted,
+            **(first if chain.success else {}),
+            nodes=len(result.tree["poses"]),  # as told: both searches' nodes, one start
+            stop_reason="interrupted" if tree.stats.stop_reason == "interrupted" else result.stats.stop_reason,
+            wall_time_s=wall,
+            sim_steps_per_s=counted["sim_steps"] / wall if wall > 0 else 0.0,
+            physics_s=tree.stats.physics_s,  # the tree's (greedy does not time its physics)
+            ik_s=tree.stats.ik_s,
+            ompl_s=tree.stats.ompl_s,
+        )
+        return result
+
+
+def _joined(chain: Plan, tree: Plan, trees: bool) -> Plan:
+    """The tree's plan (`trees`) or the chain's, its tree both searches' nodes as `progress` told them: the
+    chain's, then the tree's after the start, numbered after them."""
+    n = len(chain.tree["poses"]) - 1
+
+    def moved(node: int) -> int:
+        return node + n if node > 0 else node
+
+    joined = {key: chain.tree[key] + tree.tree[key][1:] for key in chain.tree}
+    joined["parents"] = chain.tree["parents"] + [moved(k) for k in tree.tree["parents"][1:]]
+    if not trees:
+        return dataclasses.replace(chain, tree=joined)
+    pushes = [dataclasses.replace(p, node=moved(p.node)) for p in tree.pushes]
+    return dataclasses.replace(tree, tree=joined, pushes=pushes, path=[moved(k) for k in tree.path])
+
+
+SUMMED = ("sim_steps", "pushes_simulated", "settle_cap_hits")
+"""What `TwoLevel` counts over both its searches."""
+
+
+class PaperRRT(TwoLevelRRT):
+    """`two-level-paper`: the two-level RRT with the paper's local planner, as published (no improvement)."""
+
+    improves = False
+
+    def __init__(self, problem: Problem, progress: Callable[[Progress], None] | None = None, workers: int = 1) -> None:
+        super().__init__(paper(problem), progress, workers)
+
+
+class SingleLevelRRT(TwoLevelRRT):
+    """`single-level`: the same RRT with one best-of-N push per edge (no local search)."""
+
+    reports_progress = False
+
+    def __init__(self, problem: Problem, progress: Callable[[Progress], None] | None = None, workers: int = 1) -> None:
+        single = dataclasses.replace(problem.planner, max_pushes_per_edge=1, max_failures=1, max_pushes_to_goal=1)
+        super().__init__(dataclasses.replace(problem, planner=single), workers=workers)
