@@ -35,7 +35,7 @@ GOAL_PATIENCE = 3
 
 
 class TwoLevelRRT:
-    """The paper's two-level planner on one problem; `plan()` runs it."""
+    """The paper's two-level planner on one problem, as `plan_with` validated it; `plan()` runs it."""
 
     def __init__(
         self,
@@ -50,7 +50,7 @@ class TwoLevelRRT:
         pose); `start_configuration` `(n,)` [rad], if given, is where the robot is at the start instead of
         where it waits; `start_obstacles` `(m, 7)`, if given, where the movable obstacles are at the start
         (observed) instead of where the problem puts them."""
-        self.problem = problem.validated()
+        self.problem = problem
         self.start_pose = None if start_pose is None else as_pose(start_pose, "start_pose")
         self.start_configuration = None if start_configuration is None else np.asarray(start_configuration, float)
         self.start_obstacles = None if start_obstacles is None else np.asarray(start_obstacles, float)

@@ -52,8 +52,6 @@ from pushplan.robots.base import (
 )
 from pushplan.robots.ik import ArmIK
 
-MJCF_KEYS = ("robot_file", "tip_site", "tip_radius", "base", "joints", "home", "joint_speeds")
-"""The scene keys of robot `mjcf`."""
 PREFIX = "arm/"
 """The names of the arm's bodies, joints, geoms and sites in the scene model start with this."""
 SERVO_STIFFNESS = 20.0

@@ -1,30 +1,33 @@
 """The robots by name: one line per robot. `robot_for(scene)` makes the scene's, once.
 
 Problem validation, RANDOM STATE, the World and plan.json all reach the robot through
-here, so nothing outside `pushplan.robots` needs to know which robot it is.
+here, so nothing outside `pushplan.robots` needs to know which robot it is. A robot's
+module (and MuJoCo with it) is imported when a scene first asks for that robot.
 """
 
 from __future__ import annotations
 
 import functools
-from collections.abc import Callable
-from typing import Literal
+import importlib
+from typing import TYPE_CHECKING, Literal, get_args
 
 from pushplan.errors import InvalidSetting, PushplanError
-from pushplan.robots.base import Robot, SceneLike
-from pushplan.robots.finger import Finger
-from pushplan.robots.katana import katana
-from pushplan.robots.mjcf import MJCF_KEYS, mjcf_arm
-from pushplan.robots.panda import panda
 
-ROBOTS: dict[str, Callable[[SceneLike], Robot]] = {
-    "finger": Finger,
-    "katana": katana,
-    "panda": panda,
-    "mjcf": mjcf_arm,
+if TYPE_CHECKING:
+    from pushplan.robots.base import Robot, SceneLike
+
+ROBOTS: dict[str, str] = {
+    "finger": "pushplan.robots.finger:Finger",
+    "katana": "pushplan.robots.katana:katana",
+    "panda": "pushplan.robots.panda:panda",
+    "mjcf": "pushplan.robots.mjcf:mjcf_arm",
 }
+"""Each robot's maker, `module:name`: a function from the scene to a `Robot`."""
 RobotName = Literal["finger", "katana", "panda", "mjcf"]
-KEYS: dict[str, tuple[str, ...]] = {"mjcf": MJCF_KEYS}
+assert tuple(ROBOTS) == get_args(RobotName)
+KEYS: dict[str, tuple[str, ...]] = {
+    "mjcf": ("robot_file", "tip_site", "tip_radius", "base", "joints", "home", "joint_speeds"),
+}
 """The scene keys only some robot reads (the others leave them unset)."""
 
 
@@ -37,4 +40,5 @@ def robot_for(scene: SceneLike) -> Robot:
         given = [key for key in keys if getattr(scene, key, None) is not None]
         if given and name != scene.robot:
             raise InvalidSetting(f"scene.{given[0]}", f'is a setting of robot = "{name}", not of {scene.robot}')
-    return ROBOTS[scene.robot](scene)
+    module, _, maker = ROBOTS[scene.robot].partition(":")
+    return getattr(importlib.import_module(module), maker)(scene)

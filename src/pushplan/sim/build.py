@@ -1,6 +1,8 @@
-"""Build the MuJoCo model (table, object, robot) with `mujoco.MjSpec`."""
+"""Build the MuJoCo model (table, object, robot, obstacles) with `mujoco.MjSpec`."""
 
 from __future__ import annotations
+
+import math
 
 import mujoco
 import numpy as np
@@ -8,7 +10,7 @@ import numpy as np
 from pushplan.config.scene import SceneConfig
 from pushplan.robots.base import ARM_BITS, OBJECT_AFFINITY, OBJECT_BITS, TABLE_AFFINITY, TABLE_BITS, Robot
 from pushplan.sim.objects import PINK, ObjectShape
-from pushplan.sim.obstacles import add_obstacles
+from pushplan.sim.obstacles import MOVABLE_RGBA, STATIC_RGBA, Obstacle, ObstacleShape
 
 
 def build_model(scene: SceneConfig, shape: ObjectShape, robot: Robot) -> mujoco.MjModel:
@@ -238,3 +240,46 @@ def _volume(kind: str, size: tuple[float, ...]) -> float:
     if kind == "box":
         return 8.0 * size[0] * size[1] * size[2]
     return np.pi * size[0] ** 2 * 2.0 * size[1]
+
+
+def add_obstacles(spec: mujoco.MjSpec, obstacles: tuple[Obstacle, ...], friction: float) -> None:
+    """Add a scene's obstacles to `spec`: fixtures as world geoms, movable ones as free bodies.
+
+    Obstacle `i` (from 0) is the geom (and, if movable, the body and free joint) `obstacle{i}`.
+    Its geom has contact priority over the others, so that its own friction is the one of
+    every contact it makes; it collides with the object, the robot, the table and the other
+    obstacles. Obstacles come after the object and the robot (bodies, joints, geoms), so that
+    the object's pose stays `qpos[:7]` and the robot's joints keep their addresses; with no
+    obstacles the model is exactly the one without them.
+    """
+    for i, ob in enumerate(obstacles):
+        own = friction if ob.friction is None else ob.friction
+        kind, size, volume = _obstacle_geom(ob.shape, ob.extents)
+        pos = [float(ob.x), float(ob.y), ob.extents[2] / 2]
+        if ob.movable:
+            parent = spec.worldbody.add_body(name=f"obstacle{i}", pos=pos, quat=ob.quat())
+            parent.add_freejoint(name=f"obstacle{i}")
+            placement: dict = {"pos": [0.0, 0.0, 0.0], "density": ob.mass / volume, "rgba": list(MOVABLE_RGBA)}
+        else:
+            parent = spec.worldbody
+            placement = {"pos": pos, "quat": ob.quat(), "rgba": list(STATIC_RGBA)}
+        parent.add_geom(
+            name=f"obstacle{i}",
+            type=kind,
+            size=size,
+            friction=[own, 0.0, 0.0],
+            priority=1,
+            contype=OBJECT_BITS,
+            conaffinity=OBJECT_AFFINITY,
+            **placement,
+        )
+
+
+def _obstacle_geom(
+    shape: ObstacleShape, extents: tuple[float, float, float]
+) -> tuple[mujoco.mjtGeom, list[float], float]:
+    """The MuJoCo geom type and size of an obstacle of this kind and full `extents` [m], and its volume [m^3]."""
+    sx, sy, sz = extents
+    if shape.round:
+        return mujoco.mjtGeom.mjGEOM_CYLINDER, [sx / 2, sz / 2, 0.0], math.pi * (sx / 2) ** 2 * sz
+    return mujoco.mjtGeom.mjGEOM_BOX, [sx / 2, sy / 2, sz / 2], sx * sy * sz

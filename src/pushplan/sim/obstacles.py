@@ -1,18 +1,14 @@
-"""Obstacles on the table: fixtures (walls, blocks, posts) and movable objects, and how they enter the model.
+"""Obstacles on the table: fixtures (walls, blocks, posts) and movable objects, as plain data, and their checks.
 
 An `Obstacle` is plain data, like the rest of a `SceneConfig`: a box, a cylinder or a
 wall (a box with a wall's default size, always fixed) standing on the table at (x, y)
 (both required: no obstacle stands at the origin by default), turned by yaw. What a kind
-is (its MuJoCo primitive, default size, round or not, fixed or not) is one entry of
-`OBSTACLE_KINDS`; nothing outside this module asks which kind an obstacle is. A static
-obstacle is a geom fixed to the world; a movable one is a free body that the object (or
-the finger) can push, simulated and settled with the object, its state part of every
-snapshot. A movable obstacle may be given `max_displacement`:
-how far its centre may end up from where it started, in the plane.
-
-In the model, obstacles come after the object and the robot (bodies, joints, geoms), so
-that the object's pose stays `qpos[:7]` and the robot's joints keep their addresses;
-with no obstacles the model is exactly the one without this module.
+is (default size, round or not, fixed or not) is one entry of `OBSTACLE_KINDS`; nothing
+outside this module and `sim.build` asks which kind an obstacle is. In the model
+(`sim.build.add_obstacles`) a static obstacle is a geom fixed to the world; a movable one
+is a free body that the object (or the finger) can push, simulated and settled with the
+object, its state part of every snapshot. A movable obstacle may be given
+`max_displacement`: how far its centre may end up from where it started, in the plane.
 """
 
 from __future__ import annotations
@@ -22,18 +18,16 @@ import math
 from dataclasses import dataclass, field
 from typing import Literal, get_args
 
-import mujoco
 import numpy as np
 
 from pushplan.errors import InvalidSetting
-from pushplan.robots.base import OBJECT_AFFINITY, OBJECT_BITS
 
 ObstacleKind = Literal["box", "cylinder", "wall"]
 
 
 @dataclass(frozen=True)
 class ObstacleShape:
-    """What one kind of obstacle is: its MuJoCo primitive, its default size, and its two properties."""
+    """What one kind of obstacle is: its default size and its two properties (`sim.build` makes its MuJoCo geom)."""
 
     default_size: tuple[float, float, float]
     """Full extents [m] of an obstacle given no size."""
@@ -41,13 +35,6 @@ class ObstacleShape:
     """A cylinder standing upright: its size is (diameter, diameter, height), its footprint a disc."""
     fixed: bool = False
     """Always fixed to the table (never movable)."""
-
-    def geom(self, extents: tuple[float, float, float]) -> tuple[mujoco.mjtGeom, list[float], float]:
-        """The MuJoCo geom type and size of an obstacle of these full `extents` [m], and its volume [m^3]."""
-        sx, sy, sz = extents
-        if self.round:
-            return mujoco.mjtGeom.mjGEOM_CYLINDER, [sx / 2, sz / 2, 0.0], math.pi * (sx / 2) ** 2 * sz
-        return mujoco.mjtGeom.mjGEOM_BOX, [sx / 2, sy / 2, sz / 2], sx * sy * sz
 
 
 OBSTACLE_KINDS: dict[str, ObstacleShape] = {
@@ -178,37 +165,6 @@ def validate_obstacles(obstacles: tuple[Obstacle, ...], workspace: tuple[float, 
                 f"at ({ob.x}, {ob.y}) is movable, so it must start inside the workspace "
                 f"x [{x0}, {x1}], y [{y0}, {y1}] (where it must stay)",
             )
-
-
-def add_obstacles(spec: mujoco.MjSpec, obstacles: tuple[Obstacle, ...], friction: float) -> None:
-    """Add a scene's obstacles to `spec`: fixtures as world geoms, movable ones as free bodies.
-
-    Obstacle `i` (from 0) is the geom (and, if movable, the body and free joint) `obstacle{i}`.
-    Its geom has contact priority over the others, so that its own friction is the one of
-    every contact it makes; it collides with the object, the robot, the table and the other
-    obstacles.
-    """
-    for i, ob in enumerate(obstacles):
-        own = friction if ob.friction is None else ob.friction
-        kind, size, volume = ob.shape.geom(ob.extents)
-        pos = [float(ob.x), float(ob.y), ob.extents[2] / 2]
-        if ob.movable:
-            parent = spec.worldbody.add_body(name=f"obstacle{i}", pos=pos, quat=ob.quat())
-            parent.add_freejoint(name=f"obstacle{i}")
-            placement: dict = {"pos": [0.0, 0.0, 0.0], "density": ob.mass / volume, "rgba": list(MOVABLE_RGBA)}
-        else:
-            parent = spec.worldbody
-            placement = {"pos": pos, "quat": ob.quat(), "rgba": list(STATIC_RGBA)}
-        parent.add_geom(
-            name=f"obstacle{i}",
-            type=kind,
-            size=size,
-            friction=[own, 0.0, 0.0],
-            priority=1,
-            contype=OBJECT_BITS,
-            conaffinity=OBJECT_AFFINITY,
-            **placement,
-        )
 
 
 def _number(value: object) -> bool:
