@@ -21,6 +21,8 @@ from pushplan.planning.base import Progress, TerminationCondition
 from pushplan.planning.registry import PLANNERS, plan_with
 from pushplan.studies.bench import solved
 
+pytestmark = pytest.mark.sim
+
 
 def slide(seed: int = 3, dy: float = 0.04) -> Problem:
     """A 4 cm straight slide with a 3 cm / 15 degree tolerance: easy enough for every planner."""

@@ -117,6 +117,7 @@ def test_the_readme_and_getting_started_name_only_commands_flags_and_files_that_
                 assert (ROOT / word).is_file(), (page, word)
 
 
+@pytest.mark.sim
 def test_the_mjcf_example_loads_and_without_its_radian_line_is_refused_as_the_robots_page_says(tmp_path):
     problem = Problem.load(ROOT / "examples" / "mjcf_arm.toml")
     assert problem.scene.robot == "mjcf" and Path(problem.scene.robot_file).is_file()
@@ -131,6 +132,7 @@ def test_the_mjcf_example_loads_and_without_its_radian_line_is_refused_as_the_ro
 
 
 @pytest.mark.slow
+@pytest.mark.sim
 def test_the_mjcf_example_plans_and_replays():
     """The robots page's example, as `pushplan plan --problem examples/mjcf_arm.toml` plans it (about 2 minutes)."""
     from pushplan import plan, replay

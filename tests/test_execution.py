@@ -8,6 +8,8 @@ from pushplan.execution.loop import ExecutionConfig, execute_plan
 from pushplan.execution.robot_io import observed_in
 from pushplan.sim.perturb import Perturbation, real_world
 
+pytestmark = pytest.mark.sim
+
 
 @pytest.mark.parametrize("closed_loop", [False, True])
 def test_zero_perturbation_reproduces_the_plan_exactly(easy_plan, closed_loop):

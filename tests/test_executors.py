@@ -22,6 +22,8 @@ from pushplan.studies.experiments import (
     trial_problem,
 )
 
+pytestmark = pytest.mark.sim
+
 ray = pytest.importorskip("ray")
 
 # Trials capped by iterations, not time, so that every run of them is the same.
@@ -44,6 +46,7 @@ def without_timings(row: dict) -> dict:
     return row
 
 
+@pytest.mark.ray
 def test_ray_writes_the_same_results_as_the_local_executor(tmp_path, local_ray):
     local = run_experiment(SMALL, tmp_path / "local", workers=2)
     on_ray = run_experiment(SMALL, tmp_path / "ray", workers=2, executor=Executor("ray"))
@@ -52,6 +55,7 @@ def test_ray_writes_the_same_results_as_the_local_executor(tmp_path, local_ray):
     assert all((tmp_path / "ray" / "plans" / f"{k}.json").exists() for k in on_ray)
 
 
+@pytest.mark.ray
 @pytest.mark.parametrize("kind", ["local", "ray"])
 def test_a_trial_that_raises_is_retried_then_recorded_as_failed_and_a_rerun_tries_it_again(tmp_path, kind, local_ray):
     plans = str(tmp_path / "plans")
@@ -66,6 +70,7 @@ def test_a_trial_that_raises_is_retried_then_recorded_as_failed_and_a_rerun_trie
     assert totals[0] == 1 and rows["broken"]["failed"]
 
 
+@pytest.mark.ray
 def test_an_interrupted_ray_sweep_resumes_with_only_the_missing_trials(tmp_path, local_ray):
     out = tmp_path / "sweep"
     sweep_cfg = ExperimentConfig(pushes=(4, 8), trials=4, time_limit=120.0, max_iterations=10)

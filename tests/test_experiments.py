@@ -7,6 +7,8 @@ from pushplan import PushplanError
 from pushplan.render.plots import make_plots, success_table
 from pushplan.studies.experiments import ExperimentConfig, load_results, run_experiment, trial_problem
 
+pytestmark = pytest.mark.sim
+
 TINY = ExperimentConfig(pushes=(4,), trials=2, time_limit=2.0, preset="random", seed=5)
 
 

@@ -16,6 +16,8 @@ from pushplan.planning.registry import plan_with
 from pushplan.planning.simulate import RHO_FALL, RHO_RISE, simulate_action
 from pushplan.sim.world import World
 
+pytestmark = pytest.mark.sim
+
 
 def test_a_push_is_cut_at_the_first_control_period_where_rho_rises_once_it_has_fallen():
     """A box pushed through its centre towards a pose 4 cm on: rho falls, then rises as the box overshoots.

@@ -27,6 +27,8 @@ from pushplan.robots.katana import (
 from pushplan.robots.registry import robot_for
 from pushplan.sim.world import World
 
+pytestmark = pytest.mark.sim
+
 KATANA = SceneConfig(robot="katana")
 ARM = robot_for(KATANA)
 

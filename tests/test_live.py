@@ -19,6 +19,8 @@ from pushplan.execution.protocol import RemoteRobot, serve
 from pushplan.execution.robot_io import SimulatedRobot
 from pushplan.sim.perturb import Perturbation, drawn_world
 
+pytestmark = pytest.mark.sim
+
 PERTURBATION = "friction=0.3,mass=0.2,com=0.01,pose=0.01"
 
 

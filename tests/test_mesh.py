@@ -19,6 +19,8 @@ from pushplan.errors import PushplanError
 from pushplan.geometry.poses import quat_conj, quat_from_axis_angle, quat_mul, rotate, rotation_error_deg
 from pushplan.sim import mesh as mesh_module
 
+pytestmark = pytest.mark.sim
+
 OBJECTS = Path(__file__).resolve().parents[1] / "examples" / "objects"
 
 

@@ -17,6 +17,8 @@ from pushplan.planning.registry import plan_with
 from pushplan.planning.simulate import simulate_action
 from pushplan.planning.two_level import TwoLevelRRT, paper
 
+pytestmark = pytest.mark.sim
+
 CUBE = (0.06, 0.06, 0.06)
 WALL = Obstacle("wall", size=(0.30, 0.02, 0.08), x=0.0, y=0.10)
 """A wall along x whose near face is at y = 0.09."""

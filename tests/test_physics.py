@@ -9,6 +9,8 @@ from pushplan import Placement, Push, SceneConfig, World
 from pushplan.actions import pushes as push_ops
 from pushplan.geometry.poses import rotation_error_deg
 
+pytestmark = pytest.mark.sim
+
 MU = 0.5
 
 

@@ -15,6 +15,8 @@ from pushplan.errors import PushplanError
 from pushplan.geometry.poses import rho, rotation_error_deg, translation_error
 from pushplan.planning.simulate import simulate_action
 
+pytestmark = pytest.mark.sim
+
 
 def test_easy_problem_is_solved_and_replays_to_its_final_pose(easy_plan):
     assert easy_plan.success

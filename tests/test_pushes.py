@@ -1,7 +1,10 @@
 import numpy as np
+import pytest
 
 from pushplan import Placement, SceneConfig, World
 from pushplan.actions.pushes import TABLE_CLEARANCE, free_surfaces, push_through, sample_pushes_inplace
+
+pytestmark = pytest.mark.sim
 
 
 def surface_names(world, face):

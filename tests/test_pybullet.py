@@ -22,6 +22,8 @@ from pushplan.geometry.poses import rotation_error_deg
 from pushplan.sim.obstacles import Obstacle
 from pushplan.sim.perturb import Perturbation, drawn_world
 
+pytestmark = pytest.mark.sim
+
 pybullet = pytest.importorskip(
     "pybullet", reason="the PyBullet table's optional extra: pip install 'pushplan[pybullet]'"
 )

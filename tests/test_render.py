@@ -7,6 +7,8 @@ from pushplan import World
 from pushplan.actions.pushes import Push
 from pushplan.render.frames import CameraConfig, PushMark, Renderer, render_plan
 
+pytestmark = pytest.mark.sim
+
 W, H = 320, 240
 
 

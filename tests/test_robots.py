@@ -25,6 +25,8 @@ from pushplan.robots.panda import PANDA_HOME, PANDA_LIMITS, PANDA_SPEEDS, dh_fra
 from pushplan.robots.registry import robot_for
 from pushplan.sim.world import World
 
+pytestmark = pytest.mark.sim
+
 ARMS = ("katana", "panda")
 PANDA = SceneConfig(robot="panda")
 

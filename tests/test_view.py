@@ -19,6 +19,8 @@ from pushplan.geometry.poses import rotation_error_deg, translation_error
 from pushplan.result.plan import Plan
 from pushplan.robots.base import TIP_RADIUS as FINGER_RADIUS
 
+pytestmark = pytest.mark.sim
+
 viser = pytest.importorskip("viser", reason="the viewer's optional extra: pip install 'pushplan[view]'")
 
 from pushplan.viewer.page import LivePage, PlanPage, start_server, stop_server  # noqa: E402
@@ -176,6 +178,7 @@ def test_view_without_viser_says_how_to_install_it(easy_plan, tmp_path, capsys, 
     assert "pip install 'pushplan[view]'" in capsys.readouterr().err
 
 
+@pytest.mark.browser
 def test_a_real_browser_draws_the_plan_and_steps_to_its_last_push(easy_plan, tmp_path):
     import imageio.v3 as iio
 

@@ -5,6 +5,8 @@ from pushplan import Placement, Push, SceneConfig, World
 from pushplan.actions import pushes as push_ops
 from pushplan.geometry.poses import rotation_error_deg
 
+pytestmark = pytest.mark.sim
+
 
 def test_snapshot_restore_is_bit_exact():
     world = World(SceneConfig())

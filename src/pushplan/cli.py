@@ -44,8 +44,7 @@ from pushplan.result.plan import Plan
 from pushplan.result.replay import replay
 from pushplan.robots.registry import KEYS as ROBOT_KEYS
 from pushplan.robots.registry import RobotName
-from pushplan.sim.kinds import make_object
-from pushplan.sim.objects import ObjectKind
+from pushplan.sim.kinds import ObjectKind, make_object
 from pushplan.sim.world import World, resting_face
 from pushplan.studies.bench import DEFAULT_SUITE, BenchConfig
 from pushplan.studies.experiments import Executor, ExperimentConfig, failed

@@ -38,7 +38,7 @@ class PlannerConfig:
     """The default planner (`two-level`) first runs the greedy planner, giving up after this many rounds of N pushes
     in a row lower rho no further, unless a fixture crosses the straight way from start to goal: where it reaches
     the goal its chain is the first solution, and the tree's plan, searched for as with 0 (off), replaces it once
-    found (see `baselines.TwoLevel`)."""
+    found (see `planning.two_level.TwoLevel`)."""
     goal_bias: float = 0.5
     """Probability that RANDOM STATE returns the goal."""
     goal_backoff: int = 0
@@ -88,7 +88,7 @@ class PlannerConfig:
     def free_rotation(self) -> bool:
         """Does the goal leave the orientation free (a rotation tolerance of 180 degrees: position only)?
 
-        Then every planner judges pushes by the position half of rho alone (`poses.rho_to`)."""
+        Then every planner judges pushes by the position half of rho alone (`geometry.poses.rho_to`)."""
         return self.goal_tolerance_deg >= 180.0
 
 

@@ -42,7 +42,7 @@ class Placement:
     (`pushplan faces`), or the body-frame direction that faces the table (`[0, 0, -1]`: the nearest
     face's); None: the object's first stable face."""
     symmetry: Symmetry | None = None
-    """Goal only: which turns of the object count as the same pose (see `poses.Symmetry`): `none`,
+    """Goal only: which turns of the object count as the same pose (see `geometry.poses.Symmetry`): `none`,
     `axis` (spin about the object's own z axis), `yaw` (turn about the vertical), `box` (half-turns
     about its axes); None: the object's own (a cylinder: `axis`; the others: `none`)."""
 

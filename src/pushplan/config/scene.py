@@ -13,8 +13,8 @@ from typing import Any
 from pushplan.config.checks import _number, _positive
 from pushplan.errors import InvalidSetting, PushplanError
 from pushplan.robots.registry import RobotName, robot_for
-from pushplan.sim.kinds import make_object
-from pushplan.sim.objects import ObjectKind, ObjectShape
+from pushplan.sim.kinds import ObjectKind, make_object
+from pushplan.sim.objects import ObjectShape
 from pushplan.sim.obstacles import Obstacle, validate_obstacles
 
 SUPPORT_MIN = 0.1
@@ -50,7 +50,7 @@ class SceneConfig:
     support: float | None = None
     """Where the object presses on the table, for its boxes (the box, the polyflap's flanges): a face on the
     table bears on the corners of the face shrunk by this about its centre, from SUPPORT_MIN (0.1) to 1
-    (`scene.build.add_support`; calibration fits it); None: on the face's own corners, as MuJoCo's box contacts
+    (`sim.build.add_support`; calibration fits it); None: on the face's own corners, as MuJoCo's box contacts
     do."""
     friction: float = 0.5
     """Sliding friction coefficient between object and table."""

@@ -1,13 +1,13 @@
 """The object kinds: one builder per kind, from the scene's object settings to an `ObjectShape`.
 
-A new kind is one function `scene -> ObjectShape` and one line in `OBJECT_KINDS`; nothing outside
-asks which kind an object is.
+A new kind is one function `scene -> ObjectShape` and one line in `OBJECT_KINDS` (its name in
+`ObjectKind` beside it); nothing outside asks which kind an object is.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
+from typing import Any, Literal, get_args
 
 from pushplan.errors import InvalidSetting
 from pushplan.sim.mesh import mesh_object
@@ -19,6 +19,8 @@ OBJECT_KINDS: dict[str, Callable[[Any], ObjectShape]] = {
     "cylinder": primitive("cylinder", cylinder_shape),
     "mesh": mesh_object,
 }
+ObjectKind = Literal["polyflap", "box", "cylinder", "mesh"]
+assert tuple(OBJECT_KINDS) == get_args(ObjectKind)
 
 
 def make_object(scene: Any) -> ObjectShape:

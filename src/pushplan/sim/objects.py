@@ -17,8 +17,6 @@ import numpy as np
 
 from pushplan.errors import InvalidSetting, PushplanError
 
-ObjectKind = Literal["polyflap", "box", "cylinder", "mesh"]
-
 PINK = (0.91, 0.42, 0.62, 1.0)
 GREY = (0.55, 0.57, 0.60, 1.0)
 
@@ -114,7 +112,8 @@ class Face:
 class ObjectShape:
     """The geometry of one object, in its centre-of-mass body frame."""
 
-    kind: ObjectKind
+    kind: str
+    """Its kind's name in `sim.kinds.OBJECT_KINDS`."""
     size: tuple[float, float, float]
     mass: float
     geoms: tuple[Geom, ...]

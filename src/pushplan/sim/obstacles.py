@@ -50,7 +50,7 @@ STATIC_RGBA = (0.36, 0.40, 0.47, 1.0)
 MOVABLE_RGBA = (0.95, 0.60, 0.15, 1.0)
 """... movable obstacles orange."""
 TABLE_BEYOND_WORKSPACE = 0.15
-"""The table top reaches at least this far beyond the workspace on every side [m] (`scene.build`)."""
+"""The table top reaches at least this far beyond the workspace on every side [m] (`sim.build`)."""
 MAX_SIZE = 2.0
 """No extent of an obstacle may exceed this [m]."""
 
