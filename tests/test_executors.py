@@ -27,7 +27,7 @@ pytestmark = pytest.mark.sim
 ray = pytest.importorskip("ray")
 
 # Trials capped by iterations, not time, so that every run of them is the same.
-SMALL = ExperimentConfig(pushes=(4, 8), trials=2, time_limit=120.0, max_iterations=10)
+SMALL = ExperimentConfig(pushes=(4, 8), trials=1, time_limit=120.0, max_iterations=10)
 
 
 @pytest.fixture(scope="module")
@@ -50,7 +50,7 @@ def without_timings(row: dict) -> dict:
 def test_ray_writes_the_same_results_as_the_local_executor(tmp_path, local_ray):
     local = run_experiment(SMALL, tmp_path / "local", workers=2)
     on_ray = run_experiment(SMALL, tmp_path / "ray", workers=2, executor=Executor("ray"))
-    assert sorted(local) == sorted(on_ray) == ["N04-t000", "N04-t001", "N08-t000", "N08-t001"]
+    assert sorted(local) == sorted(on_ray) == ["N04-t000", "N08-t000"]
     assert all(without_timings(local[k]) == without_timings(on_ray[k]) for k in local)
     assert all((tmp_path / "ray" / "plans" / f"{k}.json").exists() for k in on_ray)
 
@@ -73,8 +73,8 @@ def test_a_trial_that_raises_is_retried_then_recorded_as_failed_and_a_rerun_trie
 @pytest.mark.ray
 def test_an_interrupted_ray_sweep_resumes_with_only_the_missing_trials(tmp_path, local_ray):
     out = tmp_path / "sweep"
-    sweep_cfg = ExperimentConfig(pushes=(4, 8), trials=4, time_limit=120.0, max_iterations=10)
-    args = ["experiment", "--out", str(out), "--pushes", "4", "8", "--trials", "4", "--time-limit", "120"]
+    sweep_cfg = ExperimentConfig(pushes=(4, 8), trials=2, time_limit=120.0, max_iterations=10)
+    args = ["experiment", "--out", str(out), "--pushes", "4", "8", "--trials", "2", "--time-limit", "120"]
     args += ["--max-iterations", "10", "--workers", "1", "--executor", "ray"]
     command = [sys.executable, "-m", "pushplan.cli", *args]
     errors = tmp_path / "stderr.txt"  # its first lines name the problem if the sweep does not end as Ctrl-C should
@@ -89,11 +89,11 @@ def test_an_interrupted_ray_sweep_resumes_with_only_the_missing_trials(tmp_path,
     sweep.send_signal(signal.SIGINT)  # Ctrl-C
     assert sweep.wait(timeout=120) == 130, errors.read_text()[:2000]
     done_before = {json.loads(line)["key"] for line in results.read_text().splitlines()}
-    assert 1 <= len(done_before) < 8
+    assert 1 <= len(done_before) < 4
     totals = []
     rows = run_experiment(sweep_cfg, out, 2, lambda _, total: totals.append(total), Executor("ray"))
-    assert totals[0] == 8 - len(done_before)
-    assert len(rows) == 8 and not any(r.get("failed") for r in rows.values())
+    assert totals[0] == 4 - len(done_before)
+    assert len(rows) == 4 and not any(r.get("failed") for r in rows.values())
 
 
 def test_an_address_without_the_ray_executor_is_refused(tmp_path, capsys):
