@@ -128,7 +128,7 @@ def test_ctrl_c_while_shortening_stops_it_at_once_with_the_plan_as_far_as_shorte
     # Ctrl-C at the second change tried: the first is kept or not, whole; nothing more is tried.
     code = (
         "import os, signal\n"
-        "from pushplan import improve\n"
+        "from pushplan.planning import improve\n"
         "real, tries = improve._try_change, []\n"
         "def trying(*args):\n"
         "    tries.append(1)\n"
