@@ -29,6 +29,7 @@ from calibration import recorded
 from pushplan import Plan, Problem
 from pushplan.execution.calibrate import calibrate, fitted_scene
 from pushplan.execution.loop import ExecutionConfig, execute_live
+from pushplan.execution.report import TrialResult
 from pushplan.execution.robot_io import SimulatedRobot
 from pushplan.planning.registry import plan_with
 from pushplan.sim.perturb import drawn_world
@@ -37,7 +38,7 @@ from robustness import PERTURBATION, SUITE, suite_problems
 PLANNER = "two-level-paper"
 
 
-def executed(planned: Plan, problem: Problem, trial: int, closed_loop: bool) -> dict:
+def executed(planned: Plan, problem: Problem, trial: int, closed_loop: bool) -> TrialResult:
     """`planned` executed on draw `trial`'s world (seed 0) of the nominal `problem`, open or closed loop.
 
     The world is drawn from `problem`, not from `planned.problem`: a calibrated plan's problem is
@@ -51,10 +52,10 @@ def executed(planned: Plan, problem: Problem, trial: int, closed_loop: bool) -> 
 
 def outcomes(planned: Plan, problem: Problem, trial: int, closed_loop: bool) -> list:
     """[open-loop success] or [open-loop success, closed-loop success, closed-loop replans]."""
-    row = [executed(planned, problem, trial, False)["success"]]
+    row = [executed(planned, problem, trial, False).success]
     if closed_loop:
         closed = executed(planned, problem, trial, True)
-        row += [closed["success"], closed["replans"]]
+        row += [closed.success, closed.replans]
     return row
 
 
@@ -69,8 +70,8 @@ def one_problem(path: Path, draws: int, pushes: int, max_evaluations: int, time_
         fit = calibrate(problem, records, max_evaluations=max_evaluations)
         scene = fitted_scene(problem.scene, fit)
         calibrated = plan_with(PLANNER, dataclasses.replace(problem, scene=scene), workers=1)
-        true = (factors["friction"], factors["finger_friction"], factors["mass"])
-        found = tuple(fit["factors"][k] for k in ("friction", "finger_friction", "mass"))
+        true = (factors.friction, factors.finger_friction, factors.mass)
+        found = (fit.factors.friction, fit.factors.finger_friction, fit.factors.mass)
         before = outcomes(nominal, problem, trial, closed_loop)
         after = outcomes(calibrated, problem, trial, closed_loop) if calibrated.success else [False] * len(before)
         rows.append((true, found, nominal.success, calibrated.success, before, after))

@@ -26,11 +26,11 @@ from pushplan.actions import pushes as push_ops
 from pushplan.execution.calibrate import RecordedPush, calibrate
 from pushplan.execution.loop import observe_on
 from pushplan.execution.robot_io import SimulatedRobot
-from pushplan.sim.perturb import Perturbation, drawn_world
+from pushplan.sim.perturb import Factors, Perturbation, drawn_world
 from pushplan.sim.world import World
 
 
-def recorded(problem: Problem, trial: int, n: int) -> tuple[list[RecordedPush], dict]:
+def recorded(problem: Problem, trial: int, n: int) -> tuple[list[RecordedPush], Factors]:
     world, factors = drawn_world(problem, Perturbation(friction=0.3, mass=0.2, com=0.01), 0, trial)
     robot, model = SimulatedRobot(world, problem.planner.settle_time), World(problem.scene)
     rng = np.random.default_rng([0, trial, 2])
@@ -62,15 +62,15 @@ def draw_rows(trial: int, max_evaluations: int) -> list[str]:
     rows = []
     for n in (10, 30):
         fit = calibrate(PROBLEM, pushes[:n], max_evaluations=max_evaluations)
-        f = fit["factors"]
-        com = np.linalg.norm(np.subtract(fit["com_shift_m"], factors["com_shift"])) * 1000
-        b, a = fit["before"], fit["after"]
+        f = fit.factors
+        com = np.linalg.norm(np.subtract(fit.com_shift_m, factors.com_shift)) * 1000
+        b, a = fit.before, fit.after
         rows.append(
-            f"{trial} {n:2d} | {f['friction'] - factors['friction']:+.3f} | "
-            f"{f['finger_friction'] - factors['finger_friction']:+.3f} | {f['mass'] - factors['mass']:+.3f} | "
-            f"{com:.1f} | {b['median_cm']:.2f}/{b['median_deg']:.2f} | {a['median_cm']:.2f}/{a['median_deg']:.2f}"
-            f"  (true x{factors['friction']:.2f} x{factors['finger_friction']:.2f} x{factors['mass']:.2f}, "
-            f"{np.linalg.norm(factors['com_shift']) * 1000:.1f} mm; {fit['evaluations']} evaluations)"
+            f"{trial} {n:2d} | {f.friction - factors.friction:+.3f} | "
+            f"{f.finger_friction - factors.finger_friction:+.3f} | {f.mass - factors.mass:+.3f} | "
+            f"{com:.1f} | {b.median_cm:.2f}/{b.median_deg:.2f} | {a.median_cm:.2f}/{a.median_deg:.2f}"
+            f"  (true x{factors.friction:.2f} x{factors.finger_friction:.2f} x{factors.mass:.2f}, "
+            f"{np.linalg.norm(factors.com_shift) * 1000:.1f} mm; {fit.evaluations} evaluations)"
         )
     return rows
 

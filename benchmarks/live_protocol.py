@@ -24,6 +24,7 @@ import tyro
 
 from pushplan import Placement, PlannerConfig, Problem, plan
 from pushplan.execution.loop import ExecutionConfig, execute_plan, execute_remote
+from pushplan.execution.report import TrialResult
 from pushplan.sim.perturb import Perturbation
 
 PERTURBATION = "friction=0.3,mass=0.2,com=0.01,pose=0.01"
@@ -53,17 +54,15 @@ def main(trials: int = 6, seed: int = 0) -> None:
             server.kill()
             server.wait()
 
-    def same(a: dict, b: dict) -> bool:
-        return {k: v for k, v in a.items() if not k.endswith("time_s")} == {
-            k: v for k, v in b.items() if not k.endswith("time_s")
-        }
+    def same(a: TrialResult, b: TrialResult) -> bool:
+        return a.end_row() == b.end_row() and a.factors == b.factors
 
-    agree = [same(a, b) for a, b in zip(local["per_trial"], remote["per_trial"], strict=True)]
+    agree = [same(a, b) for a, b in zip(local.per_trial, remote.per_trial, strict=True)]
     pushes = [(a, b) for a, b in zip(local_rows, remote_rows, strict=True) if a["kind"] == "push"]
     overhead = [b["wall_s"] - a["wall_s"] for a, b in pushes]
     print(
         f"{sum(agree)} of {trials} trials the same over the protocol as in process "
-        f"(success {local['success_rate']:.0%}, {local['repairs']} repairs, {local['replans']} replans, "
+        f"(success {local.success_rate:.0%}, {local.repairs} repairs, {local.replans} replans, "
         f"{len(pushes)} pushes)"
     )
     inside = statistics.median(a["wall_s"] for a, _ in pushes)

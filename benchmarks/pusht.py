@@ -131,19 +131,18 @@ def mujoco_rows(fitted_on: list[dict], held_out: list[dict], evaluations: int = 
     result = calibrate(problem, train, max_evaluations=evaluations)
     held = Fit(Problem(scene=fitted_scene(scene, result)), test).errors(np.array([1.0, 1, 1, 0, 0, 0]))
     nominal = Fit(problem, test).errors(np.array([1.0, 1, 1, 0, 0, 0]))
-    b, a = result["before"], result["after"]
+    b, a = result.before, result.after
     return "\n".join(
         [
             "| MuJoCo (the T as a mesh, free finger) | median error | median turn error |",
             "|---|---|---|",
-            f"| nominal (before) | {10 * b['median_cm']:.2f} mm | {b['median_deg']:.2f} deg |",
-            f"| calibrated ({result['evaluations']} evaluations) | {10 * a['median_cm']:.2f} mm | "
-            f"{a['median_deg']:.2f} deg |",
+            f"| nominal (before) | {10 * b.median_cm:.2f} mm | {b.median_deg:.2f} deg |",
+            f"| calibrated ({result.evaluations} evaluations) | {10 * a.median_cm:.2f} mm | {a.median_deg:.2f} deg |",
             f"| nominal, held out | {1000 * np.median(nominal[:, 0]):.2f} mm | {np.median(nominal[:, 1]):.2f} deg |",
             f"| calibrated, held out | {1000 * np.median(held[:, 0]):.2f} mm | {np.median(held[:, 1]):.2f} deg |",
             "",
-            f"fitted: friction {result['friction']:.3f}, finger friction {result['finger_friction']:.3f}, "
-            f"mass {result['mass_kg']:.3f} kg, centre of mass shift {np.round(result['com_shift_m'], 4).tolist()} m",
+            f"fitted: friction {result.friction:.3f}, finger friction {result.finger_friction:.3f}, "
+            f"mass {result.mass_kg:.3f} kg, centre of mass shift {np.round(result.com_shift_m, 4).tolist()} m",
         ]
     )
 

@@ -93,10 +93,7 @@ def one_problem(path: Path, executions: int, robust: int, time_limit: float, pus
     }
     return {
         "planned": (plain.success, sturdy.success),
-        **{
-            k: (v["success_rate"], v["replans"], v["repairs"], v["replan_time_s"] + v["repair_time_s"])
-            for k, v in modes.items()
-        },
+        **{k: (v.success_rate, v.replans, v.repairs, v.replan_time_s + v.repair_time_s) for k, v in modes.items()},
     }
 
 

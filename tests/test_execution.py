@@ -6,16 +6,16 @@ from pushplan import Placement, Push, PushplanError, SceneConfig
 from pushplan.actions import pushes as push_ops
 from pushplan.execution.loop import ExecutionConfig, execute_plan
 from pushplan.execution.robot_io import observed_in
-from pushplan.sim.perturb import Perturbation, real_world
+from pushplan.sim.perturb import Factors, Perturbation, real_world
 
 
 @pytest.mark.parametrize("closed_loop", [False, True])
 def test_zero_perturbation_reproduces_the_plan_exactly(easy_plan, closed_loop):
     report = execute_plan(easy_plan, Perturbation(), ExecutionConfig(trials=3, closed_loop=closed_loop))
-    assert report["success_rate"] == 1.0 and report["replans"] == 0 and report["repairs"] == 0
-    for trial in report["per_trial"]:
-        assert trial["final_pose"] == easy_plan.final_pose.tolist()
-        assert trial["pushes_executed"] == len(easy_plan.pushes)
+    assert report.success_rate == 1.0 and report.replans == 0 and report.repairs == 0
+    for trial in report.per_trial:
+        assert trial.final_pose == easy_plan.final_pose.tolist()
+        assert trial.pushes_executed == len(easy_plan.pushes)
 
 
 def test_closed_loop_reaches_the_goal_where_open_loop_misses(easy_plan):
@@ -24,9 +24,9 @@ def test_closed_loop_reaches_the_goal_where_open_loop_misses(easy_plan):
     cfg = ExecutionConfig(trials=1, seed=3, replan_time=60.0, workers=1)
     open_loop = execute_plan(easy_plan, perturbation, cfg)
     closed = execute_plan(easy_plan, perturbation, ExecutionConfig(**{**cfg.__dict__, "closed_loop": True}))
-    assert open_loop["success_rate"] == 0.0
-    assert closed["success_rate"] == 1.0 and closed["repairs"] + closed["replans"] >= 1
-    assert closed["per_trial"][0]["factors"] == open_loop["per_trial"][0]["factors"]
+    assert open_loop.success_rate == 0.0
+    assert closed.success_rate == 1.0 and closed.repairs + closed.replans >= 1
+    assert closed.per_trial[0].factors == open_loop.per_trial[0].factors
 
 
 def test_the_rest_of_a_plan_still_reaches_the_goal_from_its_start_but_not_from_far_off(easy_plan):
@@ -49,7 +49,7 @@ def test_lower_friction_moves_the_tipping_height_up():
     faces = []
     for factor in (1.0, 0.5):
         scene = SceneConfig(object="box", size=(0.08, 0.08, 0.3), friction=0.5)
-        world = real_world(scene, {"friction": factor, "finger_friction": 1.0, "mass": 1.0, "com_shift": [0, 0, 0]})
+        world = real_world(scene, Factors(friction=factor))
         world.place_at_rest(Placement(0.0, 0.0, 0.0, "-z"), 3.0)
         push = Push(np.array([-0.1, 0.0, 0.12]), np.array([0.15, 0.0, 0.12]), 0.1)
         push_ops.execute(world, push, push.periods(0.05), 0.05, 3.0)
@@ -58,12 +58,8 @@ def test_lower_friction_moves_the_tipping_height_up():
 
 
 def test_a_heavier_object_with_a_shifted_centre_of_mass_is_modelled():
-    world = real_world(
-        SceneConfig(object="box"), {"friction": 1.0, "finger_friction": 1.0, "mass": 1.5, "com_shift": [0.02, 0.0, 0.0]}
-    )
-    nominal = real_world(
-        SceneConfig(object="box"), {"friction": 1.0, "finger_friction": 1.0, "mass": 1.0, "com_shift": [0.0, 0.0, 0.0]}
-    )
+    world = real_world(SceneConfig(object="box"), Factors(mass=1.5, com_shift=(0.02, 0.0, 0.0)))
+    nominal = real_world(SceneConfig(object="box"), Factors())
     body = world.model.body("object").id
     assert world.model.body_mass[body] == pytest.approx(1.5 * nominal.model.body_mass[body])
     # Where MuJoCo puts it: a box compiled as a "simple" body would keep it at the box's centre whatever body_ipos says.
@@ -77,9 +73,9 @@ def test_perturbation_draws_stay_in_their_ranges():
     rng = np.random.default_rng(0)
     for _ in range(200):
         f = p.draw(rng)
-        assert 0.7 <= f["friction"] <= 1.3 and 0.7 <= f["finger_friction"] <= 1.3 and 0.8 <= f["mass"] <= 1.2
-        assert np.linalg.norm(f["com_shift"]) <= 0.01 + 1e-12 and np.linalg.norm(f["start_shift"]) <= 0.005 + 1e-12
-        assert abs(f["start_yaw"]) <= 0.005
+        assert 0.7 <= f.friction <= 1.3 and 0.7 <= f.finger_friction <= 1.3 and 0.8 <= f.mass <= 1.2
+        assert np.linalg.norm(f.com_shift) <= 0.01 + 1e-12 and np.linalg.norm(f.start_shift) <= 0.005 + 1e-12
+        assert abs(f.start_yaw) <= 0.005
 
 
 @pytest.mark.parametrize("text", ["friction=-0.3", "mass=2", "com=1", "pose=nan", "speed=1", "friction", "mass=heavy"])

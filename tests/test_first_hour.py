@@ -207,7 +207,7 @@ def test_calibrate_refuses_pushes_from_different_worlds_and_fits_one_by_trial(ea
         report = execute_remote(easy_plan, address, ExecutionConfig(trials=2), record=rows.append)
         said = [proc.stdout.readline() for _ in range(2)]  # robot-sim says what it drew for each world
     for trial, line in enumerate(said):
-        friction = report["per_trial"][trial]["factors"]["friction"]
+        friction = report.per_trial[trial].factors["friction"]
         assert line.startswith(f"robot-sim: trial {trial}, perturbed friction=0.4 seed 5 trial {trial}: "), line
         assert f"friction x{friction:.3f}, finger friction x" in line
     pushes = [row for row in rows if row["kind"] == "push"]

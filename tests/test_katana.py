@@ -217,8 +217,8 @@ def test_a_katana_plan_executed_on_the_unperturbed_model_ends_where_planned(kata
 
     for closed_loop in (False, True):
         report = execute_plan(katana_plan, Perturbation(), ExecutionConfig(trials=1, closed_loop=closed_loop))
-        assert report["success_rate"] == 1.0 and report["repairs"] == 0
-        assert report["per_trial"][0]["final_pose"] == katana_plan.final_pose.tolist()
+        assert report.success_rate == 1.0 and report.repairs == 0
+        assert report.per_trial[0].final_pose == katana_plan.final_pose.tolist()
 
 
 def test_a_katana_repair_pushes_the_object_back_with_joint_trajectories(katana_plan):

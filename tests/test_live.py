@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import itertools
 import json
 import subprocess
@@ -16,14 +17,15 @@ import pytest
 from conftest import easy_problem
 from pushplan.execution.loop import ExecutionConfig, execute_live, execute_plan, execute_remote
 from pushplan.execution.protocol import RemoteRobot, serve
+from pushplan.execution.report import TrialResult
 from pushplan.execution.robot_io import SimulatedRobot
 from pushplan.sim.perturb import Perturbation, drawn_world
 
 PERTURBATION = "friction=0.3,mass=0.2,com=0.01,pose=0.01"
 
 
-def without_times(result: dict) -> dict:
-    return {k: v for k, v in result.items() if not k.endswith("time_s")}
+def without_times(result: TrialResult) -> dict:
+    return {k: v for k, v in result.to_dict().items() if not k.endswith("time_s")}
 
 
 @contextlib.contextmanager
@@ -54,10 +56,10 @@ def test_the_closed_loop_over_the_protocol_is_the_closed_loop_in_process(easy_pl
     rows: list[dict] = []
     with robot_sim(plan_file, "--perturb", PERTURBATION, "--seed", "3", "--connections", "2") as (address, _):
         remote = execute_remote(easy_plan, address, cfg, record=rows.append)
-    assert [without_times(r) for r in remote["per_trial"]] == [without_times(r) for r in local["per_trial"]]
-    assert local["repairs"] + local["replans"] >= 1  # the draws drift: the whole loop ran
+    assert [without_times(r) for r in remote.per_trial] == [without_times(r) for r in local.per_trial]
+    assert local.repairs + local.replans >= 1  # the draws drift: the whole loop ran
     pushes = [r for r in rows if r["kind"] == "push"]
-    assert len(pushes) == sum(r["pushes_executed"] for r in remote["per_trial"])
+    assert len(pushes) == sum(r.pushes_executed for r in remote.per_trial)
     for row in pushes:  # each push starts where the one before it left the object
         assert row["after"]["time"] > row["before"]["time"]
     for a, b in itertools.pairwise(pushes):
@@ -124,17 +126,17 @@ def test_a_failing_robot_stops_execution_with_its_reason_and_a_complete_record(e
         result = execute_live(easy_plan, remote, cfg, record=rows.append)
         remote.close()
     reason = REASONS[fault][link == "socket"]
-    assert result["stopped"].startswith(reason), result["stopped"]
+    assert result.stopped.startswith(reason), result.stopped
     if fault == "jump":
-        assert float(result["stopped"].split()[4]) == pytest.approx(0.5, abs=0.05)
-    assert not result["success"]
+        assert float(result.stopped.split()[4]) == pytest.approx(0.5, abs=0.05)
+    assert not result.success
     # The first push recorded in full, the second as failed (its outcome unseen), nothing after it.
-    assert result["pushes_executed"] == (1 if fault == "push" else 2)
+    assert result.pushes_executed == (1 if fault == "push" else 2)
     assert [r["kind"] for r in rows] == ["push", "failed", "end"]
-    assert rows[1]["reason"] == result["stopped"] and rows[1]["before"] == rows[0]["after"]
-    assert rows[-1]["stopped"] == result["stopped"]
+    assert rows[1]["reason"] == result.stopped and rows[1]["before"] == rows[0]["after"]
+    assert rows[-1]["stopped"] == result.stopped
     # The result ends where the last good observation saw the object; nothing moved it after the failure.
-    assert result["final_pose"] == rows[0]["after"]["pose"]
+    assert result.final_pose == rows[0]["after"]["pose"]
     if fault == "push":
         assert world.object_pose().tolist() == rows[0]["after"]["pose"]
 
@@ -152,11 +154,11 @@ def test_a_dropped_connection_stops_execution_with_its_reason(easy_plan, tmp_pat
                 proc.wait()
 
         result = execute_remote(easy_plan, address, ExecutionConfig(trials=2, closed_loop=True), record=record)
-    first, second = result["per_trial"]
-    assert first["pushes_executed"] == 1 and "the robot closed the connection" in first["stopped"]
-    assert second["pushes_executed"] == 0 and second["stopped"].startswith("cannot reach the robot at")
+    first, second = result.per_trial
+    assert first.pushes_executed == 1 and "the robot closed the connection" in first.stopped
+    assert second.pushes_executed == 0 and second.stopped.startswith("cannot reach the robot at")
     assert [r["kind"] for r in rows] == ["push", "failed", "end", "end"]
-    assert result["success_rate"] == 0.0 and result["stopped"] == 2
+    assert result.success_rate == 0.0 and result.stopped == 2
 
 
 def test_execute_records_every_push_and_refuses_a_robot_with_perturbations(easy_plan, tmp_path):
@@ -188,10 +190,10 @@ def test_calibration_on_records_of_the_model_itself_returns_the_nominal_paramete
     pushes, untouched = read_records(record, easy_plan.problem)
     assert len(pushes) == 2 * len(easy_plan.pushes) and untouched == []
     fit = calibrate(easy_plan.problem, pushes, max_evaluations=40)
-    assert fit["before"]["median_cm"] < 0.05 and fit["before"]["median_deg"] < 0.5  # the model agrees with itself
-    for name, factor in fit["factors"].items():
+    assert fit.before.median_cm < 0.05 and fit.before.median_deg < 0.5  # the model agrees with itself
+    for name, factor in dataclasses.asdict(fit.factors).items():
         assert factor == pytest.approx(1.0, abs=0.05), name
-    assert np.linalg.norm(fit["com_shift_m"]) < 0.003
+    assert np.linalg.norm(fit.com_shift_m) < 0.003
 
 
 def test_calibrate_writes_a_perturbed_worlds_centre_of_mass_and_the_calibrated_file_plans(tmp_path):
@@ -209,7 +211,7 @@ def test_calibrate_writes_a_perturbed_worlds_centre_of_mass_and_the_calibrated_f
             record=lambda row: rows.write(json.dumps(row) + "\n"),
         )
     # The polyflap lies on flange a: its body x and y are the table's plane, where the pushes see the centre of mass.
-    drawn = np.array(done["per_trial"][0]["factors"]["com_shift"])
+    drawn = np.array(done.per_trial[0].factors["com_shift"])
     assert np.linalg.norm(drawn[:2]) > 0.01
     assert (
         main(["calibrate", str(record), "--problem", str(plan_file), "--out", str(out), "--max-evaluations", "40"]) == 0

@@ -357,17 +357,17 @@ def test_a_perturbed_world_scales_each_movable_obstacles_friction_and_mass_by_dr
     ranges = Perturbation(friction=0.3, mass=0.2)
     world, factors = drawn_world(problem, ranges, 0, 0)
     nominal = World(problem.scene)
-    assert len(factors["obstacles"]) == 2 and factors["obstacles"][0] != factors["obstacles"][1]
-    for i, drawn in zip(world.movable, factors["obstacles"], strict=True):
+    assert len(factors.obstacles) == 2 and factors.obstacles[0] != factors.obstacles[1]
+    for i, drawn in zip(world.movable, factors.obstacles, strict=True):
         geom, body = world.model.geom(f"obstacle{i}"), world.model.body(f"obstacle{i}")
-        assert geom.friction[0] == pytest.approx(drawn["friction"] * nominal.model.geom(f"obstacle{i}").friction[0])
-        assert body.mass[0] == pytest.approx(drawn["mass"] * nominal.model.body(f"obstacle{i}").mass[0])
-        assert body.inertia == pytest.approx(drawn["mass"] * nominal.model.body(f"obstacle{i}").inertia)
-        assert 0.7 <= drawn["friction"] <= 1.3 and 0.8 <= drawn["mass"] <= 1.2
+        assert geom.friction[0] == pytest.approx(drawn.friction * nominal.model.geom(f"obstacle{i}").friction[0])
+        assert body.mass[0] == pytest.approx(drawn.mass * nominal.model.body(f"obstacle{i}").mass[0])
+        assert body.inertia == pytest.approx(drawn.mass * nominal.model.body(f"obstacle{i}").inertia)
+        assert 0.7 <= drawn.friction <= 1.3 and 0.8 <= drawn.mass <= 1.2
     assert world.model.geom("obstacle0").friction[0] == nominal.model.geom("obstacle0").friction[0]  # the wall
     # The object's factors are drawn first: the same with or without movable obstacles.
     bare_factors = drawn_world(dataclasses.replace(problem, scene=cube_scene(WALL)), ranges, 0, 0)[1]
-    assert {k: v for k, v in factors.items() if k != "obstacles"} == bare_factors
+    assert dataclasses.replace(factors, obstacles=()) == bare_factors
     # Unperturbed: the nominal model, obstacles and all.
     same = drawn_world(problem, Perturbation(), 0, 0)[0]
     for array in ("geom_friction", "body_mass", "body_inertia", "body_simple"):
@@ -376,14 +376,14 @@ def test_a_perturbed_world_scales_each_movable_obstacles_friction_and_mass_by_dr
     # planner's, which goes on to draw its next copy and its targets) goes on as without them.
     with_them, without = np.random.default_rng(0), np.random.default_rng(0)
     drawn = [ranges.draw(with_them, 2) for _ in range(2)]
-    assert [{k: v for k, v in f.items() if k != "obstacles"} for f in drawn] == [ranges.draw(without) for _ in range(2)]
+    assert [dataclasses.replace(f, obstacles=()) for f in drawn] == [ranges.draw(without) for _ in range(2)]
     assert with_them.random() == without.random()
     # Robust planning's copies are perturbed the same way.
     robust = dataclasses.replace(problem.planner, robust=2, robust_friction=0.3, robust_mass=0.2)
     local = LocalPushPlanner(World(problem.scene), robust, np.random.default_rng(0))
     local.close()
     for copy, drawn in local._pool.bench.copies:
-        assert copy.model.body("obstacle2").mass[0] == pytest.approx(drawn["obstacles"][1]["mass"] * 0.1)
+        assert copy.model.body("obstacle2").mass[0] == pytest.approx(drawn.obstacles[1].mass * 0.1)
 
 
 # --- executing among movable obstacles ------------------------------------------------------
@@ -477,7 +477,7 @@ def test_without_obstacle_poses_from_the_robots_side_the_loop_assumes_the_plans_
     real = World(plan.problem.scene)
     real.place_at_rest(plan.problem.start, 3.0)
     result = execute_live(plan, Blind(real, 3.0), ExecutionConfig(closed_loop=True), record=rows.append)
-    assert result["success"] and result["replans"] == result["repairs"] == 0
+    assert result.success and result.replans == result.repairs == 0
     assert given[0] is None  # before the first push: where the problem starts them
     for seen, planned in zip(given[1:], plan.pushes, strict=False):
         assert np.array_equal(seen, planned.obstacles)  # after push k: where push k was predicted to leave them
@@ -485,9 +485,7 @@ def test_without_obstacle_poses_from_the_robots_side_the_loop_assumes_the_plans_
     rows = []
     real = World(plan.problem.scene)
     real.place_at_rest(plan.problem.start, 3.0)
-    assert execute_live(plan, SimulatedRobot(real, 3.0), ExecutionConfig(closed_loop=True), record=rows.append)[
-        "success"
-    ]
+    assert execute_live(plan, SimulatedRobot(real, 3.0), ExecutionConfig(closed_loop=True), record=rows.append).success
     assert all(len(r["after"]["obstacle_poses"]) == 1 for r in rows if r["kind"] == "push")  # seen, and recorded
 
 
@@ -504,8 +502,8 @@ def test_over_the_protocol_the_movable_obstacles_are_observed_as_in_process(tmp_
     served = ("--perturb", "friction=0.3,mass=0.2", "--seed", "3", "--connections", "2")
     with robot_sim(tmp_path / "plan.json", *served) as (address, _):
         remote = execute_remote(plan, address, cfg, record=rows.append)
-    assert [without_times(r) for r in remote["per_trial"]] == [without_times(r) for r in local["per_trial"]]
-    assert all(len(r["factors"]["obstacles"]) == 1 for r in remote["per_trial"])  # the can's own draws
+    assert [without_times(r) for r in remote.per_trial] == [without_times(r) for r in local.per_trial]
+    assert all(len(r.factors["obstacles"]) == 1 for r in remote.per_trial)  # the can's own draws
     pushes = [r for r in rows if r["kind"] == "push"]
     assert pushes and all(len(r["after"]["obstacle_poses"]) == 1 for r in pushes)
 

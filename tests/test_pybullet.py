@@ -226,8 +226,8 @@ def test_calibration_on_pybullet_records_fits_a_support_that_turns_the_box_as_py
         rows.append(RecordedPush(len(rows) + 1, before, push, push.periods(0.05), 0.05, table.observe()))
         table.settle_at(start)
     fit = calibrate(FLAT_BOX, rows, max_evaluations=SMALL_FIT)
-    assert fit["support"] is not None and fit["support"] < 0.9
-    assert fit["after"]["rms_deg"] < fit["before"]["rms_deg"] / 2
+    assert fit.support is not None and fit.support < 0.9
+    assert fit.after.rms_deg < fit.before.rms_deg / 2
 
 
 @pytest.mark.parametrize("support", [0.05, 1.5, "half"])

@@ -337,7 +337,7 @@ def test_a_panda_plan_executes_as_planned_open_and_closed_loop_and_renders(panda
 
     for closed_loop in (False, True):
         report = execute_plan(panda_plan, Perturbation(), ExecutionConfig(trials=1, closed_loop=closed_loop))
-        assert report["per_trial"][0]["final_pose"] == panda_plan.final_pose.tolist()
+        assert report.per_trial[0].final_pose == panda_plan.final_pose.tolist()
     written = render_plan(panda_plan, frames=tmp_path / "frames", width=160, height=120)
     assert len(written) == len(panda_plan.pushes) + 2
     import imageio.v3 as iio

@@ -637,16 +637,8 @@ def execute(
     perturbation = Perturbation.parse(perturb)
     if workers < 0:
         raise PushplanError(f"--workers must be 0 (all cores) or more, got {workers}")
-    if not (isinstance(seed, int) and seed >= 0):
-        raise PushplanError(f"--seed must be a non-negative integer, got {seed}")
-    if not (replan_time > 0 and replan_time < 1e6):
-        raise PushplanError(f"--replan-time must be a positive number of seconds, got {replan_time}")
     if trials is None:
         trials = ExecutionConfig.trials if robot_address is None else 1
-    if not (robot_timeout > 0 and robot_timeout < 1e6):
-        raise PushplanError(f"--robot-timeout must be a positive number of seconds, got {robot_timeout}")
-    if robot_address is not None and perturb:
-        raise PushplanError("--perturb is for simulated worlds, not a robot at --robot-address (robot-sim --perturb)")
     cfg = ExecutionConfig(
         trials,
         seed,
@@ -654,7 +646,9 @@ def execute(
         replan_time=replan_time,
         workers=workers or default_workers(),
         robot_timeout=robot_timeout,
-    )
+    ).validated()
+    if robot_address is not None and perturb:
+        raise PushplanError("--perturb is for simulated worlds, not a robot at --robot-address (robot-sim --perturb)")
     loop = "closed" if closed_loop else "open"
     target = out if out is not None else plan.parent / f"execution-{loop}.json"
     _writable(target.parent)
@@ -674,25 +668,25 @@ def execute(
         else:
             with console.status(f"executing through the robot at {robot_address} ..."):
                 report = execute_remote(loaded, robot_address, cfg, record=write)
-    write_json_atomic(target, report)
-    for trial in report["per_trial"]:
-        if trial["stopped"] is not None:
-            print(f"trial {trial['trial']} stopped after {trial['pushes_executed']} pushes: {trial['stopped']}")
-    t, r = report["translation_error_m"], report["rotation_error_deg"]
+    write_json_atomic(target, report.to_dict())
+    for trial in report.per_trial:
+        if trial.stopped is not None:
+            print(f"trial {trial.trial} stopped after {trial.pushes_executed} pushes: {trial.stopped}")
+    t, r = report.translation_error_m, report.rotation_error_deg
     line = (
-        f"{loop} loop: {report['success_rate']:.0%} of {trials} reached the goal; "
-        f"error median {t['median'] * 100:.1f} cm / {r['median']:.1f} deg, 90th percentile {t['p90'] * 100:.1f} cm / "
-        f"{r['p90']:.1f} deg, max {t['max'] * 100:.1f} cm / {r['max']:.1f} deg"
+        f"{loop} loop: {report.success_rate:.0%} of {trials} reached the goal; "
+        f"error median {t.median * 100:.1f} cm / {r.median:.1f} deg, 90th percentile {t.p90 * 100:.1f} cm / "
+        f"{r.p90:.1f} deg, max {t.max * 100:.1f} cm / {r.max:.1f} deg"
     )
     if closed_loop:
         line += (
-            f"; {report['repairs']} repairs ({report['repair_time_s']:.1f} s), "
-            f"{report['replans']} replans ({report['replan_time_s']:.1f} s)"
+            f"; {report.repairs} repairs ({report.repair_time_s:.1f} s), "
+            f"{report.replans} replans ({report.replan_time_s:.1f} s)"
         )
     print(f"{line}; wrote {target}")
-    if not closed_loop and report["success_rate"] == 0.0:
+    if not closed_loop and report.success_rate == 0.0:
         print("no trial reached the goal open loop: try --closed-loop, which observes the object and corrects")
-    return 0 if report["success_rate"] == 1.0 else 1
+    return 0 if report.success_rate == 1.0 else 1
 
 
 def robot_sim(
@@ -722,7 +716,7 @@ def robot_sim(
     from pushplan.execution.protocol import serve_command
     from pushplan.execution.tables import table_for
     from pushplan.robots.registry import robot_for
-    from pushplan.sim.perturb import Perturbation, factors_text, world_name
+    from pushplan.sim.perturb import Perturbation, world_name
 
     problem = Problem.load(plan) if plan.suffix == ".toml" else Plan.load(plan).problem
     perturbation = Perturbation.parse(perturb)
@@ -740,7 +734,7 @@ def robot_sim(
         # Another engine's world is never the model's, whatever its parameters: calibration keeps them apart.
         name = world_name(perturbation, seed, trial)
         name = name if engine == "mujoco" else f"{engine}, {name}"
-        print(f"robot-sim: trial {trial}, {name}: {factors_text(factors)}", flush=True)
+        print(f"robot-sim: trial {trial}, {name}: {factors.text()}", flush=True)
         return (
             robot,
             kind,
@@ -748,7 +742,7 @@ def robot_sim(
                 "robot": problem.scene.robot,
                 "trial": trial,
                 "world": name,
-                "factors": factors,
+                "factors": factors.to_dict(),
             },
         )
 
@@ -791,18 +785,18 @@ def calibrate(
         print(f"not fitted: rows {', '.join(map(str, untouched))} of {records} never moved the object")
     with console.status(f"fitting {len(pushes)} pushes ..."):
         fitted = fit(loaded, pushes, max_evaluations=max_evaluations)
-    b, a = fitted["before"], fitted["after"]
+    b, a = fitted.before, fitted.after
     print(
-        f"outcome error per push, median: {b['median_cm']:.2f} cm / {b['median_deg']:.2f} deg on the model, "
-        f"{a['median_cm']:.2f} cm / {a['median_deg']:.2f} deg calibrated ({fitted['evaluations']} simulations)"
+        f"outcome error per push, median: {b.median_cm:.2f} cm / {b.median_deg:.2f} deg on the model, "
+        f"{a.median_cm:.2f} cm / {a.median_deg:.2f} deg calibrated ({fitted.evaluations} simulations)"
     )
-    f = fitted["factors"]
-    shift, offset = (", ".join(f"{v * 1000:+.1f}" for v in fitted[k]) for k in ("com_shift_m", "com_offset"))
+    f = fitted.factors
+    shift, offset = (", ".join(f"{v * 1000:+.1f}" for v in mm) for mm in (fitted.com_shift_m, fitted.com_offset))
     print(
-        f"friction {fitted['friction']:.3f} (x{f['friction']:.3f}), finger friction {fitted['finger_friction']:.3f} "
-        f"(x{f['finger_friction']:.3f}), mass {fitted['mass_kg']:.4f} kg (x{f['mass']:.3f}), "
+        f"friction {fitted.friction:.3f} (x{f.friction:.3f}), finger friction {fitted.finger_friction:.3f} "
+        f"(x{f.finger_friction:.3f}), mass {fitted.mass_kg:.4f} kg (x{f.mass:.3f}), "
         f"centre of mass shifted ({shift}) mm: com_offset ({offset}) mm"
-        + ("" if fitted["support"] is None else f", support {fitted['support']:.2f}")
+        + ("" if fitted.support is None else f", support {fitted.support:.2f}")
     )
     scene = fitted_scene(loaded.scene, fitted)
     partial = out.with_name(out.name + ".part")

@@ -75,6 +75,68 @@ class RecordedPush:
     """That world's drawn factors, where known (`perturbation.Perturbation.draw`)."""
 
 
+@dataclass(frozen=True)
+class Scales:
+    """Fitted factors of the model's parameters."""
+
+    friction: float
+    """Of the table's friction under the object."""
+    finger_friction: float
+    """Of the finger's friction."""
+    mass: float
+    """Of the object's mass."""
+
+
+@dataclass(frozen=True)
+class Residual:
+    """How far the simulated outcomes of the recorded pushes are from the observed ones."""
+
+    median_cm: float
+    median_deg: float
+    rms_cm: float
+    rms_deg: float
+
+    @classmethod
+    def of(cls, errors: np.ndarray) -> Residual:
+        """The residual of `errors` `(n, 2)`, each push's [m] and [deg]."""
+        return cls(
+            float(np.median(errors[:, 0]) * 100),
+            float(np.median(errors[:, 1])),
+            float(math.sqrt(np.mean(errors[:, 0] ** 2)) * 100),
+            float(math.sqrt(np.mean(errors[:, 1] ** 2))),
+        )
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """What `calibrate` fitted, and how well the model agrees with the record before and after."""
+
+    factors: Scales
+    com_shift_m: list[float]
+    """The centre of mass's shift from the model's, in the body frame [m]."""
+    com_offset: list[float]
+    """The scene's com_offset with that shift [m]."""
+    friction: float
+    """The fitted friction coefficients: the table's under the object ..."""
+    finger_friction: float
+    """... and the finger's."""
+    mass_kg: float
+    """The fitted mass [kg]."""
+    support: float | None
+    """The fitted support (`SceneConfig.support`); the scene's where it is not fitted."""
+    pushes: int
+    """Pushes fitted."""
+    evaluations: int
+    """Simulations of the whole record."""
+    before: Residual
+    """On the model."""
+    after: Residual
+    """Calibrated."""
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
 def read_records(path: Path, problem: Problem, trial: int | None = None) -> tuple[list[RecordedPush], list[int]]:
     """The pushes recorded in `path` (`execute --record`), those of execution `trial` if given, and the rows of those
     that never touched the object.
@@ -193,7 +255,7 @@ class Fit:
         return float(np.mean((errors[:, 0] / TRANSLATION_UNIT) ** 2 + (errors[:, 1] / ROTATION_UNIT) ** 2))
 
 
-def calibrate(problem: Problem, pushes: list[RecordedPush], *, max_evaluations: int = 300) -> dict[str, Any]:
+def calibrate(problem: Problem, pushes: list[RecordedPush], *, max_evaluations: int = 300) -> Calibration:
     """Fit `PARAMETERS` to `pushes`, from the nominal model; the fitted values and the residuals before and after."""
     nominal = Fit(problem, pushes, support=False)
     before = nominal.errors(np.array([1.0, 1.0, 1.0, 0.0, 0.0, 0.0]))
@@ -218,35 +280,34 @@ def calibrate(problem: Problem, pushes: list[RecordedPush], *, max_evaluations: 
     better = result.fun < nominal.cost(x0[:6])
     x = result.x if better else x0
     after = fit.errors(x) if better else before
-    factors = dict(zip(PARAMETERS[:3], (float(v) for v in x[:3]), strict=True))
+    scales = Scales(*(float(v) for v in x[:3]))
     scene = problem.scene
-    fitted_support = float(x[6]) if fit.supported and better else scene.support
     body = mujoco.mj_name2id(fit.world.model, mujoco.mjtObj.mjOBJ_BODY, "object")
     mass = fit.nominal[1][body]  # the model's mass, the object's default or the scene's
-    return {
-        "factors": factors,
-        "com_shift_m": [float(v) * COM_UNIT for v in x[3:6]],
-        "com_offset": _inside(offset + x[3:6] * COM_UNIT, fit.world.shape.hull),
-        "friction": scene.friction * factors["friction"],
-        "finger_friction": scene.finger_friction * factors["finger_friction"],
-        "mass_kg": float(mass) * factors["mass"],
-        "support": fitted_support,
-        "pushes": len(pushes),
-        "evaluations": nominal.evaluations + fit.evaluations,
-        "before": _residual(before),
-        "after": _residual(after),
-    }
+    return Calibration(
+        factors=scales,
+        com_shift_m=[float(v) * COM_UNIT for v in x[3:6]],
+        com_offset=_inside(offset + x[3:6] * COM_UNIT, fit.world.shape.hull),
+        friction=scene.friction * scales.friction,
+        finger_friction=scene.finger_friction * scales.finger_friction,
+        mass_kg=float(mass) * scales.mass,
+        support=float(x[6]) if fit.supported and better else scene.support,
+        pushes=len(pushes),
+        evaluations=nominal.evaluations + fit.evaluations,
+        before=Residual.of(before),
+        after=Residual.of(after),
+    )
 
 
-def fitted_scene(scene: SceneConfig, fit: dict[str, Any]) -> SceneConfig:
+def fitted_scene(scene: SceneConfig, fit: Calibration) -> SceneConfig:
     """`scene` with the physical parameters of a `calibrate` result: the model a calibrated problem plans on."""
     return dataclasses.replace(
         scene,
-        friction=fit["friction"],
-        finger_friction=fit["finger_friction"],
-        mass=fit["mass_kg"],
-        com_offset=tuple(fit["com_offset"]),
-        support=fit.get("support", scene.support),
+        friction=fit.friction,
+        finger_friction=fit.finger_friction,
+        mass=fit.mass_kg,
+        com_offset=tuple(fit.com_offset),
+        support=fit.support,
     )
 
 
@@ -254,12 +315,3 @@ def _inside(offset: np.ndarray, hull: np.ndarray) -> list[float]:
     """`offset` [m] as the scene's com_offset: clipped into the bounding box of `hull` (the optimiser's bounds, to
     rounding)."""
     return np.clip(offset, hull.min(axis=0), hull.max(axis=0)).tolist()
-
-
-def _residual(errors: np.ndarray) -> dict[str, float]:
-    return {
-        "median_cm": float(np.median(errors[:, 0]) * 100),
-        "median_deg": float(np.median(errors[:, 1])),
-        "rms_cm": float(math.sqrt(np.mean(errors[:, 0] ** 2)) * 100),
-        "rms_deg": float(math.sqrt(np.mean(errors[:, 1] ** 2))),
-    }

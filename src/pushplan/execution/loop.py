@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import statistics
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -35,6 +34,7 @@ from pushplan.actions import pushes as push_ops
 from pushplan.config.planner import PlannerConfig
 from pushplan.errors import PushplanError
 from pushplan.execution.protocol import RemoteRobot
+from pushplan.execution.report import ExecutionReport, TrialResult
 from pushplan.execution.robot_io import Guarded, Observation, Record, RobotFailure, RobotIO, SimulatedRobot
 from pushplan.geometry.poses import Pose, rotation_error_deg, translation_error, within_tolerance
 from pushplan.planning.local import LocalPushPlanner
@@ -75,30 +75,54 @@ class ExecutionConfig:
     max_jump: float = 0.3
     """The most the object may move in one push; a pose observed further is a tracking error [m]."""
 
+    def validated(self) -> ExecutionConfig:
+        """This config, or PushplanError naming the first setting out of its range (as `execute`'s option)."""
+        if not (_whole(self.trials) and self.trials >= 1):
+            raise PushplanError(f"--trials must be a positive integer, got {self.trials}")
+        if not (_whole(self.seed) and self.seed >= 0):
+            raise PushplanError(f"--seed must be a non-negative integer, got {self.seed}")
+        if not (_whole(self.workers) and self.workers >= 1):
+            raise PushplanError(f"--workers must be a positive integer, got {self.workers}")
+        for name in ("replan_time", "robot_timeout"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and 0 < value < 1e6):
+                raise PushplanError(f"--{name.replace('_', '-')} must be a positive number of seconds, got {value}")
+        for name in ("drift_m", "drift_deg", "max_jump"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and 0 < value < math.inf):
+                raise PushplanError(f"{name} must be a positive number, got {value}")
+        for name in ("max_replans", "max_repairs"):
+            value = getattr(self, name)
+            if not (_whole(value) and value >= 0):
+                raise PushplanError(f"{name} must be a non-negative integer, got {value}")
+        return self
+
+
+def _whole(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
 
 def execute_plan(
     plan: Plan, perturbation: Perturbation, cfg: ExecutionConfig, *, record: Record | None = None
-) -> dict[str, Any]:
-    """Execute `plan` on `cfg.trials` perturbed worlds; the report (as written to execution.json).
+) -> ExecutionReport:
+    """Execute `plan` on `cfg.trials` perturbed worlds; the report (execution.json).
 
     `record`: where each execution's rows go (`Guarded`).
     """
-    perturbation = perturbation.validated()
-    if cfg.trials < 1:
-        raise PushplanError(f"--trials must be a positive integer, got {cfg.trials}")
+    perturbation, cfg = perturbation.validated(), cfg.validated()
     results = []
     for trial in range(cfg.trials):
         world, factors = drawn_world(plan.problem, perturbation, cfg.seed, trial)
         robot = SimulatedRobot(world, plan.problem.planner.settle_time)
-        named = in_world(record, world_name(perturbation, cfg.seed, trial), factors)
-        results.append({**execute_live(plan, robot, cfg, trial=trial, record=named), "factors": factors})
-    return report(plan, cfg, results, dataclasses.asdict(perturbation))
+        drawn = factors.to_dict()
+        named = in_world(record, world_name(perturbation, cfg.seed, trial), drawn)
+        results.append(execute_live(plan, robot, cfg, trial=trial, record=named).in_world(drawn))
+    return ExecutionReport(plan.success, perturbation, cfg.closed_loop, cfg.seed, cfg.trials, tuple(results))
 
 
-def execute_remote(plan: Plan, address: str, cfg: ExecutionConfig, *, record: Record | None = None) -> dict[str, Any]:
+def execute_remote(plan: Plan, address: str, cfg: ExecutionConfig, *, record: Record | None = None) -> ExecutionReport:
     """Execute `plan` `cfg.trials` times through the robot serving the protocol at `address`, a connection a trial."""
-    if cfg.trials < 1:
-        raise PushplanError(f"--trials must be a positive integer, got {cfg.trials}")
+    cfg = cfg.validated()
     results = []
     for trial in range(cfg.trials):
         try:
@@ -113,8 +137,8 @@ def execute_remote(plan: Plan, address: str, cfg: ExecutionConfig, *, record: Re
             result = execute_live(plan, robot, cfg, trial=trial, record=named)
         finally:
             robot.close()
-        results.append({**result, "factors": robot.hello.get("factors")})
-    return report(plan, cfg, results, None)
+        results.append(result.in_world(robot.hello.get("factors")))
+    return ExecutionReport(plan.success, None, cfg.closed_loop, cfg.seed, cfg.trials, tuple(results))
 
 
 def in_world(record: Record | None, world: str | None, factors: dict[str, Any] | None) -> Record | None:
@@ -139,37 +163,6 @@ class _Unreachable:
 
     def perform(self, push: push_ops.Push, *, periods: int, dt: float) -> None:
         raise self.failure
-
-
-def report(plan: Plan, cfg: ExecutionConfig, results: list[dict[str, Any]], perturbation: Any) -> dict[str, Any]:
-    """The report of executions `results` (`execute_live`'s) of `plan`, on worlds perturbed within `perturbation`."""
-    errors_m = [r["translation_error_m"] for r in results]
-    errors_deg = [r["rotation_error_deg"] for r in results]
-    return {
-        "plan_success": plan.success,
-        "perturbation": perturbation,
-        "closed_loop": cfg.closed_loop,
-        "seed": cfg.seed,
-        "trials": cfg.trials,
-        "success_rate": sum(r["success"] for r in results) / len(results),
-        "replans": sum(r["replans"] for r in results),
-        "replan_time_s": sum(r["replan_time_s"] for r in results),
-        "repairs": sum(r["repairs"] for r in results),
-        "repair_time_s": sum(r["repair_time_s"] for r in results),
-        "stopped": sum(r["stopped"] is not None for r in results),
-        "translation_error_m": _summary(errors_m),
-        "rotation_error_deg": _summary(errors_deg),
-        "per_trial": results,
-    }
-
-
-def _summary(values: list[float]) -> dict[str, float]:
-    ordered = sorted(values)
-    return {
-        "median": statistics.median(ordered),
-        "p90": ordered[min(len(ordered) - 1, math.ceil(0.9 * len(ordered)) - 1)],
-        "max": ordered[-1],
-    }
 
 
 def observe_on(model: World, seen: Observation) -> None:
@@ -260,7 +253,7 @@ def execute_live(
     *,
     trial: int = 0,
     record: Record | None = None,
-) -> dict[str, Any]:
+) -> TrialResult:
     """Execute `plan` through `robot` (a `RobotIO`: the user's robot and camera, or a simulated one); its result.
 
     Open loop, the pushes run as planned; closed loop (`cfg.closed_loop`), as the module
@@ -269,112 +262,144 @@ def execute_live(
     side (`RobotFailure`: see `Guarded`) stops execution where it is, its reason in the
     result's `stopped` and in the record's last row. `trial` seeds repairs and replans.
     """
-    problem = plan.problem
-    pcfg = problem.planner
-    model = World(problem.scene, problem.symmetry)
-    guard = Guarded(
-        robot,
-        kind=model.robot,
-        timeout=cfg.robot_timeout,
-        max_jump=cfg.max_jump,
-        record=record,
-        trial=trial,
-        movable=len(model.movable),
-    )
-
-    def reached(pose: Pose) -> bool:
-        return within_tolerance(pose, plan.goal_pose, pcfg, problem.symmetry)
-
-    repair_rng = np.random.default_rng([cfg.seed, trial, 1])
-    pushes, i, replans, replan_time, skipped = list(plan.pushes), 0, 0, 0.0, 0
-    befores = befores_of(plan.start_pose, pushes)
-    repairs, repair_time, stopped = 0, 0.0, None
-    seen = None
+    run = _Run(plan, robot, cfg, trial, record)
+    stopped = None
     try:
-        seen = guard.observe()
-        while True:
-            if i < len(pushes):
-                observe_on(model, seen)
-                push = (
-                    push_ops.closed_loop(model, pushes[i].push, befores[i], pcfg.dt)
-                    if cfg.closed_loop
-                    else pushes[i].push
-                )
-                started = model.driver.start_displaced(push, pcfg.dt)
-                if started is None:
-                    skipped += 1
-                else:
-                    seen = guard.perform(started[0], periods=pushes[i].periods + started[1], dt=pcfg.dt)
-                    if seen.obstacles is None and pushes[i].obstacles is not None:
-                        # A robot's side that does not see the movable obstacles: they are where the plan said.
-                        seen = seen._replace(obstacles=pushes[i].obstacles)
-                i += 1
-                if not cfg.closed_loop:
-                    continue
-                observed = seen.pose
-                if reached(observed):
-                    break
-                if near(observed, pushes[i - 1].pose, cfg):
-                    continue
-                # Reuse the plan where it still fits: a later node the object has landed near,
-                later = [j for j in range(i, len(pushes)) if near(observed, pushes[j].pose, cfg)]
-                if later:
-                    i = later[-1] + 1
-                    continue
-                # ... or the rest of it still reaches the goal from here, on the model,
-                if still_reaches(model, seen, pushes[i:], befores[i:], plan.goal_pose, pcfg):
-                    continue
-                # ... or a few pushes bring the object back to where the plan expected it.
-                if repairs < cfg.max_repairs:
-                    clock = time.perf_counter()
-                    fix = repair(model, seen, pushes[i - 1], pcfg, repair_rng, cfg)
-                    repair_time += time.perf_counter() - clock
-                    repairs += 1
-                    if fix:
-                        pushes[i:i], befores[i:i] = fix, befores_of(observed, fix)
-                        continue
-            elif not cfg.closed_loop or reached(seen.pose):
-                break
-            if replans >= cfg.max_replans:
-                if i >= len(pushes):
-                    break
-                continue
-            clock = time.perf_counter()
-            # A replan's budget is short, and robust scoring would search (K + 1)x less in it:
-            # replans score on the model alone (on the pilot: 93% instead of 80% success).
-            budget = dataclasses.replace(pcfg, time_limit=cfg.replan_time, robust=0)
-            replan_problem = dataclasses.replace(
-                problem, planner=budget, seed=problem.seed + 7919 * (trial + 1) + replans
-            )
-            fresh = TwoLevelRRT(
-                replan_problem,
-                workers=cfg.workers,
-                start_pose=seen.pose,
-                start_configuration=seen.configuration,
-                start_obstacles=seen.obstacles,
-            ).plan()
-            if fresh.stats.stop_reason == "interrupted":
-                raise KeyboardInterrupt
-            replan_time += time.perf_counter() - clock
-            replans += 1
-            pushes, befores, i = list(fresh.pushes), befores_of(fresh.start_pose, fresh.pushes), 0
+        run.go()
     except RobotFailure as failure:
         stopped = str(failure)
-    last = guard.last if guard.last is not None else seen
-    final = last.pose if last is not None else np.full(7, np.nan)
-    result = {
-        "trial": trial,
-        "success": stopped is None and reached(final),
-        "stopped": stopped,
-        "translation_error_m": float(translation_error(final, plan.goal_pose)),
-        "rotation_error_deg": float(rotation_error_deg(final, plan.goal_pose, problem.symmetry)),
-        "final_pose": final.tolist(),
-        "pushes_executed": guard.performed,
-        "pushes_skipped": skipped,
-        "replans": replans,
-        "replan_time_s": replan_time,
-        "repairs": repairs,
-        "repair_time_s": repair_time,
-    }
-    (record or (lambda row: None))({"kind": "end", **{k: v for k, v in result.items() if not k.endswith("time_s")}})
+    result = run.result(stopped)
+    if record is not None:
+        record(result.end_row())
     return result
+
+
+class _Run:
+    """One execution in progress: the model, the guarded robot, the pushes left and the counts so far."""
+
+    def __init__(self, plan: Plan, robot: RobotIO, cfg: ExecutionConfig, trial: int, record: Record | None) -> None:
+        self.plan, self.cfg, self.trial = plan, cfg, trial
+        self.pcfg = plan.problem.planner
+        self.model = World(plan.problem.scene, plan.problem.symmetry)
+        self.guard = Guarded(
+            robot,
+            kind=self.model.robot,
+            timeout=cfg.robot_timeout,
+            max_jump=cfg.max_jump,
+            record=record,
+            trial=trial,
+            movable=len(self.model.movable),
+        )
+        self.repair_rng = np.random.default_rng([cfg.seed, trial, 1])
+        self.pushes, self.i = list(plan.pushes), 0
+        self.befores = befores_of(plan.start_pose, self.pushes)
+        self.replans, self.replan_time, self.repairs, self.repair_time, self.skipped = 0, 0.0, 0, 0.0, 0
+        self.seen: Observation | None = None
+
+    def reached(self, pose: Pose) -> bool:
+        return within_tolerance(pose, self.plan.goal_pose, self.pcfg, self.plan.problem.symmetry)
+
+    def go(self) -> None:
+        """Push, observe, correct and replan until the goal, the plan's end or the replans' limit."""
+        self.seen = self.guard.observe()
+        while True:
+            if self.i < len(self.pushes):
+                self.push_next()
+                if not self.cfg.closed_loop:
+                    continue
+                step = self.correct()
+                if step == "goal":
+                    break
+                if step == "on":
+                    continue
+            elif not self.cfg.closed_loop or self.reached(self.seen.pose):
+                break
+            if self.replans >= self.cfg.max_replans:
+                if self.i >= len(self.pushes):
+                    break
+                continue
+            self.replan()
+
+    def push_next(self) -> None:
+        """Perform push `i` from where the object was seen (anchored there, closed loop); on to the next."""
+        model, planned, dt = self.model, self.pushes[self.i], self.pcfg.dt
+        observe_on(model, self.seen)
+        push = planned.push
+        if self.cfg.closed_loop:
+            push = push_ops.closed_loop(model, push, self.befores[self.i], dt)
+        started = model.driver.start_displaced(push, dt)
+        if started is None:
+            self.skipped += 1
+        else:
+            self.seen = self.guard.perform(started[0], periods=planned.periods + started[1], dt=dt)
+            if self.seen.obstacles is None and planned.obstacles is not None:
+                # A robot's side that does not see the movable obstacles: they are where the plan said.
+                self.seen = self.seen._replace(obstacles=planned.obstacles)
+        self.i += 1
+
+    def correct(self) -> str:
+        """After a push, closed loop: "goal" (reached), "on" (the plan, or a repair of it, goes on) or "replan"."""
+        observed, pushes, i, cfg = self.seen.pose, self.pushes, self.i, self.cfg
+        if self.reached(observed):
+            return "goal"
+        if near(observed, pushes[i - 1].pose, cfg):
+            return "on"
+        # Reuse the plan where it still fits: a later node the object has landed near,
+        later = [j for j in range(i, len(pushes)) if near(observed, pushes[j].pose, cfg)]
+        if later:
+            self.i = later[-1] + 1
+            return "on"
+        # ... or the rest of it still reaches the goal from here, on the model,
+        if still_reaches(self.model, self.seen, pushes[i:], self.befores[i:], self.plan.goal_pose, self.pcfg):
+            return "on"
+        # ... or a few pushes bring the object back to where the plan expected it.
+        if self.repairs < cfg.max_repairs:
+            clock = time.perf_counter()
+            fix = repair(self.model, self.seen, pushes[i - 1], self.pcfg, self.repair_rng, cfg)
+            self.repair_time += time.perf_counter() - clock
+            self.repairs += 1
+            if fix:
+                pushes[i:i], self.befores[i:i] = fix, befores_of(observed, fix)
+                return "on"
+        return "replan"
+
+    def replan(self) -> None:
+        """Plan again on the model from where the object was seen, with the short replanning budget."""
+        clock = time.perf_counter()
+        problem, seen = self.plan.problem, self.seen
+        # A replan's budget is short, and robust scoring would search (K + 1)x less in it: replans score on the
+        # model alone, which succeeds more often within the same budget.
+        budget = dataclasses.replace(self.pcfg, time_limit=self.cfg.replan_time, robust=0)
+        seed = problem.seed + 7919 * (self.trial + 1) + self.replans
+        fresh = TwoLevelRRT(
+            dataclasses.replace(problem, planner=budget, seed=seed),
+            workers=self.cfg.workers,
+            start_pose=seen.pose,
+            start_configuration=seen.configuration,
+            start_obstacles=seen.obstacles,
+        ).plan()
+        if fresh.stats.stop_reason == "interrupted":
+            raise KeyboardInterrupt
+        self.replan_time += time.perf_counter() - clock
+        self.replans += 1
+        self.pushes, self.befores, self.i = list(fresh.pushes), befores_of(fresh.start_pose, fresh.pushes), 0
+
+    def result(self, stopped: str | None) -> TrialResult:
+        """Where the execution left the object (the last pose observed), and what it took."""
+        last = self.guard.last if self.guard.last is not None else self.seen
+        final = last.pose if last is not None else np.full(7, np.nan)
+        goal, symmetry = self.plan.goal_pose, self.plan.problem.symmetry
+        return TrialResult(
+            trial=self.trial,
+            success=stopped is None and self.reached(final),
+            stopped=stopped,
+            translation_error_m=float(translation_error(final, goal)),
+            rotation_error_deg=float(rotation_error_deg(final, goal, symmetry)),
+            final_pose=final.tolist(),
+            pushes_executed=self.guard.performed,
+            pushes_skipped=self.skipped,
+            replans=self.replans,
+            replan_time_s=self.replan_time,
+            repairs=self.repairs,
+            repair_time_s=self.repair_time,
+        )

@@ -61,38 +61,86 @@ class Perturbation:
                 raise PushplanError(f"perturbation {name} must be a number from 0 to {upper}, got {value!r}")
         return self
 
-    def draw(self, rng: np.random.Generator, movable: int = 0) -> dict[str, Any]:
+    def draw(self, rng: np.random.Generator, movable: int = 0) -> Factors:
         """One random real world within the ranges, for a scene with `movable` movable obstacles.
 
         A movable obstacle is another object, of a material as uncertain as the pushed one's: each
-        gets factors of its own (`obstacles`: one {friction, mass} per movable obstacle, in the scene's
-        order; the key left out where there are none), from a generator spawned off `rng`
-        (`Generator.spawn`), which does not advance it: the object's factors, and every later draw
-        from `rng` (a robust planner's next copy, its next target), are the same with or without them.
+        gets factors of its own (`Factors.obstacles`, in the scene's order), from a generator spawned
+        off `rng` (`Generator.spawn`), which does not advance it: the object's factors, and every later
+        draw from `rng` (a robust planner's next copy, its next target), are the same with or without them.
         """
         direction = rng.normal(size=3)
         direction /= np.linalg.norm(direction)
         angle = rng.uniform(0.0, 2 * np.pi)
-        factors = {
-            "friction": float(rng.uniform(1 - self.friction, 1 + self.friction)),
-            "finger_friction": float(rng.uniform(1 - self.friction, 1 + self.friction)),
-            "mass": float(rng.uniform(1 - self.mass, 1 + self.mass)),
-            "com_shift": (direction * self.com * rng.random() ** (1 / 3)).tolist(),
-            "start_shift": (
-                self.pose * math.sqrt(rng.random()) * np.array([math.cos(angle), math.sin(angle)])
-            ).tolist(),
-            "start_yaw": float(rng.uniform(-self.pose, self.pose)),
-        }
+        friction = float(rng.uniform(1 - self.friction, 1 + self.friction))
+        finger_friction = float(rng.uniform(1 - self.friction, 1 + self.friction))
+        mass = float(rng.uniform(1 - self.mass, 1 + self.mass))
+        com_shift = (direction * self.com * rng.random() ** (1 / 3)).tolist()
+        start_shift = (self.pose * math.sqrt(rng.random()) * np.array([math.cos(angle), math.sin(angle)])).tolist()
+        start_yaw = float(rng.uniform(-self.pose, self.pose))
+        obstacles = ()
         if movable:
             own = rng.spawn(1)[0]
-            factors["obstacles"] = [
-                {
-                    "friction": float(own.uniform(1 - self.friction, 1 + self.friction)),
-                    "mass": float(own.uniform(1 - self.mass, 1 + self.mass)),
-                }
+            obstacles = tuple(
+                ObstacleFactors(
+                    float(own.uniform(1 - self.friction, 1 + self.friction)),
+                    float(own.uniform(1 - self.mass, 1 + self.mass)),
+                )
                 for _ in range(movable)
-            ]
-        return factors
+            )
+        return Factors(friction, finger_friction, mass, tuple(com_shift), tuple(start_shift), start_yaw, obstacles)
+
+
+@dataclass(frozen=True)
+class ObstacleFactors:
+    """One movable obstacle's drawn factors: its friction's and its mass's, relative to the model's."""
+
+    friction: float
+    mass: float
+
+
+@dataclass(frozen=True)
+class Factors:
+    """One drawn real world (`Perturbation.draw`): how it differs from the model (`Factors()`: not at all)."""
+
+    friction: float = 1.0
+    """The table's friction under the object, as a factor of the model's."""
+    finger_friction: float = 1.0
+    """The finger's friction, as a factor of the model's."""
+    mass: float = 1.0
+    """The object's mass, as a factor of the model's."""
+    com_shift: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """How far the centre of mass moves [m]."""
+    start_shift: tuple[float, float] = (0.0, 0.0)
+    """How far the start moves in the plane [m] ..."""
+    start_yaw: float = 0.0
+    """... and turns about the vertical [rad]."""
+    obstacles: tuple[ObstacleFactors, ...] = ()
+    """Each movable obstacle's own factors, in the scene's order."""
+
+    def to_dict(self) -> dict[str, Any]:
+        """The factors as records and reports hold them (the key `obstacles` left out where there are none)."""
+        out = {
+            "friction": self.friction,
+            "finger_friction": self.finger_friction,
+            "mass": self.mass,
+            "com_shift": list(self.com_shift),
+            "start_shift": list(self.start_shift),
+            "start_yaw": self.start_yaw,
+        }
+        if self.obstacles:
+            out["obstacles"] = [dataclasses.asdict(o) for o in self.obstacles]
+        return out
+
+    def text(self) -> str:
+        """The factors for people: `friction x0.735, finger friction x1.052, ...`."""
+        com = ", ".join(f"{v * 1000:+.1f}" for v in self.com_shift)
+        shift = ", ".join(f"{v * 1000:+.1f}" for v in self.start_shift)
+        return (
+            f"friction x{self.friction:.3f}, finger friction x{self.finger_friction:.3f}, "
+            f"mass x{self.mass:.3f}, centre of mass moved ({com}) mm, start moved ({shift}) mm and turned "
+            f"{math.degrees(self.start_yaw):+.2f} deg"
+        )
 
 
 def movable_com(scene: SceneConfig) -> SceneConfig:
@@ -100,26 +148,25 @@ def movable_com(scene: SceneConfig) -> SceneConfig:
     return scene if scene.com_offset is not None else dataclasses.replace(scene, com_offset=(0.0, 0.0, 0.0))
 
 
-def real_world(scene: SceneConfig, factors: dict[str, Any]) -> World:
+def real_world(scene: SceneConfig, factors: Factors) -> World:
     """A World whose physics is perturbed by `factors` (from `Perturbation.draw`)."""
-    world = World(movable_com(scene) if np.any(factors["com_shift"]) else scene)  # no shift: the model itself
-    obstacles = factors.get("obstacles", [])
+    world = World(movable_com(scene) if np.any(factors.com_shift) else scene)  # no shift: the model itself
     world.perturb_inplace(
-        factors["friction"],
-        factors["finger_friction"],
-        factors["mass"],
-        np.array(factors["com_shift"]),
-        obstacle_friction=[f["friction"] for f in obstacles],
-        obstacle_mass=[f["mass"] for f in obstacles],
+        factors.friction,
+        factors.finger_friction,
+        factors.mass,
+        np.array(factors.com_shift),
+        obstacle_friction=[f.friction for f in factors.obstacles],
+        obstacle_mass=[f.mass for f in factors.obstacles],
     )
     return world
 
 
-def displaced(pose: Pose, factors: dict[str, Any]) -> Pose:
+def displaced(pose: Pose, factors: Factors) -> Pose:
     """`pose` moved by the drawn start shift and turned by the drawn yaw about the vertical."""
     out = np.array(pose, dtype=float)
-    out[:2] += factors["start_shift"]
-    out[3:] = quat_mul(yaw_quat(factors["start_yaw"]), out[3:])
+    out[:2] += factors.start_shift
+    out[3:] = quat_mul(yaw_quat(factors.start_yaw), out[3:])
     return out
 
 
@@ -134,18 +181,7 @@ def world_name(perturbation: Perturbation, seed: int, trial: int) -> str:
     return f"perturbed {ranges} seed {seed} trial {trial}"
 
 
-def factors_text(factors: dict[str, Any]) -> str:
-    """A drawn world's factors (`Perturbation.draw`) for people: `friction x0.735, finger friction x1.052, ...`."""
-    com = ", ".join(f"{v * 1000:+.1f}" for v in factors["com_shift"])
-    shift = ", ".join(f"{v * 1000:+.1f}" for v in factors["start_shift"])
-    return (
-        f"friction x{factors['friction']:.3f}, finger friction x{factors['finger_friction']:.3f}, "
-        f"mass x{factors['mass']:.3f}, centre of mass moved ({com}) mm, start moved ({shift}) mm and turned "
-        f"{math.degrees(factors['start_yaw']):+.2f} deg"
-    )
-
-
-def drawn_world(problem: Problem, perturbation: Perturbation, seed: int, trial: int) -> tuple[World, dict[str, Any]]:
+def drawn_world(problem: Problem, perturbation: Perturbation, seed: int, trial: int) -> tuple[World, Factors]:
     """Trial `trial`'s "real" world for `problem` (seed `seed`): perturbed, the object settled at its displaced start.
 
     The draw is made from `numpy.random.default_rng([seed, trial])`: `execute` and
@@ -156,9 +192,7 @@ def drawn_world(problem: Problem, perturbation: Perturbation, seed: int, trial: 
     return world, factors
 
 
-def drawn_model(
-    problem: Problem, perturbation: Perturbation, seed: int, trial: int
-) -> tuple[World, Pose, dict[str, Any]]:
+def drawn_model(problem: Problem, perturbation: Perturbation, seed: int, trial: int) -> tuple[World, Pose, Factors]:
     """`drawn_world`'s draw before settling: the perturbed World, the displaced start pose `(7,)`, the factors.
 
     Another engine's table (`pushplan.execution.tables.pybullet`) builds its scene from this World's model

@@ -14,9 +14,9 @@ from typing import Any
 
 from pushplan.config.problem import Problem
 from pushplan.errors import PushplanError
-from pushplan.sim.perturb import Perturbation
+from pushplan.sim.perturb import Factors, Perturbation
 
-Table = Callable[[Problem, Perturbation, int, int], tuple[Any, dict[str, Any]]]
+Table = Callable[[Problem, Perturbation, int, int], tuple[Any, Factors]]
 """`(problem, perturbation, seed, trial)` -> (the trial's `RobotIO`, the factors drawn for it)."""
 
 
@@ -24,7 +24,7 @@ def _mujoco() -> Table:
     from pushplan.execution.robot_io import SimulatedRobot
     from pushplan.sim.perturb import drawn_world
 
-    def table(problem: Problem, perturbation: Perturbation, seed: int, trial: int) -> tuple[Any, dict[str, Any]]:
+    def table(problem: Problem, perturbation: Perturbation, seed: int, trial: int) -> tuple[Any, Factors]:
         world, factors = drawn_world(problem, perturbation, seed, trial)
         return SimulatedRobot(world, problem.planner.settle_time), factors
 

@@ -52,7 +52,7 @@ from pushplan.execution.robot_io import Observation
 from pushplan.geometry.poses import Pose
 from pushplan.robots.base import TIP_GEOM
 from pushplan.robots.finger import FINGER_FORCE, FINGER_MASS, FINGER_PARK
-from pushplan.sim.perturb import Perturbation, drawn_model
+from pushplan.sim.perturb import Factors, Perturbation, drawn_model
 from pushplan.sim.world import REST_SPEED, REST_SPIN, World
 
 MIN_FRICTION = 1e-6
@@ -61,7 +61,7 @@ CHECK_EVERY = 0.05
 """Settling checks whether everything is at rest this often [s], as `World.settle` does."""
 
 
-def drawn_table(problem: Problem, perturbation: Perturbation, seed: int, trial: int) -> tuple[BulletTable, dict]:
+def drawn_table(problem: Problem, perturbation: Perturbation, seed: int, trial: int) -> tuple[BulletTable, Factors]:
     """Trial `trial`'s table for `problem` (seed `seed`): the world `robot-sim` over MuJoCo would serve, in PyBullet.
 
     The same draw as `perturbation.drawn_world` (friction, mass, centre of mass, start), the
