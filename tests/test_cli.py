@@ -435,10 +435,12 @@ def test_a_plan_whose_problem_was_edited_is_refused(easy_file, tmp_path):
             assert result.returncode == 2
             assert_one_line_error(result)
             assert "not the one it was planned for" in result.stderr
-    # A plan written before plans carried the digest still loads.
+    # A plan without its digest is none of this schema's.
     del good["problem_digest"]
     (tmp_path / "plan.json").write_text(json.dumps(good))
-    assert run("replay", str(tmp_path / "plan.json")).returncode == 0
+    result = run("replay", str(tmp_path / "plan.json"))
+    assert result.returncode == 2 and "it has no 'problem_digest'" in result.stderr
+    assert_one_line_error(result)
 
 
 def test_malformed_flags_are_usage_errors_without_traceback():

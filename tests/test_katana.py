@@ -159,7 +159,8 @@ def test_a_plan_with_broken_arm_trajectories_is_refused(katana_plan, tmp_path, e
 
 
 def test_a_plan_whose_arm_retreats_at_the_push_speed_as_older_plans_do_loads_with_that_retreat(katana_plan, tmp_path):
-    """Plans made before RETREAT_STRIDE retreat along every waypoint of the line: read back as they are."""
+    """A retreat along every waypoint of the line (stride 1, where a joint would outrun its limit at RETREAT_STRIDE)
+    reads back as it is."""
     mine = katana_plan.pushes[0]
     assert mine.push.motion.stride == RETREAT_STRIDE  # the planner's retreats take every other waypoint
     data = katana_plan.to_dict()

@@ -493,7 +493,7 @@ def experiment(
         executor: local: worker processes on this machine; ray: Ray tasks (pip install 'pushplan[ray]').
         address: With --executor ray, the cluster's address (ray start --head prints it); none: a local Ray instance.
     """
-    from pushplan.render.plots import make_plots, success_table, table_markdown
+    from pushplan.render.plots import make_plots, success_markdown, success_table
     from pushplan.studies.experiments import run_experiment
 
     if workers < 0:
@@ -504,7 +504,7 @@ def experiment(
     rows = _counting("trials", lambda tick: run_experiment(cfg, out, workers or None, tick, runner))
     broken = _report_failures(rows.values())
     report = make_plots(out)
-    print(table_markdown(success_table([r for r in rows.values() if not failed(r)])))
+    print(success_markdown(success_table([r for r in rows.values() if not failed(r)])))
     print(f"wrote {out / 'results.jsonl'} and {report}")
     return 1 if broken else 0
 
@@ -539,7 +539,7 @@ def bench(
         address: With --executor ray, the cluster's address (ray start --head prints it); none: a local Ray instance.
         problems: Only these problems of the suite, by name (file stem, as table.md names them) or pattern ('box-*').
     """
-    from pushplan.studies.bench import run_bench, summary, table_markdown
+    from pushplan.studies.bench import run_bench, summary, summary_markdown
 
     if workers < 0:
         raise PushplanError(f"--workers must be 0 (all cores) or more, got {workers}")
@@ -550,7 +550,7 @@ def bench(
     _writable(out)
     rows = _counting("runs", lambda tick: run_bench(cfg, out, workers or None, tick, runner))
     broken = _report_failures(rows)
-    print(table_markdown(summary(rows, cfg)), end="")
+    print(summary_markdown(summary(rows, cfg)), end="")
     print(f"wrote {out / 'table.md'}, {out / 'solved_vs_time.png'} and {out / 'ompl'}/")
     return 1 if broken else 0
 

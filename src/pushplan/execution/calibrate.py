@@ -178,7 +178,7 @@ def read_records(path: Path, problem: Problem, trial: int | None = None) -> tupl
 
 
 def _provenance(row: dict[str, Any]) -> tuple[int | None, str | None, dict[str, Any] | None]:
-    """A record row's trial, world and factors (None where a row written before they were recorded has none)."""
+    """A record row's trial, world and factors (each None where the row does not say)."""
     trial, world, factors = row.get("trial"), row.get("world"), row.get("factors")
     if trial is not None and not (isinstance(trial, int) and not isinstance(trial, bool)):
         raise ValueError(f"trial must be an integer, got {short(trial)}")

@@ -23,6 +23,7 @@ from pushplan.actions import pushes as push_ops
 from pushplan.errors import PushplanError
 from pushplan.geometry.poses import quat_to_mat
 from pushplan.result.plan import Plan
+from pushplan.sim.build import GEOM_TYPES
 from pushplan.sim.world import World
 
 PHANTOM_RGBA = (0.15, 0.85, 0.30, 0.35)
@@ -164,7 +165,7 @@ class Renderer:
             ]
         geoms = []
         for geom in self.world.shape.geoms:
-            kind = mujoco.mjtGeom.mjGEOM_BOX if geom.type == "box" else mujoco.mjtGeom.mjGEOM_CYLINDER
+            kind = GEOM_TYPES[geom.type]
             size = np.array(list(geom.size) + [0.0] * (3 - len(geom.size)))
             if geom.type == "cylinder":
                 size = np.array([geom.size[0], geom.size[0], geom.size[1]])
@@ -301,14 +302,8 @@ def render_plan(
     written: list[Path] = []
     images: list[np.ndarray] = []
     writer = None
-    total, done = sum(p.periods for p in plan.pushes), 0
     try:
-        try:
-            for folder in [frames, video.parent if video is not None else None]:
-                if folder is not None:
-                    folder.mkdir(parents=True, exist_ok=True)
-        except OSError as err:
-            raise PushplanError(f"cannot write frames or video there: {err}") from None
+        _make_folders(frames, video)
         if video is not None:
             tmp = video.with_name(f".{video.stem}.tmp{video.suffix}")
             # A frame every k physics steps, played at 1 / (k timestep) frames a second: real time.
@@ -326,26 +321,16 @@ def render_plan(
                 written.append(path)
 
         key_frame("00_start")
-        for i, planned in enumerate(plan.pushes, start=1):
-            push, step = planned.push, planned.push.speed * cfg.dt
-            unit = (push.end - push.start) / push.length
+        total, done = sum(p.periods for p in plan.pushes), 0
+        for i in range(1, len(plan.pushes) + 1):
 
-            def along(distance: float, push=push, unit=unit) -> np.ndarray:
-                return push.start + min(distance, push.length) * unit
+            def tick(i: int = i) -> None:
+                nonlocal done
+                done += 1
+                if progress is not None:
+                    progress(done, total, i)
 
-            renderer.mark = PushMark(i, len(plan.pushes), push.start, along(planned.periods * step), push.end, None)
-            # push_ops.execute, a control period at a time, to see where the finger first touches.
-            if push_ops.begin(world, push):
-                for period in range(planned.periods):
-                    push_ops.advance(world, push, period, cfg.dt)
-                    if renderer.mark.contact is None and world.tip_touches_object():
-                        renderer.mark = dataclasses.replace(renderer.mark, contact=along((period + 1) * step))
-                    done += 1
-                    if progress is not None:
-                        progress(done, total, i)
-                push_ops.finish(world, push, planned.periods, cfg.settle_time)
-            else:
-                world.driver.park()  # as push_ops.execute does: never leave the finger inside the object
+            _replay_push(world, renderer, plan, i, tick)
             key_frame(f"{i:02d}_push")
         renderer.mark = None
         if frames is not None:
@@ -363,6 +348,38 @@ def render_plan(
             tmp.unlink(missing_ok=True)
         renderer.close()
     return written
+
+
+def _make_folders(frames: Path | None, video: Path | None) -> None:
+    """The folder of the key frames and the video's, or PushplanError saying why one cannot be made."""
+    try:
+        for folder in [frames, video.parent if video is not None else None]:
+            if folder is not None:
+                folder.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise PushplanError(f"cannot write frames or video there: {err}") from None
+
+
+def _replay_push(world: World, renderer: Renderer, plan: Plan, i: int, tick: Callable[[], None]) -> None:
+    """Run push number `i` (1-based) of `plan` on `world` as `push_ops.execute` does, a control period at a time
+    (`tick()` after each), drawn by `renderer` with where the finger first touched the object."""
+    cfg, planned = plan.problem.planner, plan.pushes[i - 1]
+    push, step = planned.push, planned.push.speed * cfg.dt
+    unit = (push.end - push.start) / push.length
+
+    def along(distance: float) -> np.ndarray:
+        return push.start + min(distance, push.length) * unit
+
+    renderer.mark = PushMark(i, len(plan.pushes), push.start, along(planned.periods * step), push.end, None)
+    if push_ops.begin(world, push):
+        for period in range(planned.periods):
+            push_ops.advance(world, push, period, cfg.dt)
+            if renderer.mark.contact is None and world.tip_touches_object():
+                renderer.mark = dataclasses.replace(renderer.mark, contact=along((period + 1) * step))
+            tick()
+        push_ops.finish(world, push, planned.periods, cfg.settle_time)
+    else:
+        world.driver.park()  # as push_ops.execute does: never leave the finger inside the object
 
 
 def render_faces(world: World, folder: Path, width: int = 480, height: int = 360) -> list[Path]:

@@ -17,6 +17,7 @@ import numpy as np
 
 from pushplan.errors import PushplanError
 from pushplan.geometry.poses import quat_to_mat
+from pushplan.render.markdown import markdown_table
 from pushplan.result.plan import Plan
 from pushplan.sim.kinds import make_object
 from pushplan.sim.obstacles import MOVABLE_RGBA, STATIC_RGBA, Obstacle
@@ -70,17 +71,24 @@ def success_table(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return table
 
 
-def table_markdown(table: list[dict[str, Any]]) -> str:
-    lines = [
-        "| N | trials | solved | success rate | median time [s] | median pushes in plan | median tree nodes |",
-        "|---|---|---|---|---|---|---|",
-    ]
-    for t in table:
-        lines.append(
-            f"| {t['N']} | {t['trials']} | {t['solved']} | {t['success_rate']:.0%} | {t['median_time_s']:.1f} "
-            f"| {t['median_plan_pushes']:.0f} | {t['median_nodes']:.0f} |"
-        )
-    return "\n".join(lines)
+def success_markdown(table: list[dict[str, Any]]) -> str:
+    """`success_table`'s lines as a Markdown table."""
+    head = ("N", "trials", "solved", "success rate", "median time [s]", "median pushes in plan", "median tree nodes")
+    return markdown_table(
+        head,
+        (
+            (
+                t["N"],
+                t["trials"],
+                t["solved"],
+                f"{t['success_rate']:.0%}",
+                f"{t['median_time_s']:.1f}",
+                f"{t['median_plan_pushes']:.0f}",
+                f"{t['median_nodes']:.0f}",
+            )
+            for t in table
+        ),
+    )
 
 
 def plot_figures(rows: list[dict[str, Any]], folder: Path) -> list[Path]:
@@ -241,7 +249,7 @@ Settings: `{settings}`
 
 ## Success per N
 
-{table_markdown(table)}
+{success_markdown(table)}
 
 ## Figures 1-4 of the paper
 

@@ -101,8 +101,7 @@ class PlannedPush:
         if "obstacle_poses" in data:
             obstacles = finite_numbers(data["obstacle_poses"], (-1, 7), "obstacle_poses", "rows of 7 numbers")
             obstacles = np.array([as_pose(p, "obstacle_poses") for p in obstacles]).reshape(-1, 7)
-        if "duration_s" in data:
-            _check_kind(data["duration_s"], "float", "duration_s")
+        _check_kind(data["duration_s"], "float", "duration_s")
         face = data["resting_face"]
         if face is not None and not isinstance(face, str):
             raise ValueError(f"resting_face must be a face's name or null, got {short(face)}")
@@ -277,13 +276,13 @@ class Plan:
     def from_dict(cls, data: dict[str, Any], source: str = "plan", folder: str | Path = ".") -> Plan:
         """Build from the plan.json form; refuse it if its problem no longer matches its `problem_digest`, or a file
         it names (read relative to `folder`, the plan's) is missing or not the one it was planned with (`file_sha256`).
-
-        (A plan without a digest or file hashes loads unchecked.)
         """
         if data.get("schema") != SCHEMA:
             raise PushplanError(f"{source} is not a pushplan plan (schema {data.get('schema')!r}, expected {SCHEMA!r})")
-        digest = data.get("problem_digest")
-        if digest is not None and (not isinstance(data.get("problem"), dict) or dict_digest(data["problem"]) != digest):
+        if "problem_digest" not in data:
+            raise PushplanError(f"{source} is not a valid plan: it has no 'problem_digest'")
+        digest = data["problem_digest"]
+        if not isinstance(data.get("problem"), dict) or dict_digest(data["problem"]) != digest:
             raise PushplanError(
                 f"{source}: its problem is not the one it was planned for (the problem_digest differs): "
                 "plan that problem again instead of editing the plan"
@@ -310,20 +309,22 @@ class Plan:
                 read.append(planned)
             except (KeyError, TypeError, ValueError, PushplanError) as err:
                 raise PushplanError(f"{source}: push {i + 1} (pushes[{i}]): {_reason(err)}") from None
-        if data.get("robot", robot.describe()) != robot.describe():
+        if "robot" not in data:
+            raise PushplanError(f"{source} is not a valid plan: it has no 'robot'")
+        if data["robot"] != robot.describe():
             raise PushplanError(f"{source}: its robot {short(data['robot'])} is not its problem's, {robot.describe()}")
         try:
             _check_summary(data)
-            path = [_integer(n, "path") for n in _list(data.get("path", []), "path")]
+            path = [_integer(n, "path") for n in _list(data["path"], "path")]
             return cls(
                 problem=problem,
                 start_pose=as_pose(data["start_pose"], "start_pose"),
                 goal_pose=as_pose(data["goal_pose"], "goal_pose"),
                 pushes=read,
                 success=_boolean(data["success"], "success"),
-                tree=_tree(data.get("tree", {}), path),
+                tree=_tree(data["tree"], path),
                 path=path,
-                stats=PlanStats.from_dict(_table(data.get("stats", {}), "stats")),
+                stats=PlanStats.from_dict(_table(data["stats"], "stats")),
                 written=_written(data),
             )
         except (KeyError, TypeError, ValueError, PushplanError) as err:
@@ -358,10 +359,8 @@ class Plan:
         return cls.from_dict(data, str(path), path.parent)
 
 
-def _written(data: dict[str, Any]) -> Outcome | None:
-    """What plan.json says the plan ends in; None for a plan written before it said so."""
-    if "final_pose" not in data:
-        return None
+def _written(data: dict[str, Any]) -> Outcome:
+    """What plan.json says the plan ends in: its `final_pose`, `success` and `goal_distance`."""
     distance = data["goal_distance"]
     if not (isinstance(distance, (int, float)) and not isinstance(distance, bool) and math.isfinite(distance)):
         raise ValueError(f"goal_distance must be a finite number, got {short(distance)}")

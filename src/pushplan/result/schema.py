@@ -44,11 +44,10 @@ SUMMARY = {"goal_distance": "float", "translation_error_m": "float", "rotation_e
 
 
 def _check_summary(data: dict[str, Any]) -> None:
-    """The summary keys (`SUMMARY`, `cost`) of the right kind where present, else ValueError naming the key."""
+    """The summary keys (`SUMMARY`, `cost`), each of the right kind, else ValueError (KeyError where missing)."""
     for key, kind in SUMMARY.items():
-        if key in data:
-            _check_kind(data[key], kind, key)
-    cost = _table(data.get("cost", {}), "cost")
+        _check_kind(data[key], kind, key)
+    cost = _table(data["cost"], "cost")
     for key, value in cost.items():
         _check_kind(value, "int" if key == "pushes" else "float | None", f"cost.{key}")
 

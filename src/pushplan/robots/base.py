@@ -15,7 +15,6 @@ integrated-velocity servo.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from typing import Any, Protocol
 
@@ -217,11 +216,6 @@ def add_servo(
     act.ctrlrange = [-speed, speed]
     act.forcelimited = True
     act.forcerange = [-force, force]
-
-
-def yaw_quat(yaw: float) -> list[float]:
-    """The quaternion [w x y z] of a turn by `yaw` [rad] about the vertical."""
-    return [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
 
 
 def span(indices: list[int] | np.ndarray) -> slice | np.ndarray:

@@ -19,6 +19,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from pushplan.geometry.poses import yaw_quat
 from pushplan.robots.arm import Arm
 from pushplan.robots.base import (
     ARM_BITS,
@@ -30,7 +31,6 @@ from pushplan.robots.base import (
     add_servo,
     add_tip,
     add_touch_sensor,
-    yaw_quat,
 )
 
 # The Katana 300: link lengths of the paper's set-up; joint ranges, speeds and link masses of its URDF.

@@ -39,6 +39,7 @@ import mujoco
 import numpy as np
 
 from pushplan.errors import InvalidSetting, short
+from pushplan.geometry.poses import yaw_quat
 from pushplan.robots.arm import Arm
 from pushplan.robots.base import (
     ARM_BITS,
@@ -48,7 +49,6 @@ from pushplan.robots.base import (
     add_servo,
     add_tip,
     add_touch_sensor,
-    yaw_quat,
 )
 from pushplan.robots.ik import ArmIK
 
@@ -184,6 +184,55 @@ def arm_from_spec(
         sites = ", ".join(model.site(i).name for i in range(model.nsite)) or "none"
         raise InvalidSetting("scene.tip_site", f"{tip_site!r}: {source} has no such site (its sites: {sites})")
     chain = _chain(model, int(model.site_bodyid[site]))
+    chosen = _chosen_joints(model, chain, joints, source, tip_site)
+    ids = [model.joint(j).id for j in chosen]
+    limits = np.array([model.jnt_range[j] if model.jnt_limited[j] else [-math.pi, math.pi] for j in ids], dtype=float)
+    speeds_ = np.array(speeds if speeds is not None else [DEFAULT_SPEED] * len(ids), dtype=float)
+    if speeds_.shape != (len(ids),) or not np.all(np.isfinite(speeds_)) or np.any(speeds_ <= 0):
+        raise InvalidSetting("scene.joint_speeds", f"must be {len(ids)} positive numbers [rad/s], got {speeds}")
+    home_ = _home(model, ids, limits, home)
+    root = model.body(chain[0]).name
+    x, y, yaw = base
+    build = _ArmBuilder(
+        spec,
+        root,
+        tuple(chosen),
+        tuple(_torque(spec, model, j) for j in ids),
+        limits,
+        speeds_,
+        base,
+        model.body(int(model.site_bodyid[site])).name,
+        model.site_pos[site].tolist(),
+        tip_radius,
+        scene.finger_friction,
+    )
+    arm = Arm(
+        name=name,
+        joints=tuple(PREFIX + j for j in chosen),
+        limits=limits,
+        speeds=speeds_,
+        home=home_,
+        ready=home_,
+        pan=None,
+        base=np.array([x, y, 0.0]),
+        yaw=yaw,
+        tip_site=PREFIX + tip_site,
+        tip_radius=float(tip_radius),
+        shoulder=np.array([x, y, 0.0]),
+        length=np.inf,
+        min_reach=0.0,
+        max_reach=np.inf,
+        build=build,
+        base_body=PREFIX + root,
+    )
+    return _measured(arm, source)
+
+
+def _chosen_joints(
+    model: mujoco.MjModel, chain: list[int], joints: tuple[str, ...] | None, source: str, tip_site: str
+) -> list[str]:
+    """The arm's joints: `joints`, each a hinge on `chain` (the bodies from the base to the tip site), or every
+    hinge on it; InvalidSetting naming the first that is not one, or where there are none."""
     hinges = [
         j
         for b in chain
@@ -208,28 +257,39 @@ def arm_from_spec(
         )
     if len(set(chosen)) != len(chosen) or any(not n for n in chosen):
         raise InvalidSetting("scene.joints", f"must name distinct, named hinge joints, got {chosen}")
-    ids = [model.joint(j).id for j in chosen]
-    limits = np.array([model.jnt_range[j] if model.jnt_limited[j] else [-math.pi, math.pi] for j in ids], dtype=float)
-    speeds_ = np.array(speeds if speeds is not None else [DEFAULT_SPEED] * len(ids), dtype=float)
-    if speeds_.shape != (len(ids),) or not np.all(np.isfinite(speeds_)) or np.any(speeds_ <= 0):
-        raise InvalidSetting("scene.joint_speeds", f"must be {len(ids)} positive numbers [rad/s], got {speeds}")
-    torques = [_torque(spec, model, j) for j in ids]
-    home_ = _home(model, ids, limits, home)
-    root = model.body(chain[0]).name
-    tip_body = model.body(int(model.site_bodyid[site])).name
-    tip_pos = model.site_pos[site].tolist()
-    kept = set(chosen)
-    x, y, yaw = base
+    return chosen
 
-    def build(target: mujoco.MjSpec, collide: bool) -> None:
-        arm = spec.copy()
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class _ArmBuilder:
+    """`Arm.build` of an arm from a spec: adds the arm, its tip and (colliding) its servos to a scene's spec."""
+
+    spec: mujoco.MjSpec
+    """The arm's own model."""
+    root: str
+    """The top body of its chain."""
+    joints: tuple[str, ...]
+    torques: tuple[float, ...]
+    """Each joint's torque limit [N m]."""
+    limits: np.ndarray
+    speeds: np.ndarray
+    base: tuple[float, float, float]
+    """Where it stands: x, y [m], yaw [rad]."""
+    tip_body: str
+    tip_pos: list[float]
+    tip_radius: float
+    finger_friction: float
+
+    def __call__(self, target: mujoco.MjSpec, collide: bool) -> None:
+        arm = self.spec.copy()
         for element in [*arm.actuators, *arm.sensors, *arm.tendons, *arm.equalities, *arm.keys, *arm.excludes]:
             arm.delete(element)
-        top = arm.body(root)
+        top = arm.body(self.root)
+        kept = set(self.joints)
         for joint in top.find_all(mujoco.mjtObj.mjOBJ_JOINT):
             if joint.name not in kept:
                 arm.delete(joint)
-        for joint, torque in zip(chosen, torques, strict=True):
+        for joint, torque in zip(self.joints, self.torques, strict=True):
             j = arm.joint(joint)
             j.damping = [SERVO_LAG * SERVO_STIFFNESS * torque, 0.0, 0.0]
             j.armature = max(j.armature, MIN_ARMATURE)
@@ -238,36 +298,17 @@ def arm_from_spec(
         for geom in top.find_all(mujoco.mjtObj.mjOBJ_GEOM):
             if geom.contype or geom.conaffinity:
                 geom.contype, geom.conaffinity = (ARM_BITS if collide else 0), 0
+        x, y, yaw = self.base
         frame = target.worldbody.add_frame(pos=[x, y, 0.0], quat=yaw_quat(yaw))
         frame.attach_body(top, PREFIX, "")
-        holder = target.body(PREFIX + tip_body)
-        add_tip(holder, scene.finger_friction, (FINGER_BITS | ARM_BITS) if collide else 0, tip_pos, 1e-3, tip_radius)
+        holder = target.body(PREFIX + self.tip_body)
+        bits = (FINGER_BITS | ARM_BITS) if collide else 0
+        add_tip(holder, self.finger_friction, bits, self.tip_pos, 1e-3, self.tip_radius)
         if not collide:
             return
         add_touch_sensor(target)
-        for joint, torque, (lo, hi), speed in zip(chosen, torques, limits, speeds_, strict=True):
+        for joint, torque, (lo, hi), speed in zip(self.joints, self.torques, self.limits, self.speeds, strict=True):
             add_servo(target, PREFIX + joint, SERVO_STIFFNESS * torque, torque, (float(lo), float(hi)), float(speed))
-
-    arm = Arm(
-        name=name,
-        joints=tuple(PREFIX + j for j in chosen),
-        limits=limits,
-        speeds=speeds_,
-        home=home_,
-        ready=home_,
-        pan=None,
-        base=np.array([x, y, 0.0]),
-        yaw=yaw,
-        tip_site=PREFIX + tip_site,
-        tip_radius=float(tip_radius),
-        shoulder=np.array([x, y, 0.0]),
-        length=np.inf,
-        min_reach=0.0,
-        max_reach=np.inf,
-        build=build,
-        base_body=PREFIX + root,
-    )
-    return _measured(arm, source)
 
 
 def _measured(arm: Arm, source: str) -> Arm:

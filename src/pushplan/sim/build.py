@@ -10,9 +10,30 @@ from pushplan.robots.base import ARM_BITS, OBJECT_AFFINITY, OBJECT_BITS, TABLE_A
 from pushplan.sim.objects import PINK, ObjectShape
 from pushplan.sim.obstacles import add_obstacles
 
+GEOM_TYPES = {
+    "box": mujoco.mjtGeom.mjGEOM_BOX,
+    "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER,
+    "mesh": mujoco.mjtGeom.mjGEOM_MESH,
+}
+"""MuJoCo's geom type of each kind of an object's geom (`objects.Geom.type`)."""
+
 
 def build_model(scene: SceneConfig, shape: ObjectShape, robot: Robot) -> mujoco.MjModel:
     """Compile the scene: a table top at z = 0, the free object (joint `object`), the robot, obstacles."""
+    spec = _new_spec(scene, shape)
+    _add_table(spec, scene, shape, robot.table_margin)
+    _add_object(spec, scene, shape)
+    robot.add_to(spec)
+    # Last: the object's and the robot's addresses stay as they are without them.
+    add_obstacles(spec, scene.obstacles, scene.friction)
+    model = spec.compile()
+    if scene.com_offset is not None:
+        move_com_inplace(model, scene.com_offset)
+    return model
+
+
+def _new_spec(scene: SceneConfig, shape: ObjectShape) -> mujoco.MjSpec:
+    """An empty spec with the scene's physics options, a sky and the light."""
     spec = mujoco.MjSpec()
     spec.modelname = f"pushplan_{shape.kind}"
     spec.compiler.degree = False  # joint ranges in radians
@@ -33,9 +54,12 @@ def build_model(scene: SceneConfig, shape: ObjectShape, robot: Robot) -> mujoco.
         width=256,
         height=256,
     )
+    return spec
 
+
+def _add_table(spec: mujoco.MjSpec, scene: SceneConfig, shape: ObjectShape, margin: float) -> None:
+    """The sun and the table top over the workspace, `margin` [m] wider each side (an arm stands on it too)."""
     x0, x1, y0, y1 = scene.workspace
-    margin = robot.table_margin  # an arm stands on the table too
     world = spec.worldbody
     world.add_light(name="sun", pos=[0.0, 0.0, 1.5], dir=[0.0, 0.0, -1.0], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
     # MuJoCo combines the friction of two geoms by taking the larger, so the object's own
@@ -57,7 +81,10 @@ def build_model(scene: SceneConfig, shape: ObjectShape, robot: Robot) -> mujoco.
         table.condim = 6
         table.friction = [scene.friction, rolling, rolling]
 
-    body = world.add_body(name="object", pos=[0.0, 0.0, 0.5])
+
+def _add_object(spec: mujoco.MjSpec, scene: SceneConfig, shape: ObjectShape) -> None:
+    """The free object: its body and mass, its collision geoms, its support plates and its visual mesh."""
+    body = spec.worldbody.add_body(name="object", pos=[0.0, 0.0, 0.5])
     if scene.com_offset is not None:
         # MuJoCo's compiler makes a body whose centre of mass and principal axes are its frame's
         # (a box, a cylinder) "simple": its mass matrix diagonal, its sparsity so compiled. A centre
@@ -74,7 +101,6 @@ def build_model(scene: SceneConfig, shape: ObjectShape, robot: Robot) -> mujoco.
         i = shape.inertia
         body.fullinertia = [i[0, 0], i[1, 1], i[2, 2], i[0, 1], i[0, 2], i[1, 2]]
         density = 0.0
-    kinds = {"box": mujoco.mjtGeom.mjGEOM_BOX, "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER}
     for geom in shape.geoms:
         extra = {}
         if geom.type == "mesh":  # a convex part, hidden (group 3): the looks are the visual mesh's
@@ -82,7 +108,7 @@ def build_model(scene: SceneConfig, shape: ObjectShape, robot: Robot) -> mujoco.
             extra = {"meshname": geom.name, "group": 3}
         body.add_geom(
             name=geom.name,
-            type=kinds.get(geom.type, mujoco.mjtGeom.mjGEOM_MESH),
+            type=GEOM_TYPES[geom.type],
             size=list(geom.size) + [0.0] * (3 - len(geom.size)),
             pos=list(geom.pos),
             rgba=list(geom.rgba),
@@ -107,14 +133,6 @@ def build_model(scene: SceneConfig, shape: ObjectShape, robot: Robot) -> mujoco.
             contype=0,
             conaffinity=0,
         )
-
-    robot.add_to(spec)
-    # Last: the object's and the robot's addresses stay as they are without them.
-    add_obstacles(spec, scene.obstacles, scene.friction)
-    model = spec.compile()
-    if scene.com_offset is not None:
-        move_com_inplace(model, scene.com_offset)
-    return model
 
 
 def move_com_inplace(model: mujoco.MjModel, shift: np.ndarray | tuple[float, float, float]) -> None:

@@ -26,6 +26,7 @@ import mujoco
 import numpy as np
 
 from pushplan.errors import InvalidSetting
+from pushplan.geometry.poses import yaw_quat
 from pushplan.robots.base import OBJECT_AFFINITY, OBJECT_BITS
 
 ObstacleKind = Literal["box", "cylinder", "wall"]
@@ -116,8 +117,7 @@ class Obstacle:
 
     def quat(self) -> list[float]:
         """Its orientation, [w x y z]: the yaw about the vertical."""
-        yaw = math.radians(self.yaw_deg)
-        return [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
+        return yaw_quat(math.radians(self.yaw_deg)).tolist()
 
 
 def obstacle_key(i: int, name: str = "") -> str:

@@ -26,6 +26,7 @@ import numpy as np
 from pushplan.config.problem import Problem
 from pushplan.errors import PushplanError, did_you_mean
 from pushplan.planning.registry import PLANNERS, plan_with
+from pushplan.render.markdown import markdown_table
 from pushplan.result.replay import replay
 from pushplan.studies.experiments import Executor, Job, failed, run_trials
 
@@ -218,19 +219,32 @@ def head_to_head(rows: list[dict[str, Any]], ours: str, other: str, time_limit: 
     return {"planner": other, "runs_both_solved": len(both), "ours_s": a, "theirs_s": b, "ratio": b / a}
 
 
-def table_markdown(lines: list[dict[str, Any]]) -> str:
+def summary_markdown(lines: list[dict[str, Any]]) -> str:
+    """`summary`'s lines as a Markdown table, each line ended."""
     head = (
-        "| planner | solved | median time [s] | p90 time [s] | median sim steps | median pushes "
-        "| median error [cm / deg] | replays exact |\n|---|---|---|---|---|---|---|---|\n"
+        "planner",
+        "solved",
+        "median time [s]",
+        "p90 time [s]",
+        "median sim steps",
+        "median pushes",
+        "median error [cm / deg]",
+        "replays exact",
     )
-    body = "".join(
-        f"| {x['planner']} | {x['solved']}/{x['runs']} ({x['success_rate']:.0%}) | {_fmt(x['median_time_s'])} "
-        f"| {_fmt(x['p90_time_s'])} | {_fmt(x['median_sim_steps'], 0)} | {_fmt(x['median_pushes'], 0)} "
-        f"| {_fmt(x['median_translation_error_cm'])} / {_fmt(x['median_rotation_error_deg'])} "
-        f"| {'yes' if x['replays_exact'] else 'NO'} |\n"
+    rows = (
+        (
+            x["planner"],
+            f"{x['solved']}/{x['runs']} ({x['success_rate']:.0%})",
+            _fmt(x["median_time_s"]),
+            _fmt(x["p90_time_s"]),
+            _fmt(x["median_sim_steps"], 0),
+            _fmt(x["median_pushes"], 0),
+            f"{_fmt(x['median_translation_error_cm'])} / {_fmt(x['median_rotation_error_deg'])}",
+            "yes" if x["replays_exact"] else "NO",
+        )
         for x in lines
     )
-    return head + body
+    return markdown_table(head, rows) + "\n"
 
 
 def write_summary(rows: list[dict[str, Any]], out: Path, cfg: BenchConfig) -> Path:
@@ -238,7 +252,7 @@ def write_summary(rows: list[dict[str, Any]], out: Path, cfg: BenchConfig) -> Pa
     broken = [r for r in rows if failed(r)]
     text = [
         f"# Benchmark: {len(rows)} runs, {cfg.time_limit:g} s budget each\n\n",
-        table_markdown(summary(rows, cfg)),
+        summary_markdown(summary(rows, cfg)),
         "\nSolved: reached the goal within the budget. Times and pushes are over the solved runs;",
         " sim steps and errors over all runs.\n",
     ]

@@ -25,7 +25,7 @@ from pushplan.config.planner import PlannerConfig
 from pushplan.config.problem import Placement, Problem
 from pushplan.config.scene import SceneConfig
 from pushplan.errors import PushplanError
-from pushplan.geometry.poses import rotation_distance
+from pushplan.geometry.poses import rho, rotation_distance
 from pushplan.planning.base import default_workers
 from pushplan.planning.two_level import plan
 from pushplan.robots.registry import RobotName, robot_for
@@ -123,18 +123,18 @@ def run_trial(key: str, n: int, trial: int, problem: Problem, plans_dir: str) ->
     poses = np.array(tree["poses"])[result.path]
     goal = result.goal_pose
     trans = np.linalg.norm(poses[:, :3] - goal[:3], axis=1)
-    rot = rotation_distance(poses[:, 3:], goal[3:])
-    diameter = problem.scene.diameter
+    rot = rotation_distance(poses[:, 3:], goal[3:], problem.symmetry)
+    rhos = rho(poses, goal, problem.scene.diameter, problem.symmetry)
     path = [
         {
             "node": node,
-            "rho": float(0.5 * r + 0.5 * t / diameter),
+            "rho": float(q),
             "rotation_error": float(r),
             "rotation_error_deg": float(np.degrees(r * np.pi)),
             "translation_error_m": float(t),
             "time_s": float(tree["time_s"][node]),
         }
-        for node, r, t in zip(result.path, rot, trans, strict=True)
+        for node, q, r, t in zip(result.path, rhos, rot, trans, strict=True)
     ]
     s = result.stats
     return {
