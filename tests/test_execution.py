@@ -154,3 +154,32 @@ def test_a_repair_brings_the_object_back_near_the_prediction_it_missed(easy_plan
         run_planned(world, planned.push, planned.periods, cfg.dt, cfg.settle_time)
         assert translation_error(world.object_pose(), planned.pose) < 0.003
     assert near(world.object_pose(), missed.pose, tolerance)
+
+
+@pytest.mark.parametrize(
+    ("setting", "named"),
+    [
+        ({"trials": 0}, "--trials"),
+        ({"seed": -1}, "--seed"),
+        ({"workers": 0}, "--workers"),
+        ({"replan_time": float("nan")}, "--replan-time"),
+        ({"robot_timeout": 0.0}, "--robot-timeout"),
+        ({"drift_m": -0.01}, "drift_m"),
+        ({"max_repairs": 1.5}, "max_repairs"),
+    ],
+)
+def test_an_execution_setting_out_of_its_range_is_refused_naming_it(setting, named):
+    assert ExecutionConfig().validated() == ExecutionConfig()
+    with pytest.raises(PushplanError, match=f"^{named} must be"):
+        ExecutionConfig(**setting).validated()
+
+
+def test_drawn_factors_write_the_json_of_a_draw_and_read_as_the_model_when_zero():
+    from pushplan.execution.report import ErrorSummary
+
+    drawn = Perturbation(friction=0.3, com=0.01).draw(np.random.default_rng(0))
+    assert list(drawn.to_dict()) == ["friction", "finger_friction", "mass", "com_shift", "start_shift", "start_yaw"]
+    assert (
+        Perturbation().draw(np.random.default_rng(0), 2).to_dict()["obstacles"] == [{"friction": 1.0, "mass": 1.0}] * 2
+    )
+    assert ErrorSummary.of([3.0, 1.0, 2.0]).to_dict() == {"median": 2.0, "p90": 3.0, "max": 3.0}
