@@ -117,7 +117,9 @@ def execute_plan(
         drawn = factors.to_dict()
         named = in_world(record, world_name(perturbation, cfg.seed, trial), drawn)
         results.append(execute_live(plan, robot, cfg, trial=trial, record=named).in_world(drawn))
-    return ExecutionReport(plan.success, perturbation, cfg.closed_loop, cfg.seed, cfg.trials, tuple(results))
+    return ExecutionReport.of(
+        results, plan_success=plan.success, perturbation=perturbation, closed_loop=cfg.closed_loop, seed=cfg.seed
+    )
 
 
 def execute_remote(plan: Plan, address: str, cfg: ExecutionConfig, *, record: Record | None = None) -> ExecutionReport:
@@ -138,7 +140,9 @@ def execute_remote(plan: Plan, address: str, cfg: ExecutionConfig, *, record: Re
         finally:
             robot.close()
         results.append(result.in_world(robot.hello.get("factors")))
-    return ExecutionReport(plan.success, None, cfg.closed_loop, cfg.seed, cfg.trials, tuple(results))
+    return ExecutionReport.of(
+        results, plan_success=plan.success, perturbation=None, closed_loop=cfg.closed_loop, seed=cfg.seed
+    )
 
 
 def in_world(record: Record | None, world: str | None, factors: dict[str, Any] | None) -> Record | None:

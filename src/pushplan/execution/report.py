@@ -93,58 +93,59 @@ class ExecutionReport:
     closed_loop: bool
     seed: int
     trials: int
+    success_rate: float
+    """The fraction of trials that reached the goal."""
+    replans: int
+    """Replannings, over the trials."""
+    replan_time_s: float
+    """Time spent replanning, over the trials [s]."""
+    repairs: int
+    """Repairs tried, over the trials."""
+    repair_time_s: float
+    """Time spent planning repairs, over the trials [s]."""
+    stopped: int
+    """How many executions the robot's side stopped."""
+    translation_error_m: ErrorSummary
+    """The final poses' distances from the goal [m]."""
+    rotation_error_deg: ErrorSummary
+    """The final poses' rotations from the goal [deg]."""
     per_trial: tuple[TrialResult, ...]
 
-    @property
-    def success_rate(self) -> float:
-        """The fraction of trials that reached the goal."""
-        return sum(r.success for r in self.per_trial) / len(self.per_trial)
-
-    @property
-    def replans(self) -> int:
-        return sum(r.replans for r in self.per_trial)
-
-    @property
-    def replan_time_s(self) -> float:
-        return sum(r.replan_time_s for r in self.per_trial)
-
-    @property
-    def repairs(self) -> int:
-        return sum(r.repairs for r in self.per_trial)
-
-    @property
-    def repair_time_s(self) -> float:
-        return sum(r.repair_time_s for r in self.per_trial)
-
-    @property
-    def stopped(self) -> int:
-        """How many executions the robot's side stopped."""
-        return sum(r.stopped is not None for r in self.per_trial)
-
-    @property
-    def translation_error_m(self) -> ErrorSummary:
-        """The final poses' distances from the goal [m]."""
-        return ErrorSummary.of([r.translation_error_m for r in self.per_trial])
-
-    @property
-    def rotation_error_deg(self) -> ErrorSummary:
-        """The final poses' rotations from the goal [deg]."""
-        return ErrorSummary.of([r.rotation_error_deg for r in self.per_trial])
+    @classmethod
+    def of(
+        cls,
+        results: list[TrialResult],
+        *,
+        plan_success: bool,
+        perturbation: Perturbation | None,
+        closed_loop: bool,
+        seed: int,
+    ) -> ExecutionReport:
+        """The report of the executions `results`, one a trial, of a plan that reached its goal (`plan_success`) or
+        not, on worlds drawn within `perturbation` with `seed`."""
+        return cls(
+            plan_success,
+            perturbation,
+            closed_loop,
+            seed,
+            len(results),
+            sum(r.success for r in results) / len(results),
+            sum(r.replans for r in results),
+            sum(r.replan_time_s for r in results),
+            sum(r.repairs for r in results),
+            sum(r.repair_time_s for r in results),
+            sum(r.stopped is not None for r in results),
+            ErrorSummary.of([r.translation_error_m for r in results]),
+            ErrorSummary.of([r.rotation_error_deg for r in results]),
+            tuple(results),
+        )
 
     def to_dict(self) -> dict[str, Any]:
         """The report as execution.json holds it."""
+        out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
         return {
-            "plan_success": self.plan_success,
+            **out,
             "perturbation": None if self.perturbation is None else dataclasses.asdict(self.perturbation),
-            "closed_loop": self.closed_loop,
-            "seed": self.seed,
-            "trials": self.trials,
-            "success_rate": self.success_rate,
-            "replans": self.replans,
-            "replan_time_s": self.replan_time_s,
-            "repairs": self.repairs,
-            "repair_time_s": self.repair_time_s,
-            "stopped": self.stopped,
             "translation_error_m": self.translation_error_m.to_dict(),
             "rotation_error_deg": self.rotation_error_deg.to_dict(),
             "per_trial": [r.to_dict() for r in self.per_trial],
