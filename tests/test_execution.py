@@ -6,7 +6,7 @@ from pushplan import Placement, Push, PushplanError, SceneConfig
 from pushplan.actions import pushes as push_ops
 from pushplan.execution.loop import ExecutionConfig, execute_plan
 from pushplan.execution.robot_io import observed_in
-from pushplan.sim.perturb import Perturbation, real_world
+from pushplan.sim.perturb import Factors, Perturbation, real_world
 
 pytestmark = pytest.mark.sim
 
@@ -14,10 +14,10 @@ pytestmark = pytest.mark.sim
 @pytest.mark.parametrize("closed_loop", [False, True])
 def test_zero_perturbation_reproduces_the_plan_exactly(easy_plan, closed_loop):
     report = execute_plan(easy_plan, Perturbation(), ExecutionConfig(trials=3, closed_loop=closed_loop))
-    assert report["success_rate"] == 1.0 and report["replans"] == 0 and report["repairs"] == 0
-    for trial in report["per_trial"]:
-        assert trial["final_pose"] == easy_plan.final_pose.tolist()
-        assert trial["pushes_executed"] == len(easy_plan.pushes)
+    assert report.success_rate == 1.0 and report.replans == 0 and report.repairs == 0
+    for trial in report.per_trial:
+        assert trial.final_pose == easy_plan.final_pose.tolist()
+        assert trial.pushes_executed == len(easy_plan.pushes)
 
 
 def test_closed_loop_reaches_the_goal_where_open_loop_misses(easy_plan):
@@ -26,9 +26,9 @@ def test_closed_loop_reaches_the_goal_where_open_loop_misses(easy_plan):
     cfg = ExecutionConfig(trials=1, seed=3, replan_time=60.0, workers=1)
     open_loop = execute_plan(easy_plan, perturbation, cfg)
     closed = execute_plan(easy_plan, perturbation, ExecutionConfig(**{**cfg.__dict__, "closed_loop": True}))
-    assert open_loop["success_rate"] == 0.0
-    assert closed["success_rate"] == 1.0 and closed["repairs"] + closed["replans"] >= 1
-    assert closed["per_trial"][0]["factors"] == open_loop["per_trial"][0]["factors"]
+    assert open_loop.success_rate == 0.0
+    assert closed.success_rate == 1.0 and closed.repairs + closed.replans >= 1
+    assert closed.per_trial[0].factors == open_loop.per_trial[0].factors
 
 
 def test_the_rest_of_a_plan_still_reaches_the_goal_from_its_start_but_not_from_far_off(easy_plan):
@@ -51,7 +51,7 @@ def test_lower_friction_moves_the_tipping_height_up():
     faces = []
     for factor in (1.0, 0.5):
         scene = SceneConfig(object="box", size=(0.08, 0.08, 0.3), friction=0.5)
-        world = real_world(scene, {"friction": factor, "finger_friction": 1.0, "mass": 1.0, "com_shift": [0, 0, 0]})
+        world = real_world(scene, Factors(friction=factor))
         world.place_at_rest(Placement(0.0, 0.0, 0.0, "-z"), 3.0)
         push = Push(np.array([-0.1, 0.0, 0.12]), np.array([0.15, 0.0, 0.12]), 0.1)
         push_ops.execute(world, push, push.periods(0.05), 0.05, 3.0)
@@ -60,12 +60,8 @@ def test_lower_friction_moves_the_tipping_height_up():
 
 
 def test_a_heavier_object_with_a_shifted_centre_of_mass_is_modelled():
-    world = real_world(
-        SceneConfig(object="box"), {"friction": 1.0, "finger_friction": 1.0, "mass": 1.5, "com_shift": [0.02, 0.0, 0.0]}
-    )
-    nominal = real_world(
-        SceneConfig(object="box"), {"friction": 1.0, "finger_friction": 1.0, "mass": 1.0, "com_shift": [0.0, 0.0, 0.0]}
-    )
+    world = real_world(SceneConfig(object="box"), Factors(mass=1.5, com_shift=(0.02, 0.0, 0.0)))
+    nominal = real_world(SceneConfig(object="box"), Factors())
     body = world.model.body("object").id
     assert world.model.body_mass[body] == pytest.approx(1.5 * nominal.model.body_mass[body])
     # Where MuJoCo puts it: a box compiled as a "simple" body would keep it at the box's centre whatever body_ipos says.
@@ -79,9 +75,9 @@ def test_perturbation_draws_stay_in_their_ranges():
     rng = np.random.default_rng(0)
     for _ in range(200):
         f = p.draw(rng)
-        assert 0.7 <= f["friction"] <= 1.3 and 0.7 <= f["finger_friction"] <= 1.3 and 0.8 <= f["mass"] <= 1.2
-        assert np.linalg.norm(f["com_shift"]) <= 0.01 + 1e-12 and np.linalg.norm(f["start_shift"]) <= 0.005 + 1e-12
-        assert abs(f["start_yaw"]) <= 0.005
+        assert 0.7 <= f.friction <= 1.3 and 0.7 <= f.finger_friction <= 1.3 and 0.8 <= f.mass <= 1.2
+        assert np.linalg.norm(f.com_shift) <= 0.01 + 1e-12 and np.linalg.norm(f.start_shift) <= 0.005 + 1e-12
+        assert abs(f.start_yaw) <= 0.005
 
 
 @pytest.mark.parametrize("text", ["friction=-0.3", "mass=2", "com=1", "pose=nan", "speed=1", "friction", "mass=heavy"])
@@ -160,3 +156,32 @@ def test_a_repair_brings_the_object_back_near_the_prediction_it_missed(easy_plan
         run_planned(world, planned.push, planned.periods, cfg.dt, cfg.settle_time)
         assert translation_error(world.object_pose(), planned.pose) < 0.003
     assert near(world.object_pose(), missed.pose, tolerance)
+
+
+@pytest.mark.parametrize(
+    ("setting", "named"),
+    [
+        ({"trials": 0}, "--trials"),
+        ({"seed": -1}, "--seed"),
+        ({"workers": 0}, "--workers"),
+        ({"replan_time": float("nan")}, "--replan-time"),
+        ({"robot_timeout": 0.0}, "--robot-timeout"),
+        ({"drift_m": -0.01}, "drift_m"),
+        ({"max_repairs": 1.5}, "max_repairs"),
+    ],
+)
+def test_an_execution_setting_out_of_its_range_is_refused_naming_it(setting, named):
+    assert ExecutionConfig().validated() == ExecutionConfig()
+    with pytest.raises(PushplanError, match=f"^{named} must be"):
+        ExecutionConfig(**setting).validated()
+
+
+def test_drawn_factors_write_the_json_of_a_draw_and_read_as_the_model_when_zero():
+    from pushplan.execution.report import ErrorSummary
+
+    drawn = Perturbation(friction=0.3, com=0.01).draw(np.random.default_rng(0))
+    assert list(drawn.to_dict()) == ["friction", "finger_friction", "mass", "com_shift", "start_shift", "start_yaw"]
+    assert (
+        Perturbation().draw(np.random.default_rng(0), 2).to_dict()["obstacles"] == [{"friction": 1.0, "mass": 1.0}] * 2
+    )
+    assert ErrorSummary.of([3.0, 1.0, 2.0]).to_dict() == {"median": 2.0, "p90": 3.0, "max": 3.0}

@@ -21,6 +21,7 @@ from typing import Literal, get_args
 import numpy as np
 
 from pushplan.errors import InvalidSetting
+from pushplan.geometry.poses import yaw_quat
 
 ObstacleKind = Literal["box", "cylinder", "wall"]
 
@@ -103,8 +104,7 @@ class Obstacle:
 
     def quat(self) -> list[float]:
         """Its orientation, [w x y z]: the yaw about the vertical."""
-        yaw = math.radians(self.yaw_deg)
-        return [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
+        return yaw_quat(math.radians(self.yaw_deg)).tolist()
 
 
 def obstacle_key(i: int, name: str = "") -> str:
