@@ -12,14 +12,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from pushplan.errors import short
+from pushplan.errors import PushplanError, short
 from pushplan.geometry.poses import Pose, finite_numbers, quat_to_mat
 from pushplan.robots.base import TABLE_GAP, TIP_RADIUS
 from pushplan.sim.world import World
+
+if TYPE_CHECKING:
+    from pushplan.config.problem import Problem
 
 CONTACT_NORMAL_Z = -0.9
 """A flat surface whose outward normal has a z below this ..."""
@@ -261,3 +264,44 @@ def execute(world: World, push: Push, periods: int, dt: float, settle_time: floa
     for period in range(periods):
         advance(world, push, period, dt)
     return finish(world, push, periods, settle_time)
+
+
+@dataclass(frozen=True)
+class PushedOnce:
+    """What one push did to an object at rest (`push_once`)."""
+
+    before: Pose
+    """The object at rest before the push."""
+    after: Pose
+    """... and after it."""
+    touched: bool
+    """Whether the push's line meets the object at all."""
+    at_rest: bool
+    """Whether the object came to rest within the settle time."""
+    resting_face: str | None
+    """The face it rests on after the push (None: none)."""
+    obstacle_poses: np.ndarray | None
+    """The movable obstacles' poses after the push, `(m, 7)`; None when there are none."""
+
+
+def push_once(problem: Problem, push: Push) -> PushedOnce:
+    """Rest `problem`'s object at its start among its obstacles, then run `push` open loop with its robot, the
+    problem's control period and settle time.
+
+    PushplanError (naming `simulate`'s --push) for a push of no length, one that comes nearer the table than
+    `TABLE_CLEARANCE`, or one that starts with the finger inside the object or an obstacle.
+    """
+    cfg, scene = problem.planner, problem.scene
+    if push.length < 1e-6:
+        raise PushplanError("--push start and end are the same point")
+    if min(push.start[2], push.end[2]) < TABLE_CLEARANCE:
+        raise PushplanError(f"--push must keep the finger centre at least {TABLE_CLEARANCE} m above the table")
+    world = World(scene)
+    before = world.place_at_rest(problem.start, cfg.settle_time, "start")
+    if not begin(world, push):
+        inside = f"the {scene.object} or an obstacle" if scene.obstacles else f"the {scene.object}"
+        raise PushplanError(f"--push starts with the finger inside {inside}")
+    touched = world.driver.realise(push, np.zeros(PUSH_UNIFORMS), cfg.dt) is not None
+    at_rest = execute(world, push, push.periods(cfg.dt), cfg.dt, cfg.settle_time)
+    obstacles = world.obstacle_poses() if world.movable else None
+    return PushedOnce(before, world.object_pose(), touched, at_rest, world.resting_face(), obstacles)

@@ -75,6 +75,18 @@ class ExecutionConfig:
     max_jump: float = 0.3
     """The most the object may move in one push; a pose observed further is a tracking error [m]."""
 
+    def validated(self) -> ExecutionConfig:
+        """These settings, or a PushplanError naming the first one out of range by its `pushplan execute` flag."""
+        if not (isinstance(self.seed, int) and self.seed >= 0):
+            raise PushplanError(f"--seed must be a non-negative integer, got {self.seed}")
+        if not (self.replan_time > 0 and self.replan_time < 1e6):
+            raise PushplanError(f"--replan-time must be a positive number of seconds, got {self.replan_time}")
+        if not (self.robot_timeout > 0 and self.robot_timeout < 1e6):
+            raise PushplanError(f"--robot-timeout must be a positive number of seconds, got {self.robot_timeout}")
+        if self.trials < 1:
+            raise PushplanError(f"--trials must be a positive integer, got {self.trials}")
+        return self
+
 
 def execute_plan(
     plan: Plan, perturbation: Perturbation, cfg: ExecutionConfig, *, record: Record | None = None
@@ -84,8 +96,7 @@ def execute_plan(
     `record`: where each execution's rows go (`Guarded`).
     """
     perturbation = perturbation.validated()
-    if cfg.trials < 1:
-        raise PushplanError(f"--trials must be a positive integer, got {cfg.trials}")
+    cfg = cfg.validated()
     results = []
     for trial in range(cfg.trials):
         world, factors = drawn_world(plan.problem, perturbation, cfg.seed, trial)
@@ -97,8 +108,7 @@ def execute_plan(
 
 def execute_remote(plan: Plan, address: str, cfg: ExecutionConfig, *, record: Record | None = None) -> dict[str, Any]:
     """Execute `plan` `cfg.trials` times through the robot serving the protocol at `address`, a connection a trial."""
-    if cfg.trials < 1:
-        raise PushplanError(f"--trials must be a positive integer, got {cfg.trials}")
+    cfg = cfg.validated()
     results = []
     for trial in range(cfg.trials):
         try:
