@@ -1,18 +1,51 @@
-"""The command line as a user meets it: exit codes, one-line errors, files written or not."""
+"""The command line as a user meets it: exit codes, one-line errors, files written or not.
 
+Most run `pushplan.cli.main` in this process (`run`); what needs a process of its own (Ctrl-C, a closed pipe,
+what loads before the command) runs the console script's entry point in a child.
+"""
+
+import contextlib
+import io
 import json
 import os
 import re
+import signal
 import subprocess
 import sys
+import warnings
 
 import pytest
 
 from conftest import easy_problem, hear_ctrl_c
+from pushplan.cli import main
+
+PYTHON_WARNINGS = [  # Python's own filters (python -W, `warnings.filters` at start-up): what a user's run shows
+    ("default", DeprecationWarning, "__main__"),
+    ("ignore", DeprecationWarning, ""),
+    ("ignore", PendingDeprecationWarning, ""),
+    ("ignore", ImportWarning, ""),
+    ("ignore", ResourceWarning, ""),
+]
 
 
 def run(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "pushplan.cli", *args], capture_output=True, text=True, cwd=cwd)
+    """`pushplan ARGS` run from `cwd` in this process: its exit code and what it printed (the warnings a user's run
+    would print on stderr too), as a finished child's."""
+    out, err = io.StringIO(), io.StringIO()
+    here = os.getcwd()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err), warnings.catch_warnings(record=True) as seen:
+        warnings.resetwarnings()
+        for action, category, module in reversed(PYTHON_WARNINGS):
+            warnings.filterwarnings(action, category=category, module=module)
+        try:
+            os.chdir(cwd or here)
+            code = main(list(args))
+        except SystemExit as exit:  # --help
+            code = exit.code
+        finally:
+            os.chdir(here)
+    shown = "".join(warnings.formatwarning(w.message, w.category, w.filename, w.lineno, w.line) for w in seen)
+    return subprocess.CompletedProcess(args, code, out.getvalue(), err.getvalue() + shown)
 
 
 @pytest.fixture(scope="module")
@@ -142,6 +175,45 @@ def test_ctrl_c_while_shortening_stops_it_at_once_with_the_plan_as_far_as_shorte
     assert out.startswith("interrupted: reached the goal") and data["success"]
     assert data["stats"]["stop_reason"] == "interrupted" and data["stats"]["improve_tries"] == 2
     assert run("replay", str(tmp_path / "plan.json")).returncode == 0
+
+
+LOADING_CTRL_C = """
+import atexit, os, signal, sys
+
+class CtrlCAtNumpy:  # Ctrl-C as the command's module starts loading numpy (MuJoCo and the rest after it)
+    def find_spec(self, name, path=None, target=None):
+        if name == "numpy":
+            sys.meta_path.remove(self)
+            os.kill(os.getpid(), signal.SIGINT)
+
+sys.meta_path.insert(0, CtrlCAtNumpy())
+atexit.register(lambda: print("mujoco loaded" if "mujoco" in sys.modules else "mujoco not loaded"))
+from pushplan.__main__ import main
+sys.exit(main())
+"""
+
+
+def test_ctrl_c_while_a_command_loads_exits_at_once(tmp_path):
+    child = subprocess.run(
+        [sys.executable, "-c", LOADING_CTRL_C, "replay", str(tmp_path / "plan.json")],
+        capture_output=True,
+        text=True,
+        preexec_fn=hear_ctrl_c,
+        timeout=60,
+    )
+    assert child.returncode == 130 and child.stderr == "pushplan: interrupted\n", child.stderr
+    assert child.stdout == "mujoco not loaded\n"  # it did not wait for the imports to end
+
+
+def test_the_overview_loads_no_command():
+    code = (
+        "import sys\nfrom pushplan.cli import main\ntry:\n    main(['--help'])\nexcept SystemExit:\n    pass\n"
+        "print(' '.join(sorted(m for m in sys.modules if m.split('.')[0] in ('pushplan', 'mujoco', 'mink', 'scipy', "
+        "'numpy'))))"
+    )
+    child = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert child.returncode == 0, child.stderr
+    assert set(child.stdout.split()) <= {"pushplan", "pushplan.cli", "pushplan.cli.flags", "pushplan.errors"}
 
 
 def test_a_replay_that_disagrees_exits_1(easy_file, tmp_path):

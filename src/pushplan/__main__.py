@@ -1,8 +1,9 @@
 """`pushplan` (the console script) and `python -m pushplan`: Ctrl-C heard from the first instant, then the command.
 
-Importing the command (MuJoCo, numpy, tyro) takes a second or two; a Ctrl-C then would end in a
-`KeyboardInterrupt` traceback. Here it is only noted until `pushplan.cli` is loaded: `plan` then
-stops at its first poll and writes the plan so far (the start), any other command exits 130.
+Until `pushplan.cli` (the dispatcher, which loads no command) is in, a Ctrl-C is only noted, not raised
+as a `KeyboardInterrupt` traceback. `plan` then stops at its first poll and writes the plan so far (the
+start); any other command exits 130 at once, and takes Ctrl-C as Python does from there on: one while
+its module (MuJoCo, numpy, tyro) still loads exits 130 at once too.
 """
 
 from __future__ import annotations
