@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import numpy as np
 import tyro
@@ -16,6 +16,9 @@ from pushplan.config.problem import Placement, Problem
 from pushplan.config.scene import SceneConfig
 from pushplan.errors import PushplanError
 from pushplan.sim.objects import ObjectKind
+
+if TYPE_CHECKING:
+    from pushplan.actions.pushes import PushedOnce
 
 SIMULATE_FLAGS = {
     "planner.push_speed": "--speed",
@@ -62,7 +65,6 @@ def simulate(
         json_output: Print the outcome as one JSON object (full precision) instead of a summary.
     """
     from pushplan.actions.pushes import Push, push_once
-    from pushplan.geometry.poses import rotation_error_deg, translation_error
 
     if problem is not None:
         prob = _fingered(Problem.load(problem), speed)
@@ -83,31 +85,34 @@ def simulate(
     line = Push(_numbers(ends[0], 3, "--push start"), _numbers(ends[1], 3, "--push end"), speed)
     with naming({}, problem):  # an obstacle over the start is found once the model is built
         pushed = push_once(prob, line)
+    print(_said(prob.scene.object, pushed, json_output))
+    return 0
+
+
+def _said(object: str, pushed: PushedOnce, json_output: bool) -> str:
+    """What the push did to `object`: one JSON object (full precision), or one line for people."""
+    from pushplan.geometry.poses import rotation_error_deg, translation_error
+
     moved_m = float(translation_error(pushed.after, pushed.before))
     turned_deg = float(rotation_error_deg(pushed.after, pushed.before))
-    object, where = prob.scene.object, pose_text(pushed.after, pushed.resting_face)
+    where = pose_text(pushed.after, pushed.resting_face)
     if json_output:
-        print(
-            json.dumps(
-                {
-                    "pose": pushed.after.tolist(),
-                    "translation_m": moved_m,
-                    "rotation_deg": turned_deg,
-                    "resting_face": pushed.resting_face,
-                    "at_rest": pushed.at_rest,
-                    "touched": pushed.touched,
-                    **({} if pushed.obstacle_poses is None else {"obstacle_poses": pushed.obstacle_poses.tolist()}),
-                }
-            )
+        obstacles = {} if pushed.obstacle_poses is None else {"obstacle_poses": pushed.obstacle_poses.tolist()}
+        return json.dumps(
+            {
+                "pose": pushed.after.tolist(),
+                "translation_m": moved_m,
+                "rotation_deg": turned_deg,
+                "resting_face": pushed.resting_face,
+                "at_rest": pushed.at_rest,
+                "touched": pushed.touched,
+                **obstacles,
+            }
         )
-    elif not pushed.touched:
-        print(f"the push never touched the {object} (its line passes it by): it rests where it was, {where}")
-    else:
-        print(
-            f"the {object} moved {moved_m * 100:.2f} cm and turned {turned_deg:.1f} deg; it ends {where}, "
-            + ("at rest" if pushed.at_rest else "still moving after the settle time")
-        )
-    return 0
+    if not pushed.touched:
+        return f"the push never touched the {object} (its line passes it by): it rests where it was, {where}"
+    rest = "at rest" if pushed.at_rest else "still moving after the settle time"
+    return f"the {object} moved {moved_m * 100:.2f} cm and turned {turned_deg:.1f} deg; it ends {where}, {rest}"
 
 
 def _fingered(loaded: Problem, speed: float) -> Problem:
