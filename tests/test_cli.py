@@ -1,50 +1,19 @@
 """The command line as a user meets it: exit codes, one-line errors, files written or not.
 
-Most run `pushplan.cli.main` in this process (`run`); what needs a process of its own (Ctrl-C, a closed pipe,
-what loads before the command) runs the console script's entry point in a child.
+Most run `pushplan.cli.main` in this process (`inprocess.pushplan`); what needs a process of its own (Ctrl-C,
+a closed pipe, what loads before the command) runs the console script's entry point in a child.
 """
 
-import contextlib
-import io
 import json
 import os
 import re
 import subprocess
 import sys
-import warnings
 
 import pytest
 
 from conftest import easy_problem, hear_ctrl_c
-from pushplan.cli import main
-
-PYTHON_WARNINGS = [  # Python's own filters (python -W, `warnings.filters` at start-up): what a user's run shows
-    ("default", DeprecationWarning, "__main__"),
-    ("ignore", DeprecationWarning, ""),
-    ("ignore", PendingDeprecationWarning, ""),
-    ("ignore", ImportWarning, ""),
-    ("ignore", ResourceWarning, ""),
-]
-
-
-def run(*args, cwd=None):
-    """`pushplan ARGS` run from `cwd` in this process: its exit code and what it printed (the warnings a user's run
-    would print on stderr too), as a finished child's."""
-    out, err = io.StringIO(), io.StringIO()
-    here = os.getcwd()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err), warnings.catch_warnings(record=True) as seen:
-        warnings.resetwarnings()
-        for action, category, module in reversed(PYTHON_WARNINGS):
-            warnings.filterwarnings(action, category=category, module=module)
-        try:
-            os.chdir(cwd or here)
-            code = main(list(args))
-        except SystemExit as exit:  # --help
-            code = exit.code
-        finally:
-            os.chdir(here)
-    shown = "".join(warnings.formatwarning(w.message, w.category, w.filename, w.lineno, w.line) for w in seen)
-    return subprocess.CompletedProcess(args, code, out.getvalue(), err.getvalue() + shown)
+from inprocess import pushplan as run
 
 
 @pytest.fixture(scope="module")
@@ -206,9 +175,10 @@ def test_ctrl_c_while_a_command_loads_exits_at_once(tmp_path):
 
 def test_the_overview_loads_no_command():
     code = (
-        "import sys\nfrom pushplan.cli import main\ntry:\n    main(['--help'])\nexcept SystemExit:\n    pass\n"
-        "print(' '.join(sorted(m for m in sys.modules if m.split('.')[0] in ('pushplan', 'mujoco', 'mink', 'scipy', "
-        "'numpy'))))"
+        "import os, sys\nfrom pushplan.cli import main\nsys.stdout = open(os.devnull, 'w')\n"
+        "try:\n    main(['--help'])\nexcept SystemExit:\n    pass\n"
+        "print(*sorted(m for m in sys.modules if m.split('.')[0] in ('pushplan', 'mujoco', 'mink', 'scipy', 'numpy')),"
+        " file=sys.__stdout__)"
     )
     child = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert child.returncode == 0, child.stderr

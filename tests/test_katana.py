@@ -2,14 +2,13 @@
 
 import dataclasses
 import json
-import subprocess
-import sys
 
 import mujoco
 import numpy as np
 import pytest
 
 from conftest import easy_problem, without_timings
+from inprocess import pushplan
 from pushplan import Placement, Plan, SceneConfig, plan, replay
 from pushplan.actions.pushes import execute
 from pushplan.config.files import dict_digest
@@ -189,11 +188,7 @@ def test_an_arm_push_read_back_runs_the_same_retreat_whatever_its_stride_and_whe
 @pytest.mark.parametrize(("which", "where"), [("start", "0.2,0.25,0"), ("goal", "0.2,0.25,0"), ("goal", "-0.2,0,0")])
 def test_a_start_or_goal_out_of_the_arms_reach_is_refused_with_exit_2(which, where, tmp_path):
     """Too far from the arm's base, or so near that the object would stand in it."""
-    result = subprocess.run(
-        [sys.executable, "-m", "pushplan.cli", "plan", f"--{which}", where, "--out", str(tmp_path)],
-        capture_output=True,
-        text=True,
-    )
+    result = pushplan("plan", f"--{which}", where, "--out", str(tmp_path))
     assert result.returncode == 2
     assert "out of the katana arm's reach" in result.stderr
     assert "Traceback" not in result.stderr and len(result.stderr.strip().splitlines()) == 1
@@ -201,11 +196,7 @@ def test_a_start_or_goal_out_of_the_arms_reach_is_refused_with_exit_2(which, whe
 
 
 def test_the_default_plan_command_plans_with_the_arm(tmp_path):
-    result = subprocess.run(
-        [sys.executable, "-m", "pushplan.cli", "plan", "--time-limit", "3", "--out", str(tmp_path)],
-        capture_output=True,
-        text=True,
-    )
+    result = pushplan("plan", "--time-limit", "3", "--out", str(tmp_path))
     assert result.returncode in (0, 1), result.stderr
     written = json.loads((tmp_path / "plan.json").read_text())
     assert written["problem"]["scene"]["robot"] == "katana"

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from conftest import easy_problem
+from inprocess import pushplan
 from pushplan.execution.loop import ExecutionConfig, execute_live, execute_plan, execute_remote
 from pushplan.execution.protocol import RemoteRobot, serve
 from pushplan.execution.robot_io import SimulatedRobot
@@ -162,18 +163,16 @@ def test_a_dropped_connection_stops_execution_with_its_reason(easy_plan, tmp_pat
 def test_execute_records_every_push_and_refuses_a_robot_with_perturbations(easy_plan, tmp_path):
     plan_file, record = tmp_path / "plan.json", tmp_path / "pushes.jsonl"
     easy_plan.save(plan_file)
-    run = [sys.executable, "-m", "pushplan.cli", "execute", str(plan_file), "--trials", "2"]
-    done = subprocess.run([*run, "--record", str(record)], capture_output=True, text=True)
+    run = ["execute", str(plan_file), "--trials", "2"]
+    done = pushplan(*run, "--record", str(record))
     assert done.returncode == 0, done.stderr
     rows = [json.loads(line) for line in record.read_text().splitlines()]
     assert [r["kind"] for r in rows] == (["push"] * len(easy_plan.pushes) + ["end"]) * 2
     for row, planned in zip(rows, easy_plan.pushes, strict=False):  # unperturbed: each push ends where planned
         assert row["after"]["pose"] == planned.pose.tolist()
-    refused = subprocess.run(
-        [*run, "--robot-address", "127.0.0.1:1", "--perturb", "mass=0.1"], capture_output=True, text=True
-    )
+    refused = pushplan(*run, "--robot-address", "127.0.0.1:1", "--perturb", "mass=0.1")
     assert refused.returncode == 2 and refused.stderr.startswith("pushplan: error: --perturb is for simulated worlds")
-    bad = subprocess.run([*run, "--robot-address", "nowhere"], capture_output=True, text=True)
+    bad = pushplan(*run, "--robot-address", "nowhere")
     assert bad.returncode == 2 and "--robot-address must be HOST:PORT" in bad.stderr
 
 
@@ -227,11 +226,11 @@ def test_calibrate_refuses_a_record_with_a_bad_row_and_names_it(easy_plan, tmp_p
     execute_plan(easy_plan, Perturbation(), ExecutionConfig(trials=1), record=rows.append)
     rows[1]["after"]["pose"][0] = float("nan")
     record.write_text("".join(json.dumps(row) + "\n" for row in rows))
-    run = [sys.executable, "-m", "pushplan.cli", "calibrate", str(record), "--problem", str(plan_file)]
+    run = ["calibrate", str(record), "--problem", str(plan_file)]
     out = tmp_path / "calibrated.toml"
-    refused = subprocess.run([*run, "--out", str(out)], capture_output=True, text=True)
+    refused = pushplan(*run, "--out", str(out))
     assert refused.returncode == 2 and not out.exists()
     assert refused.stderr.startswith(f"pushplan: error: {record} row 2 is not a recorded push: an observed pose")
     record.write_text("")
-    empty = subprocess.run([*run, "--out", str(out)], capture_output=True, text=True)
+    empty = pushplan(*run, "--out", str(out))
     assert empty.returncode == 2 and "has no recorded push" in empty.stderr and not out.exists()

@@ -6,13 +6,13 @@ import dataclasses
 import hashlib
 import json
 import subprocess
-import sys
 import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from inprocess import pushplan
 from pushplan import Placement, Plan, PlannerConfig, Problem, Push, SceneConfig, World, plan, replay
 from pushplan.actions import pushes as push_ops
 from pushplan.errors import PushplanError
@@ -175,11 +175,7 @@ def test_bad_mesh_input_is_one_line_exit_2_and_no_plan(tmp_path, mesh, scene, fa
         f"[start]\nx = 0.0\ny = 0.0\n[goal]\nx = 0.0\ny = 0.05\n{goal_face}",
     )
     out = tmp_path / "out"
-    result = subprocess.run(
-        [sys.executable, "-m", "pushplan.cli", "plan", "--problem", str(problem), "--out", str(out)],
-        capture_output=True,
-        text=True,
-    )
+    result = pushplan("plan", "--problem", str(problem), "--out", str(out))
     assert result.returncode == 2, result.stderr
     assert "Traceback" not in result.stderr
     lines = [line for line in result.stderr.splitlines() if line.strip()]
@@ -190,11 +186,7 @@ def test_bad_mesh_input_is_one_line_exit_2_and_no_plan(tmp_path, mesh, scene, fa
 def test_faces_lists_the_stable_faces_and_draws_them(tmp_path):
     problem = tmp_path / "t.toml"
     problem.write_text(f'[scene]\nobject = "mesh"\nmesh = "{OBJECTS / "tblock.obj"}"\n')
-    result = subprocess.run(
-        [sys.executable, "-m", "pushplan.cli", "faces", "--problem", str(problem), "--pictures", str(tmp_path / "f")],
-        capture_output=True,
-        text=True,
-    )
+    result = pushplan("faces", "--problem", str(problem), "--pictures", str(tmp_path / "f"))
     assert result.returncode == 0, result.stderr
     lines = result.stdout.splitlines()
     assert lines[0].startswith("0: 0") and "down [0.000, 0.000, -1.000]" in lines[0]  # flat, as modelled
@@ -213,7 +205,7 @@ def test_the_goal_symmetry_is_a_problem_setting_and_a_flag(tmp_path):
     assert Problem.load(path).symmetry == "none"
     out = tmp_path / "out"
     args = ["plan", "--problem", str(path), "--symmetry", "axis", "--max-nodes", "2", "--workers", "1"]
-    subprocess.run([sys.executable, "-m", "pushplan.cli", *args, "--out", str(out)], capture_output=True, check=False)
+    pushplan(*args, "--out", str(out))
     assert Problem.from_dict(json.loads((out / "plan.json").read_text())["problem"]).symmetry == "axis"
 
 
@@ -231,7 +223,7 @@ def cube_plan(seed: int = 1):
 
 
 def pushplan_cli(*args: str, cwd: Path) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "pushplan.cli", *args], capture_output=True, text=True, cwd=cwd)
+    return pushplan(*args, cwd=cwd)
 
 
 def test_a_mesh_plan_keeps_its_mesh_beside_it_and_moves_with_its_folder(tmp_path):

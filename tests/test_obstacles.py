@@ -4,12 +4,12 @@ import dataclasses
 import itertools
 import json
 import subprocess
-import sys
 
 import mujoco
 import numpy as np
 import pytest
 
+from inprocess import pushplan
 from pushplan import Obstacle, Placement, PlannerConfig, Problem, PushplanError, SceneConfig, World, replay
 from pushplan.actions import pushes as push_ops
 from pushplan.geometry.poses import quat_mul, yaw_quat
@@ -90,11 +90,7 @@ BAD = {
 
 
 def run_plan(problem, out, *flags: str) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "pushplan.cli", "plan", "--problem", str(problem), "--out", str(out), *flags],
-        capture_output=True,
-        text=True,
-    )
+    return pushplan("plan", "--problem", str(problem), "--out", str(out), *flags)
 
 
 def bad_problem(tmp_path, table: str):

@@ -4,8 +4,6 @@ the tip on its line, plans that replay, the MJCF round trip, and bad MJCF input 
 import dataclasses
 import itertools
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import mujoco
@@ -14,6 +12,7 @@ import pytest
 import tomli_w
 
 from conftest import easy_problem, without_timings
+from inprocess import pushplan
 from pushplan import Placement, Plan, PlannerConfig, Problem, SceneConfig, plan, replay
 from pushplan.actions import pushes as push_ops
 from pushplan.errors import PushplanError
@@ -304,20 +303,7 @@ def test_bad_mjcf_input_is_refused_with_one_line_and_exit_2(panda_file, tmp_path
         robot_for(scene)
     problem = slide(scene).to_dict()
     (tmp_path / "problem.toml").write_text(tomli_w.dumps(problem))
-    result = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "pushplan.cli",
-            "plan",
-            "--problem",
-            str(tmp_path / "problem.toml"),
-            "--out",
-            str(tmp_path),
-        ],
-        capture_output=True,
-        text=True,
-    )
+    result = pushplan("plan", "--problem", str(tmp_path / "problem.toml"), "--out", str(tmp_path))
     assert result.returncode == 2
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("pushplan: error:") and message in lines[0]
