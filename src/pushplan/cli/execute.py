@@ -5,13 +5,16 @@ from __future__ import annotations
 import contextlib
 import json
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated
 
 import tyro
 
 from pushplan.cli.common import console, pool_size, writable
 from pushplan.errors import PushplanError
 from pushplan.execution.loop import ExecutionConfig
+
+if TYPE_CHECKING:
+    from pushplan.execution.report import ExecutionReport
 
 
 def execute(
