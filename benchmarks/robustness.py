@@ -35,7 +35,8 @@ import tyro
 
 from pushplan import Plan, Problem, plan
 from pushplan.actions.pushes import closed_loop, run_planned
-from pushplan.execution.loop import ExecutionConfig, execute_plan, near
+from pushplan.execution.loop import ExecutionConfig, execute_plan
+from pushplan.geometry.poses import GoalRegion
 from pushplan.sim.perturb import Perturbation, displaced, real_world
 
 PERTURBATION = Perturbation(friction=0.3, mass=0.2, com=0.01, pose=0.005)
@@ -64,14 +65,14 @@ def drifts(planned: Plan, draws: int) -> tuple[int, int]:
     """(pushes that drifted, pushes run): each push run `draws` times on a fresh perturbed world."""
     cfg = planned.problem.planner
     rng = np.random.default_rng(planned.problem.seed)
-    drifted, before = 0, planned.start_pose
+    drifted, before, drift = 0, planned.start_pose, ExecutionConfig()
     for push in planned.pushes:
         for _ in range(draws):
             factors = PERTURBATION.draw(rng)
             world = real_world(planned.problem.scene, factors)
             world.settle_at(displaced(before, factors), cfg.settle_time)
             run_planned(world, closed_loop(world, push.push, before, cfg.dt), push.periods, cfg.dt, cfg.settle_time)
-            drifted += not near(world.object_pose(), push.pose, ExecutionConfig())
+            drifted += world.object_pose() not in GoalRegion(push.pose, drift.drift_m, drift.drift_deg)
         before = push.pose
     return drifted, draws * len(planned.pushes)
 

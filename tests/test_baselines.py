@@ -16,7 +16,7 @@ import pytest
 from pushplan import Placement, PlannerConfig, Problem, replay
 from pushplan.cli import main
 from pushplan.geometry.poses import rho, rotation_error_deg, translation_error
-from pushplan.planning import greedy, ompl
+from pushplan.planning import ompl
 from pushplan.planning.base import Progress, TerminationCondition
 from pushplan.planning.registry import PLANNERS, plan_with
 from pushplan.studies.bench import solved
@@ -241,10 +241,11 @@ def test_the_default_planners_first_solution_is_greedys_chain_and_its_plan_is_th
 
 
 def test_ctrl_c_while_greedy_runs_stops_the_default_planner_without_the_tree(monkeypatch):
+    from pushplan.planning.local import LocalPushPlanner
     from pushplan.planning.two_level import TwoLevelRRT
 
     calls = []
-    real = greedy.greedy_step
+    real = LocalPushPlanner.select_action
 
     def step(*args):
         calls.append(1)
@@ -252,7 +253,7 @@ def test_ctrl_c_while_greedy_runs_stops_the_default_planner_without_the_tree(mon
             raise KeyboardInterrupt
         return real(*args)
 
-    monkeypatch.setattr(greedy, "greedy_step", step)
+    monkeypatch.setattr(LocalPushPlanner, "select_action", step)
     monkeypatch.setattr(TwoLevelRRT, "solve", lambda self, termination: pytest.fail("the tree ran after Ctrl-C"))
     result = PLANNERS["two-level"](slide(dy=0.15), workers=1).solve(TerminationCondition(time_limit=60))
     assert result.stats.stop_reason == "interrupted" and len(calls) == 2 and len(result.pushes) <= 1

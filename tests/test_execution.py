@@ -139,8 +139,8 @@ def test_robust_score_runs_the_push_on_each_copy_as_executed_and_adds_the_spread
 def test_a_repair_brings_the_object_back_near_the_prediction_it_missed(easy_plan):
     from pushplan import World
     from pushplan.actions.pushes import run_planned
-    from pushplan.execution.loop import near, repair
-    from pushplan.geometry.poses import translation_error
+    from pushplan.execution.loop import repair
+    from pushplan.geometry.poses import GoalRegion, translation_error
 
     problem, cfg = easy_plan.problem, easy_plan.problem.planner
     model, world = World(problem.scene), World(problem.scene)
@@ -150,11 +150,12 @@ def test_a_repair_brings_the_object_back_near_the_prediction_it_missed(easy_plan
     world.settle_at(off, cfg.settle_time)
 
     tolerance = ExecutionConfig()
-    assert not near(world.object_pose(), missed.pose, tolerance)
+    near = GoalRegion(missed.pose, tolerance.drift_m, tolerance.drift_deg)
+    assert world.object_pose() not in near
     fix = repair(model, observed_in(world), missed, cfg, np.random.default_rng(0), tolerance)
     assert 1 <= len(fix) <= cfg.max_pushes_per_edge
-    assert near(fix[-1].pose, missed.pose, tolerance)
+    assert fix[-1].pose in near
     for planned in fix:  # on a world like the model the repair does what it predicts (to the settling's mm)
         run_planned(world, planned.push, planned.periods, cfg.dt, cfg.settle_time)
         assert translation_error(world.object_pose(), planned.pose) < 0.003
-    assert near(world.object_pose(), missed.pose, tolerance)
+    assert world.object_pose() in near

@@ -223,7 +223,8 @@ def test_a_katana_plan_executed_on_the_unperturbed_model_ends_where_planned(kata
 
 def test_a_katana_repair_pushes_the_object_back_with_joint_trajectories(katana_plan):
     from pushplan.actions.pushes import run_planned
-    from pushplan.execution.loop import ExecutionConfig, near, repair
+    from pushplan.execution.loop import ExecutionConfig, repair
+    from pushplan.geometry.poses import GoalRegion
 
     cfg = katana_plan.problem.planner
     model, world = World(KATANA), World(KATANA)
@@ -236,7 +237,8 @@ def test_a_katana_repair_pushes_the_object_back_with_joint_trajectories(katana_p
     assert fix and all(planned.push.motion is not None for planned in fix)
     for planned in fix:
         run_planned(world, planned.push, planned.periods, cfg.dt, cfg.settle_time)
-    assert near(world.object_pose(), missed.pose, ExecutionConfig())
+    drift = ExecutionConfig()
+    assert world.object_pose() in GoalRegion(missed.pose, drift.drift_m, drift.drift_deg)
 
 
 def test_a_katana_push_anchored_to_a_moved_object_is_realised_along_the_moved_line(katana_plan):

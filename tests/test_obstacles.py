@@ -189,11 +189,11 @@ def test_a_small_trap_that_the_rrt_solves_and_greedy_cannot(monkeypatch):
     # Every way round the wall first takes the cube further from the goal, so pushing at the goal is a
     # local minimum (round a narrower wall, or a can it may push aside 3 cm, greedy gets: towards a
     # position-only goal the turns on the way cost it nothing).
-    from pushplan.planning import greedy
+    from pushplan.planning.greedy import Greedy
 
     problem = wall_problem()
-    steps, real = [], greedy.greedy_step
-    monkeypatch.setattr(greedy, "greedy_step", lambda *args: steps.append(1) or real(*args))
+    steps, real = [], Greedy.solve
+    monkeypatch.setattr(Greedy, "solve", lambda *args: steps.append(1) or real(*args))
     greedy = plan_with("greedy", problem, workers=1)
     assert not greedy.success and greedy.stats.stop_reason == "local_minimum" and steps
     # The wall stands in the straight way, so the default planner does not try greedy first: the tree alone.
@@ -528,8 +528,9 @@ def test_a_repairs_pushes_predict_the_movable_obstacles_as_a_plans_do():
 def test_a_repair_towards_a_position_only_goal_turns_the_object_back_to_the_pose_it_missed():
     # The goal leaves the orientation free, but the plan's later pushes were planned from the missed
     # pose: seen there turned 10 degrees, the object is pushed back within the drift tolerance, turn and all.
-    from pushplan.execution.loop import ExecutionConfig, near, repair
+    from pushplan.execution.loop import ExecutionConfig, repair
     from pushplan.execution.robot_io import observed_in
+    from pushplan.geometry.poses import GoalRegion
 
     problem = can_problem()
     problem = dataclasses.replace(problem, planner=dataclasses.replace(problem.planner, improve=0.0))
@@ -539,6 +540,7 @@ def test_a_repair_towards_a_position_only_goal_turns_the_object_back_to_the_pose
     turned = missed.pose.copy()
     turned[3:] = quat_mul(yaw_quat(np.radians(10.0)), turned[3:])
     model.settle_at(turned, 3.0)
-    assert not near(model.object_pose(), missed.pose, tolerance)
+    near = GoalRegion(missed.pose, tolerance.drift_m, tolerance.drift_deg)
+    assert model.object_pose() not in near
     fix = repair(model, observed_in(model), missed, plan.problem.planner, np.random.default_rng(0), tolerance)
-    assert fix and near(fix[-1].pose, missed.pose, tolerance)
+    assert fix and fix[-1].pose in near

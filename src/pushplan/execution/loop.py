@@ -36,7 +36,7 @@ from pushplan.config.planner import PlannerConfig
 from pushplan.errors import PushplanError
 from pushplan.execution.protocol import RemoteRobot
 from pushplan.execution.robot_io import Guarded, Observation, Record, RobotFailure, RobotIO, SimulatedRobot
-from pushplan.geometry.poses import Pose, rotation_error_deg, translation_error, within_tolerance
+from pushplan.geometry.poses import GoalRegion, Pose, rotation_error_deg, translation_error
 from pushplan.planning.local import LocalPushPlanner
 from pushplan.planning.two_level import TwoLevelRRT
 from pushplan.result.plan import Plan, PlannedPush, obstacle_prediction
@@ -194,19 +194,12 @@ def still_reaches(
         push_ops.run_planned(
             model, push_ops.closed_loop(model, planned.push, before, cfg.dt), planned.periods, cfg.dt, cfg.settle_time
         )
-    return within_tolerance(model.object_pose(), goal, cfg, model.symmetry)
+    return model.object_pose() in GoalRegion.of(goal, cfg, model.symmetry)
 
 
 def befores_of(start: Pose, pushes: list[PlannedPush]) -> list[Pose]:
     """The pose each push is planned from: `start`, then each push's predicted outcome."""
     return [start, *(p.pose for p in pushes)][: len(pushes)]
-
-
-def near(pose: Pose, predicted: Pose, cfg: ExecutionConfig) -> bool:
-    """Within the closed loop's drift tolerance of `predicted`: no more than `drift_m` and `drift_deg` away."""
-    return bool(
-        translation_error(pose, predicted) <= cfg.drift_m and rotation_error_deg(pose, predicted) <= cfg.drift_deg
-    )
 
 
 def repair(
@@ -220,7 +213,7 @@ def repair(
     """Pushes planned on the nominal `model`, from where the object was `seen`, back to the `missed` prediction.
 
     One edge of the local push planner (scoring on the model alone) towards the missed
-    pose, stopping once it is `near` it by `tolerance` (not at the planner's epsilon,
+    pose, stopping once it is within `tolerance`'s drift of it (not at the planner's epsilon,
     which is coarser), with REPAIR_WIDTH times the pushes per iteration and the failures
     allowed; [] if it does not get there. Its goal is that pose within the drift tolerance,
     its orientation too (the plan's later pushes were planned from it), whatever the
@@ -236,14 +229,10 @@ def repair(
         goal_tolerance_m=tolerance.drift_m,
         goal_tolerance_deg=tolerance.drift_deg,
     )
-    local = LocalPushPlanner(model, wide, rng)
-    try:
-        chain = local.extend(
-            model.snapshot(), model.object_pose(), missed.pose, done=lambda p: near(p, missed.pose, tolerance)
-        )
-    finally:
-        local.close()
-    if not chain or not near(chain[-1].pose, missed.pose, tolerance):
+    there = GoalRegion(missed.pose, tolerance.drift_m, tolerance.drift_deg)
+    with LocalPushPlanner(model, wide, rng) as local:
+        chain = local.extend(model.snapshot(), model.object_pose(), missed.pose, done=there.__contains__)
+    if not chain or chain[-1].pose not in there:
         return []
     return [
         PlannedPush(
@@ -283,7 +272,10 @@ def execute_live(
     )
 
     def reached(pose: Pose) -> bool:
-        return within_tolerance(pose, plan.goal_pose, pcfg, problem.symmetry)
+        return pose in GoalRegion.of(plan.goal_pose, pcfg, problem.symmetry)
+
+    def near(pose: Pose, predicted: Pose) -> bool:
+        return pose in GoalRegion(predicted, cfg.drift_m, cfg.drift_deg)
 
     repair_rng = np.random.default_rng([cfg.seed, trial, 1])
     pushes, i, replans, replan_time, skipped = list(plan.pushes), 0, 0, 0.0, 0
@@ -314,10 +306,10 @@ def execute_live(
                 observed = seen.pose
                 if reached(observed):
                     break
-                if near(observed, pushes[i - 1].pose, cfg):
+                if near(observed, pushes[i - 1].pose):
                     continue
                 # Reuse the plan where it still fits: a later node the object has landed near,
-                later = [j for j in range(i, len(pushes)) if near(observed, pushes[j].pose, cfg)]
+                later = [j for j in range(i, len(pushes)) if near(observed, pushes[j].pose)]
                 if later:
                     i = later[-1] + 1
                     continue

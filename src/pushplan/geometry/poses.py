@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
@@ -245,13 +246,24 @@ def random_poses(rng: np.random.Generator, n: int, low: np.ndarray, high: np.nda
     return np.concatenate([positions, random_quat(rng, n)], axis=1)
 
 
-def within_tolerance(pose: Pose, goal: Pose, cfg: Any, symmetry: str = "none") -> bool:
-    """Is `pose` within the planner's goal tolerances (translation and rotation, up to `symmetry`) of `goal`?
+@dataclass(frozen=True, eq=False)
+class GoalRegion:
+    """The poses within `meters` [m] and `degrees` [deg] (the turn up to `symmetry`) of `center` `(7,)`: the one
+    goal test (`pose in region`) of every planner, improvement, execution and replay."""
 
-    `cfg`: the `PlannerConfig` (its `goal_tolerance_m` [m] and `goal_tolerance_deg` [deg]). The one goal test of
-    every planner, improvement, execution and replay.
-    """
-    return bool(
-        translation_error(pose, goal) <= cfg.goal_tolerance_m
-        and rotation_error_deg(pose, goal, symmetry) <= cfg.goal_tolerance_deg
-    )
+    center: Pose
+    meters: float
+    degrees: float
+    symmetry: str = "none"
+
+    @classmethod
+    def of(cls, goal: Pose, cfg: Any, symmetry: str = "none") -> GoalRegion:
+        """`goal` within the planner's tolerances (`cfg`: a `PlannerConfig`, its `goal_tolerance_m` [m] and
+        `goal_tolerance_deg` [deg])."""
+        return cls(goal, cfg.goal_tolerance_m, cfg.goal_tolerance_deg, symmetry)
+
+    def __contains__(self, pose: Pose) -> bool:
+        return bool(
+            translation_error(pose, self.center) <= self.meters
+            and rotation_error_deg(pose, self.center, self.symmetry) <= self.degrees
+        )

@@ -13,6 +13,7 @@ import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from enum import StrEnum
 from typing import Any, ClassVar, Protocol
 
 import numpy as np
@@ -21,11 +22,11 @@ from pushplan.actions.pushes import Push
 from pushplan.config.planner import PlannerConfig
 from pushplan.config.problem import Problem
 from pushplan.geometry.poses import (
+    GoalRegion,
     Pose,
     rho,
     rotation_error_deg,
     translation_error,
-    within_tolerance,
 )
 from pushplan.result.plan import Plan, PlannedPush, PlanStats
 from pushplan.sim.world import World
@@ -44,6 +45,29 @@ class Planner(Protocol):
     def solve(self, termination: TerminationCondition) -> Plan:
         """Plan until `termination` says stop; the best plan found so far."""
         ...
+
+
+class StopReason(StrEnum):
+    """Why a planner stopped: plan.json's `stats.stop_reason`, written as the value."""
+
+    GOAL = "goal"
+    TIME_LIMIT = "time_limit"
+    MAX_ITERATIONS = "max_iterations"
+    MAX_NODES = "max_nodes"
+    INTERRUPTED = "interrupted"
+    LOCAL_MINIMUM = "local_minimum"
+    """Greedy: `patience` rounds in a row found no push that lowers rho."""
+    # OMPL's own verdicts (`ompl.base.PlannerStatus`, lower case, "_" for " "), where the condition did not stop it.
+    UNKNOWN_STATUS = "unknown_status"
+    INVALID_START = "invalid_start"
+    INVALID_GOAL = "invalid_goal"
+    UNRECOGNIZED_GOAL_TYPE = "unrecognized_goal_type"
+    TIMEOUT = "timeout"
+    APPROXIMATE_SOLUTION = "approximate_solution"
+    EXACT_SOLUTION = "exact_solution"
+    CRASHED = "crashed"
+    ABORTED = "aborted"
+    INFEASIBLE = "infeasible"
 
 
 @dataclass
@@ -81,18 +105,18 @@ class TerminationCondition:
         """Stop at the next poll (from a progress callback, a signal handler, another thread)."""
         self.interrupted = True
 
-    def reason(self, iterations: int, nodes: int = 0, reached: bool = False) -> str | None:
-        """Why to stop now ("goal", "interrupted", "max_iterations", "max_nodes", "time_limit"), or None."""
+    def reason(self, iterations: int, nodes: int = 0, reached: bool = False) -> StopReason | None:
+        """Why to stop now (the goal reached, interrupted, an iteration, node or time limit), or None."""
         if reached:
-            return "goal"
+            return StopReason.GOAL
         if self.interrupted:
-            return "interrupted"
+            return StopReason.INTERRUPTED
         if self.max_iterations is not None and iterations >= self.max_iterations:
-            return "max_iterations"
+            return StopReason.MAX_ITERATIONS
         if self.max_nodes is not None and nodes >= self.max_nodes:
-            return "max_nodes"
+            return StopReason.MAX_NODES
         if self.elapsed() >= self.time_limit:
-            return "time_limit"
+            return StopReason.TIME_LIMIT
         return None
 
 
@@ -221,7 +245,7 @@ def chain_plan(
     start: Pose,
     goal: Pose,
     chain: list[Link],
-    stop_reason: str,
+    stop_reason: StopReason,
     wall: float,
     stats: PlanStats,
 ) -> Plan:
@@ -233,7 +257,7 @@ def chain_plan(
         PlannedPush(k.push, k.periods, k.pose, world.resting_face(k.pose), i + 1, k.obstacles)
         for i, k in enumerate(chain)
     ]
-    success = within_tolerance(chain[-1].pose if chain else start, goal, problem.planner, problem.symmetry)
+    success = (chain[-1].pose if chain else start) in GoalRegion.of(goal, problem.planner, problem.symmetry)
     tree = Tree()
     tree.add(start, -1, 0, 0.0)
     for k in chain:
@@ -242,6 +266,6 @@ def chain_plan(
         stats,
         wall_time_s=wall,
         sim_steps_per_s=stats.sim_steps / wall if wall > 0 else 0.0,
-        stop_reason="goal" if success else stop_reason,
+        stop_reason=StopReason.GOAL if success else stop_reason,
     )
     return Plan(problem, start, goal, planned, success, tree.to_dict(), list(range(len(chain) + 1)), stats)

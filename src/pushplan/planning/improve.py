@@ -35,6 +35,7 @@ still the plan's route through `tree`.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import time
@@ -45,11 +46,11 @@ import numpy as np
 from pushplan.actions import pushes as push_ops
 from pushplan.config.planner import PlannerConfig
 from pushplan.config.problem import Problem
-from pushplan.geometry.poses import Pose, rotation_error_deg, translation_error, within_tolerance
-from pushplan.planning.base import Progress, TerminationCondition
-from pushplan.planning.local import LocalPushPlanner, greedy_step
+from pushplan.geometry.poses import GoalRegion, Pose
+from pushplan.planning.base import Progress, StopReason, TerminationCondition
+from pushplan.planning.local import Chain, LocalPushPlanner
 from pushplan.planning.simulate import Outcome
-from pushplan.result.plan import Plan, PlannedPush, PlanStats, cost_of, obstacle_prediction
+from pushplan.result.plan import Plan, PlannedPush, PlanStats, SimCost, cost_of, obstacle_prediction
 from pushplan.sim.world import World
 
 AGREE_M, AGREE_DEG = 1e-6, 1e-4
@@ -73,10 +74,6 @@ class Route:
     pushes: list[PlannedPush]
     states: list[np.ndarray]
     """`len(pushes) + 1` states: `states[k]` is the settled state after push k (`states[0]`: the start)."""
-
-
-def within(pose: Pose, goal: Pose, meters: float, degrees: float) -> bool:
-    return bool(translation_error(pose, goal) <= meters and rotation_error_deg(pose, goal) <= degrees)
 
 
 def improve(
@@ -108,64 +105,86 @@ def improve(
     start = world.snapshot()
     steps = world.sim_steps
     after = run(world, start, plan.pushes, cfg)
-    if after is None or not within(after[-1][1], plan.final_pose, AGREE_M, AGREE_DEG):
+    if after is None or after[-1][1] not in GoalRegion(plan.final_pose, AGREE_M, AGREE_DEG):
         return dataclasses.replace(plan, stats=stats)  # it does not replay as it is: nothing to build on
     route = Route(list(plan.pushes), [start] + [state for state, _, _ in after])
-    done = lambda pose: within_tolerance(pose, plan.goal_pose, cfg, world.symmetry)  # noqa: E731
+    region = GoalRegion.of(plan.goal_pose, cfg, world.symmetry)
+    done = region.__contains__
     # The candidates run on Worlds of their own: `world` re-simulates, and counts only that.
-    local = LocalPushPlanner(
-        World(plan.problem.scene, plan.problem.symmetry),
-        cfg,
-        np.random.default_rng([plan.problem.seed, STREAM]),
-        workers,
-        stop,
+    rng = np.random.default_rng([plan.problem.seed, STREAM])
+    with LocalPushPlanner(World(plan.problem.scene, plan.problem.symmetry), cfg, rng, workers, stop) as local:
+        shortening = Shortening(plan, world, local, route, done, steps)
+        with contextlib.suppress(KeyboardInterrupt):  # Ctrl-C: the plan as far as improved (every kept change is whole)
+            shortening.run(clock, budget, termination, progress)
+    # The improvement's settle caps are not counted; its times only where the search's are (`PlanStats.adding`).
+    cost = SimCost.of(world) + local.spent
+    cost = dataclasses.replace(cost, steps=shortening.spent(), caps=0)
+    stats = dataclasses.replace(
+        stats.adding(cost, local.pushes_simulated),
+        improve_s=time.perf_counter() - clock,
+        improve_tries=shortening.tries,
+        stop_reason=StopReason.INTERRUPTED if stop() else stats.stop_reason,
     )
-    spent = lambda: local.sim_steps + world.sim_steps - steps  # noqa: E731
-    pay = cfg.improve_effort * (plan.stats.first_solution_sim_steps or plan.stats.sim_steps)
-    tries = idle = gained_at = 0
-    try:
-        while tries < cfg.improve_tries and len(route.pushes) > 1 and not stop():
-            n = len(route.pushes)
+    return _grafted(plan, shortening.route.pushes, stats)
+
+
+@dataclasses.dataclass
+class Shortening:
+    """Improvement under way: the route so far, the changes tried, and what they cost."""
+
+    plan: Plan
+    world: World
+    """The World that re-simulates the route."""
+    local: LocalPushPlanner
+    route: Route
+    done: Callable[[Pose], bool]
+    steps: int
+    """`world.sim_steps` before the route was first re-simulated."""
+    tries: int = 0
+    idle: int = 0
+    """Changes tried in a row that did not shorten the route."""
+    gained_at: int = 0
+    """`spent()` when the route last got shorter."""
+
+    def spent(self) -> int:
+        """The physics steps the improvement has simulated."""
+        return self.local.spent.steps + self.world.sim_steps - self.steps
+
+    def run(
+        self,
+        clock: float,
+        budget: float,
+        termination: TerminationCondition | None,
+        progress: Callable[[Progress], None] | None,
+    ) -> None:
+        """Try changes until one of the limits (module docstring) is reached, keeping those that shorten the route."""
+        plan, cfg, local = self.plan, self.plan.problem.planner, self.local
+        pay = cfg.improve_effort * (plan.stats.first_solution_sim_steps or plan.stats.sim_steps)
+        while self.tries < cfg.improve_tries and len(self.route.pushes) > 1 and not local.stop():
+            n = len(self.route.pushes)
             limits = [
-                (tries, cfg.improve_tries),
+                (self.tries, cfg.improve_tries),
                 (time.perf_counter() - clock, budget),
-                (idle, max(5, cfg.improve_patience * n)),
-                (spent() - gained_at, pay * (n - 1) if pay else math.inf),
+                (self.idle, max(5, cfg.improve_patience * n)),
+                (self.spent() - self.gained_at, pay * (n - 1) if pay else math.inf),
             ]
             share = max(done_ / limit for done_, limit in limits)
             if progress is not None:
-                at = Progress.at(route.pushes[-1].pose, plan.goal_pose, world, tries, plan.stats.nodes, 0.0)
+                at = Progress.at(
+                    self.route.pushes[-1].pose, plan.goal_pose, self.world, self.tries, plan.stats.nodes, 0.0
+                )
                 elapsed = termination.elapsed() if termination is not None else time.perf_counter() - clock
                 progress(dataclasses.replace(at, elapsed_s=elapsed, phase="shortening", pushes=n, share=min(share, 1)))
             if share >= 1:
                 break
-            rng = np.random.default_rng([plan.problem.seed, STREAM, tries])
-            tries += 1
-            idle += 1
-            changed = _try_change(world, local, route, rng, plan.goal_pose, done, cfg, stop)
-            if changed is not None and cost_key(changed.pushes, plan.problem) < cost_key(route.pushes, plan.problem):
-                route, idle, gained_at = changed, 0, spent()
-    except KeyboardInterrupt:
-        pass  # Ctrl-C: the plan as far as it has been improved (every kept change is whole)
-    finally:
-        local.close()
-    stats = dataclasses.replace(
-        stats,
-        improve_s=time.perf_counter() - clock,
-        improve_tries=tries,
-        sim_steps=stats.sim_steps + spent(),
-        pushes_simulated=stats.pushes_simulated + local.pushes_simulated,
-        stop_reason="interrupted" if stop() else stats.stop_reason,
-    )
-    if stats.physics_s is not None:  # a planner that times its physics: the improvement's counts too
-        spent_s, resimulated = local.times(), world.driver.times()
-        stats = dataclasses.replace(
-            stats,
-            physics_s=stats.physics_s + spent_s["physics"] + world.physics_s,
-            ik_s=(stats.ik_s or 0.0) + spent_s["ik"] + resimulated["ik"],
-            ompl_s=(stats.ompl_s or 0.0) + spent_s["ompl"] + resimulated["ompl"],
-        )
-    return _grafted(plan, route.pushes, stats)
+            rng = np.random.default_rng([plan.problem.seed, STREAM, self.tries])
+            self.tries += 1
+            self.idle += 1
+            changed = _try_change(self.world, local, self.route, rng, plan.goal_pose, self.done, cfg, local.stop)
+            if changed is not None and cost_key(changed.pushes, plan.problem) < cost_key(
+                self.route.pushes, plan.problem
+            ):
+                self.route, self.idle, self.gained_at = changed, 0, self.spent()
 
 
 def cost_key(pushes: list[PlannedPush], problem: Problem) -> tuple[int, float]:
@@ -228,8 +247,8 @@ def _try_change(
         j = int(rng.integers(i + 2, n))  # from the pose after push i, the pose after push j < n
     local.rng = rng
     target = goal if to_goal else route.pushes[j - 1].pose
-    reached = done if to_goal else (lambda pose: within(pose, target, NEAR_M, NEAR_DEG))
-    edge = _edge(local, world, route.states[i], target, reached, j - i, cfg, stop)
+    reached = done if to_goal else GoalRegion(target, NEAR_M, NEAR_DEG).__contains__
+    edge = _edge(local, world, route.states[i], target, reached, j - i, stop)
     if edge is None or stop():
         return None
     return _rerouted(world, route, i, edge, route.pushes[j:], done, cfg)
@@ -242,7 +261,6 @@ def _edge(
     target: Pose,
     reached: Callable[[Pose], bool],
     most: int,
-    cfg: PlannerConfig,
     stop: Callable[[], bool],
 ) -> list[Outcome] | None:
     """At most `most` best-of-N pushes from `state` towards `target`, until `reached`; None if it does not get
@@ -252,19 +270,16 @@ def _edge(
     a chain that does not get there.)
     """
     world.restore(state)
-    pose = world.object_pose()
-    chain: list[Outcome] = []
-    failures = 0
-    while len(chain) < most and failures < cfg.max_failures and not stop():
-        best = greedy_step(local, world, state, pose, target, cfg)
-        if best is None:
-            failures += 1
-            continue
-        chain.append(best)
-        state, pose = best.state, best.pose
-        if reached(pose):
-            return chain
-    return None
+    chain = Chain(state, world.object_pose())
+    local.chain_inplace(
+        chain,
+        target,
+        most=most,
+        failures=local.config.max_failures,
+        done=lambda o: reached(o.pose),
+        halt=lambda c: StopReason.INTERRUPTED if stop() else None,
+    )
+    return chain.outcomes if chain.reason is StopReason.GOAL else None
 
 
 def _rerouted(

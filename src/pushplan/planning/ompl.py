@@ -32,7 +32,7 @@ from pushplan._ompl import bounds, quiet
 from pushplan.actions import pushes as push_ops
 from pushplan.actions.pushes import PUSH_UNIFORMS, Push
 from pushplan.config.problem import Problem
-from pushplan.geometry.poses import Pose, rho_to, within_tolerance
+from pushplan.geometry.poses import GoalRegion, Pose, rho_to
 from pushplan.planning.base import Link, Progress, TerminationCondition, chain_plan
 from pushplan.planning.simulate import moved_pose
 from pushplan.planning.two_level import UNIFORM_HEIGHT
@@ -174,6 +174,7 @@ def _tolerance_goal(ob: Any, si: Any, goal: Pose, problem: Problem) -> Any:
     Sampleable (it samples the goal pose itself), so that the planners' goal bias works.
     """
     distance = rho_to(goal, problem.scene.diameter, problem.symmetry, problem.planner.free_rotation)
+    region = GoalRegion.of(goal, problem.planner, problem.symmetry)
 
     class ToleranceGoal(ob.GoalSampleableRegion):
         def __init__(self) -> None:
@@ -190,7 +191,7 @@ def _tolerance_goal(ob: Any, si: Any, goal: Pose, problem: Problem) -> Any:
             pose = _read(state)
             if not np.all(np.isfinite(pose)):
                 return float("inf")
-            return 0.0 if within_tolerance(pose, goal, problem.planner, problem.symmetry) else max(distance(pose), 1e-9)
+            return 0.0 if pose in region else max(distance(pose), 1e-9)
 
     return ToleranceGoal()
 

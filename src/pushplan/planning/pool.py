@@ -35,6 +35,7 @@ from pushplan.config.scene import SceneConfig
 from pushplan.errors import PushplanError
 from pushplan.geometry.poses import Pose, rho_to
 from pushplan.planning.simulate import Outcome, simulate_action
+from pushplan.result.plan import SimCost
 from pushplan.sim.perturb import displaced, real_world
 from pushplan.sim.world import World
 
@@ -51,32 +52,24 @@ class Bench:
         """`world` and a perturbed World per drawn set of factors in `copies`."""
         return Bench(world, [(real_world(world.scene, f), f) for f in copies])
 
-    def totals(self) -> dict[str, float]:
-        """Steps, settle caps hit, and seconds in physics, IK and OMPL, summed over the Worlds so far."""
-        worlds = [self.world] + [w for w, _ in self.copies]
-        robots = [w.driver.times() for w in worlds]
-        return {
-            "steps": sum(w.sim_steps for w in worlds),
-            "caps": sum(w.settle_cap_hits for w in worlds),
-            "physics": sum(w.physics_s for w in worlds),
-            "ik": sum(r["ik"] for r in robots),
-            "ompl": sum(r["ompl"] for r in robots),
-        }
+    def cost(self) -> SimCost:
+        """What its Worlds have simulated so far, summed."""
+        return sum((SimCost.of(w) for w in [self.world] + [w for w, _ in self.copies]), SimCost())
 
 
 def try_candidate(
     bench: Bench, cfg: PlannerConfig, state: np.ndarray, pose: Pose, target: Pose, seed: int, index: int
-) -> tuple[Outcome | None, dict[str, float]]:
-    """Candidate `index` of an iteration: draw its push, simulate it; (outcome, what it cost: `Bench.totals` keys)."""
+) -> tuple[Outcome | None, SimCost]:
+    """Candidate `index` of an iteration: draw its push, simulate it; (outcome, what it cost)."""
     world = bench.world
-    before = bench.totals()
+    before = bench.cost()
     rng = np.random.default_rng([seed, index])
     world.restore(state)
     pushes = sample_pushes_inplace(world, pose, rng, 1, cfg.push_distance, cfg.push_speed, cfg.dt)
     outcome = simulate_action(world, cfg, state, pushes[0], target) if pushes else None
     if outcome is not None and bench.copies:
         outcome = dataclasses.replace(outcome, score=robust_score(bench, cfg, state, outcome, target))
-    return outcome, {key: value - before[key] for key, value in bench.totals().items()}
+    return outcome, bench.cost() - before
 
 
 class CandidatePool:
@@ -120,7 +113,7 @@ class CandidatePool:
 
     def run(
         self, job: tuple, count: int, stop: Callable[[], bool] = lambda: False
-    ) -> list[tuple[Outcome | None, dict[str, float]]]:
+    ) -> list[tuple[Outcome | None, SimCost]]:
         """`try_candidate(..., *job, i)` for i in range(`count`), in that order; once `stop()` holds, no more
         are taken (by any worker) and those not run are missing from the list."""
         results: list = [None] * count
@@ -162,6 +155,12 @@ class CandidatePool:
         for conn in self._conns:
             conn.close()
         self._conns, self._processes = [], []
+
+    def __enter__(self) -> CandidatePool:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
 
 
 DIED = "a candidate worker process died (out of memory?)"

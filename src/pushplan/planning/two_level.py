@@ -12,16 +12,16 @@ import numpy as np
 from pushplan.config.problem import Problem
 from pushplan.errors import PushplanError
 from pushplan.geometry.poses import (
+    GoalRegion,
     Pose,
     as_pose,
     quat_mul,
     random_poses,
     rho,
     translation_error,
-    within_tolerance,
     yaw_quat,
 )
-from pushplan.planning.base import Progress, TerminationCondition, Tree, default_workers
+from pushplan.planning.base import Progress, StopReason, TerminationCondition, Tree, default_workers
 from pushplan.planning.greedy import Greedy
 from pushplan.planning.local import LocalPushPlanner
 from pushplan.planning.simulate import Outcome
@@ -61,6 +61,8 @@ class TwoLevelRRT:
         self.world = World(problem.scene, problem.symmetry)
         self.goal = self.world.placement_pose(problem.goal, "goal")
         """The goal pose, `(7,)`."""
+        self.region = GoalRegion.of(self.goal, problem.planner, self.world.symmetry)
+        """The poses that reach the goal."""
 
     def distance(self, poses: np.ndarray, target: Pose) -> np.ndarray:
         """What nearest-neighbour selection and the best node minimise: rho, or where the goal leaves the
@@ -71,7 +73,7 @@ class TwoLevelRRT:
 
     def satisfied(self, pose: Pose) -> bool:
         """SATISFIED: within the goal's translation and rotation tolerances."""
-        return within_tolerance(pose, self.goal, self.problem.planner, self.world.symmetry)
+        return pose in self.region
 
     def random_state(self, rng: np.random.Generator, goal_bias: float | None = None) -> Pose:
         """RANDOM STATE: the goal with probability `goal_bias` (default the planner's), else a stable (or uniform
@@ -110,104 +112,109 @@ class TwoLevelRRT:
         """
         problem, cfg, world = self.problem, self.problem.planner, self.world
         rng = np.random.default_rng(problem.seed)
-        world.place_object(world.placement_pose(problem.start, "start") if self.start_pose is None else self.start_pose)
-        if self.start_obstacles is not None:
-            world.place_obstacles(self.start_obstacles)
-        if self.start_configuration is not None:
-            world.driver.hold(self.start_configuration)
-        world.settle(cfg.settle_time)
-        start = world.object_pose()
-        local = LocalPushPlanner(world, cfg, rng, self.workers, stop=lambda: termination.interrupted)
-
-        tree = Tree()
-        tree.add(start, -1, 0, 0.0)
-        states = [world.snapshot()]
-        edges: list[list[Outcome]] = [[]]
-        distances = [float(self.distance(start, self.goal))]
-        goal_failures = [0]
-        best = 0
-        reached = self.satisfied(start)
-        iteration = stalls = 0
-        try:
-            while (stop_reason := termination.reason(iteration, len(tree), reached)) is None:
-                iteration += 1
-                bias = cfg.goal_bias
-                if cfg.goal_backoff:
-                    bias *= 0.5 ** min(3, stalls // cfg.goal_backoff)
-                target = self.random_state(rng, bias)
-                to_goal = target is self.goal
-                # The nearest node may be a dead end for the goal (no push there brings the object
-                # closer): after GOAL_PATIENCE failures the goal is sought from the next nearest.
-                patient = to_goal and min(goal_failures) < GOAL_PATIENCE
-                near = tree.nearest(target, self.distance, np.array(goal_failures) < GOAL_PATIENCE if patient else None)
-                chain = local.extend(
-                    states[near],
-                    tree.poses[near],
-                    target,
-                    done=self.satisfied,
-                    deadline=termination.deadline,
-                    most=cfg.max_pushes_to_goal if to_goal else None,
-                )
-                if to_goal and not chain:
-                    goal_failures[near] += 1
-                closest = distances[best]
-                if chain:
-                    goal_failures.append(0)
-                    node = tree.add(chain[-1].pose, near, iteration, termination.elapsed())
-                    states.append(chain[-1].state)
-                    edges.append(chain)
-                    distances.append(float(self.distance(chain[-1].pose, self.goal)))
-                    if distances[-1] < distances[best]:
-                        best = node
-                    # extend() stops at the first push that reaches the goal: only the last can.
-                    if self.satisfied(chain[-1].pose):
-                        best, reached = node, True
-                # Goal-directed extensions that stop bringing the tree closer back the goal bias off.
-                stalls = 0 if distances[best] < closest else stalls + to_goal
-                if self.progress is not None:
-                    added, now = (chain[-1].pose, near) if chain else (None, -1), termination.elapsed()
-                    self.progress(Progress.at(tree.poses[best], self.goal, world, iteration, len(tree), now, *added))
-        except KeyboardInterrupt:
-            stop_reason = "interrupted"
-        finally:
-            local.close()
-
-        path = tree.path_to(best)
+        start = self.settled_start()
+        search = Search(start, world.snapshot(), float(self.distance(start, self.goal)), self.satisfied(start))
+        with LocalPushPlanner(world, cfg, rng, self.workers, stop=lambda: termination.interrupted) as local:
+            try:
+                while (stop_reason := termination.reason(search.iteration, len(search.tree), search.reached)) is None:
+                    self.iterate(search, local, rng, termination)
+            except KeyboardInterrupt:
+                stop_reason = StopReason.INTERRUPTED
+        tree, path = search.tree, search.tree.path_to(search.best)
         planned = [
             PlannedPush(
                 o.push, o.periods, o.pose, world.resting_face(o.pose), node, obstacle_prediction(world, o.state)
             )
             for node in path[1:]
-            for o in edges[node]
+            for o in search.edges[node]
         ]
-        wall = termination.elapsed()
-        times = local.times()
-        stats = PlanStats(
-            wall_time_s=wall,
-            sim_steps=local.sim_steps,
-            sim_steps_per_s=local.sim_steps / wall if wall > 0 else 0.0,
+        stats = PlanStats.of_search(
+            local.spent,
+            local.pushes_simulated,
+            timed=True,
             nodes=len(tree),
-            iterations=iteration,
-            pushes_simulated=local.pushes_simulated,
-            settle_cap_hits=local.settle_cap_hits,
-            stop_reason=stop_reason,
+            iterations=search.iteration,
             workers=self.workers,
             planner="two-level",
-            physics_s=times["physics"],
-            ik_s=times["ik"],
-            ompl_s=times["ompl"],
+        ).ended(termination.elapsed(), stop_reason)
+        success = stop_reason == StopReason.GOAL
+        return Plan(problem, start, self.goal, planned, success, tree.to_dict(), path, stats)
+
+    def settled_start(self) -> Pose:
+        """The object placed where the search starts (the problem's start, or `start_pose` and the like), settled."""
+        problem, world = self.problem, self.world
+        world.place_object(world.placement_pose(problem.start, "start") if self.start_pose is None else self.start_pose)
+        if self.start_obstacles is not None:
+            world.place_obstacles(self.start_obstacles)
+        if self.start_configuration is not None:
+            world.driver.hold(self.start_configuration)
+        world.settle(problem.planner.settle_time)
+        return world.object_pose()
+
+    def iterate(
+        self, search: Search, local: LocalPushPlanner, rng: np.random.Generator, termination: TerminationCondition
+    ) -> None:
+        """One iteration of BUILD RRT: a random target, the nearest node extended towards it, `progress` told."""
+        cfg, s = self.problem.planner, search
+        s.iteration += 1
+        bias = cfg.goal_bias
+        if cfg.goal_backoff:
+            bias *= 0.5 ** min(3, s.stalls // cfg.goal_backoff)
+        target = self.random_state(rng, bias)
+        to_goal = target is self.goal
+        # The nearest node may be a dead end for the goal (no push there brings the object
+        # closer): after GOAL_PATIENCE failures the goal is sought from the next nearest.
+        patient = to_goal and min(s.goal_failures) < GOAL_PATIENCE
+        near = s.tree.nearest(target, self.distance, np.array(s.goal_failures) < GOAL_PATIENCE if patient else None)
+        chain = local.extend(
+            s.states[near],
+            s.tree.poses[near],
+            target,
+            done=self.satisfied,
+            deadline=termination.deadline,
+            most=cfg.max_pushes_to_goal if to_goal else None,
         )
-        return Plan(problem, start, self.goal, planned, stop_reason == "goal", tree.to_dict(), path, stats)
+        if to_goal and not chain:
+            s.goal_failures[near] += 1
+        closest = s.distances[s.best]
+        if chain:
+            s.goal_failures.append(0)
+            node = s.tree.add(chain[-1].pose, near, s.iteration, termination.elapsed())
+            s.states.append(chain[-1].state)
+            s.edges.append(chain)
+            s.distances.append(float(self.distance(chain[-1].pose, self.goal)))
+            if s.distances[-1] < s.distances[s.best]:
+                s.best = node
+            # extend() stops at the first push that reaches the goal: only the last can.
+            if self.satisfied(chain[-1].pose):
+                s.best, s.reached = node, True
+        # Goal-directed extensions that stop bringing the tree closer back the goal bias off.
+        s.stalls = 0 if s.distances[s.best] < closest else s.stalls + to_goal
+        if self.progress is not None:
+            added, now = (chain[-1].pose, near) if chain else (None, -1), termination.elapsed()
+            self.progress(
+                Progress.at(s.tree.poses[s.best], self.goal, self.world, s.iteration, len(s.tree), now, *added)
+            )
 
 
-def plan(problem: Problem, progress: Callable[[Progress], None] | None = None, workers: int | None = None) -> Plan:
-    """Plan pushes for `problem` with the paper's two-level RRT as published (`two-level-paper`: no improvement).
+class Search:
+    """BUILD RRT's state: the tree, each node's simulator state, edge and distance to the goal, the best node."""
 
-    `workers` simulate candidates (default: all cores); `pushplan.plan` is the default planner, which improves it.
-    """
-    result = TwoLevelRRT(paper(problem), progress, workers).plan()
-    result.stats = dataclasses.replace(result.stats, planner="two-level-paper")  # stats.planner says how it was made
-    return result
+    def __init__(self, start: Pose, state: np.ndarray, distance: float, reached: bool) -> None:
+        self.tree = Tree()
+        self.tree.add(start, -1, 0, 0.0)
+        self.states = [state]
+        self.edges: list[list[Outcome]] = [[]]
+        """The pushes of the edge that leads to each node (the root's: none)."""
+        self.distances = [distance]
+        self.goal_failures = [0]
+        """Extensions towards the goal from each node that found no push."""
+        self.best = 0
+        """The node nearest the goal."""
+        self.reached = reached
+        self.iteration = 0
+        self.stalls = 0
+        """Goal-directed extensions in a row that brought the tree no closer."""
 
 
 def paper(problem: Problem) -> Problem:
@@ -235,8 +242,9 @@ class TwoLevel(TwoLevelRRT):
         patience, world = self.problem.planner.greedy_start, self.world
         if not patience or world.way_blocked(world.placement_pose(self.problem.start, "start"), self.goal):
             return super().solve(termination)
-        chain = Greedy(self.problem, self.progress, self.workers, patience).solve(termination)
-        if chain.stats.stop_reason == "interrupted":
+        fresh = world.snapshot()
+        chain = Greedy(self.problem, self.progress, self.workers, patience, world).solve(termination)
+        if chain.stats.stop_reason == StopReason.INTERRUPTED:
             return chain  # Ctrl-C while greedy ran: no tree
         report, shift = self.progress, chain.stats.nodes - 1
         end = Progress.at(chain.final_pose, self.goal, world, 0, 0, 0.0)  # greedy's best: where its chain ends
@@ -250,26 +258,21 @@ class TwoLevel(TwoLevelRRT):
             report(dataclasses.replace(p, nodes=p.nodes + shift, node_parent=parent, pushes=p.pushes or found, **kept))
 
         self.progress = None if report is None else after_greedy
+        world.restore(fresh)  # the tree starts from the World as greedy found it
         try:
             tree = super().solve(termination)
         finally:
             self.progress = report
         result = _joined(chain, tree, tree.success or not chain.success)
-        counted = {k: getattr(chain.stats, k) + getattr(tree.stats, k) for k in SUMMED}
-        wall = termination.elapsed()
         first = {"first_solution_s": chain.stats.wall_time_s, "first_solution_sim_steps": chain.stats.sim_steps}
-        result.stats = dataclasses.replace(
-            result.stats,  # its iterations and stop reason (the tree's, or the chain's)
-            **counted,
-            **(first if chain.success else {}),
-            nodes=len(result.tree["poses"]),  # as told: both searches' nodes, one start
-            stop_reason="interrupted" if tree.stats.stop_reason == "interrupted" else result.stats.stop_reason,
-            wall_time_s=wall,
-            sim_steps_per_s=counted["sim_steps"] / wall if wall > 0 else 0.0,
-            physics_s=tree.stats.physics_s,  # the tree's (greedy does not time its physics)
-            ik_s=tree.stats.ik_s,
-            ompl_s=tree.stats.ompl_s,
+        s = result.stats  # its iterations, stop reason and planner: the tree's, or the chain's
+        summed = tree.stats.adding(chain.stats.cost(), chain.stats.pushes_simulated)  # greedy times no physics
+        nodes = len(result.tree["poses"])  # as told: both searches' nodes, one start
+        summed = dataclasses.replace(
+            summed, iterations=s.iterations, planner=s.planner, nodes=nodes, **(first if chain.success else {})
         )
+        interrupted = tree.stats.stop_reason == StopReason.INTERRUPTED
+        result.stats = summed.ended(termination.elapsed(), StopReason.INTERRUPTED if interrupted else s.stop_reason)
         return result
 
 
@@ -287,10 +290,6 @@ def _joined(chain: Plan, tree: Plan, trees: bool) -> Plan:
         return dataclasses.replace(chain, tree=joined)
     pushes = [dataclasses.replace(p, node=moved(p.node)) for p in tree.pushes]
     return dataclasses.replace(tree, tree=joined, pushes=pushes, path=[moved(k) for k in tree.path])
-
-
-SUMMED = ("sim_steps", "pushes_simulated", "settle_cap_hits")
-"""What `TwoLevel` counts over both its searches."""
 
 
 class PaperRRT(TwoLevelRRT):

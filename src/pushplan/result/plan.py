@@ -110,6 +110,30 @@ class PlannedPush:
 
 
 @dataclass(frozen=True)
+class SimCost:
+    """What simulating cost: physics steps, settle caps hit, and time [s] in MuJoCo's stepping, the arm's IK and its
+    approach planning (OMPL). Costs add and subtract (`after - before`: what happened in between)."""
+
+    steps: int = 0
+    caps: int = 0
+    physics_s: float = 0.0
+    ik_s: float = 0.0
+    ompl_s: float = 0.0
+
+    def __add__(self, other: SimCost) -> SimCost:
+        return SimCost(*(a + b for a, b in zip(dataclasses.astuple(self), dataclasses.astuple(other), strict=True)))
+
+    def __sub__(self, other: SimCost) -> SimCost:
+        return SimCost(*(a - b for a, b in zip(dataclasses.astuple(self), dataclasses.astuple(other), strict=True)))
+
+    @classmethod
+    def of(cls, world: World) -> SimCost:
+        """What `world` has simulated since it was made."""
+        robot = world.driver.times()
+        return cls(world.sim_steps, world.settle_cap_hits, world.physics_s, robot["ik"], robot["ompl"])
+
+
+@dataclass(frozen=True)
 class PlanStats:
     """What planning a plan took: plan.json's `stats` (docs/plan-json.md), one record for every planner.
 
@@ -152,6 +176,35 @@ class PlanStats:
     pushes_before_improve: int | None = None
     extra: dict[str, Any] = field(default_factory=dict)
     """What a plan.json's stats hold that no field names (none of the planners here writes any)."""
+
+    @classmethod
+    def of_search(cls, cost: SimCost, pushes: int, *, timed: bool, **fields: Any) -> PlanStats:
+        """A search's stats: what its candidates `cost`, `pushes` of them, the times too where it is `timed`,
+        and the other `fields`."""
+        times = {"physics_s": cost.physics_s, "ik_s": cost.ik_s, "ompl_s": cost.ompl_s} if timed else {}
+        return cls(sim_steps=cost.steps, settle_cap_hits=cost.caps, pushes_simulated=pushes, **times, **fields)
+
+    def cost(self) -> SimCost:
+        """What was simulated, as a `SimCost` (a time not recorded: 0)."""
+        return SimCost(
+            self.sim_steps, self.settle_cap_hits, self.physics_s or 0.0, self.ik_s or 0.0, self.ompl_s or 0.0
+        )
+
+    def adding(self, cost: SimCost, pushes: int) -> PlanStats:
+        """These stats with `cost` and `pushes` candidates more simulated; its times only where these record them."""
+        times = {}
+        if self.physics_s is not None:
+            times = {"physics_s": self.physics_s + cost.physics_s, "ik_s": (self.ik_s or 0.0) + cost.ik_s}
+            times["ompl_s"] = (self.ompl_s or 0.0) + cost.ompl_s
+        steps, caps = self.sim_steps + cost.steps, self.settle_cap_hits + cost.caps
+        return dataclasses.replace(
+            self, sim_steps=steps, settle_cap_hits=caps, pushes_simulated=self.pushes_simulated + pushes, **times
+        )
+
+    def ended(self, wall: float, stop_reason: str) -> PlanStats:
+        """These stats of a search that stopped for `stop_reason` after `wall` [s]."""
+        per_s = self.sim_steps / wall if wall > 0 else 0.0
+        return dataclasses.replace(self, wall_time_s=wall, sim_steps_per_s=per_s, stop_reason=stop_reason)
 
     def to_dict(self) -> dict[str, Any]:
         """plan.json's form: the fields in order, those not recorded left out, then `extra`."""

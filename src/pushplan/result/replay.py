@@ -9,11 +9,11 @@ import numpy as np
 
 from pushplan.actions import pushes as push_ops
 from pushplan.geometry.poses import (
+    GoalRegion,
     Pose,
     rho,
     rotation_error_deg,
     translation_error,
-    within_tolerance,
 )
 from pushplan.result.plan import Outcome, Plan
 from pushplan.sim.world import World
@@ -91,6 +91,6 @@ def replay(plan: Plan) -> Replay:
         obstacle_diff_m=float(np.max(translation_error(obstacles, expected), initial=0.0)),
         obstacle_diff_deg=float(np.max(rotation_error_deg(obstacles, expected), initial=0.0)),
         planned=claimed,
-        success=within_tolerance(pose, plan.goal_pose, cfg, plan.problem.symmetry),
+        success=pose in GoalRegion.of(plan.goal_pose, cfg, plan.problem.symmetry),
         goal_distance=float(rho(pose, plan.goal_pose, plan.problem.scene.diameter, plan.problem.symmetry)),
     )

@@ -27,7 +27,7 @@ from pushplan.config.scene import SceneConfig
 from pushplan.errors import PushplanError
 from pushplan.geometry.poses import rotation_distance
 from pushplan.planning.base import default_workers
-from pushplan.planning.two_level import plan
+from pushplan.planning.registry import plan_with
 from pushplan.robots.registry import RobotName, robot_for
 from pushplan.sim.world import rest_configurations
 
@@ -115,7 +115,7 @@ def random_placements(scene: SceneConfig, rng: np.random.Generator) -> tuple[Pla
 
 def run_trial(key: str, n: int, trial: int, problem: Problem, plans_dir: str) -> dict[str, Any]:
     """Plan one trial (one thread) and return its results line; its plan goes to `plans_dir`."""
-    result = plan(problem, workers=1)  # the paper's planner as published (`two-level-paper`): no improvement
+    result = plan_with("two-level-paper", problem, workers=1)  # the paper's planner as published: no improvement
     if result.stats.stop_reason == "interrupted":
         raise KeyboardInterrupt  # an interrupted trial is no result: a rerun plans it again
     result.save(Path(plans_dir) / f"{key}.json")
