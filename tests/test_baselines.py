@@ -36,7 +36,7 @@ def test_every_registered_planner_solves_a_short_slide_through_one_interface_and
     assert translation_error(result.final_pose, result.goal_pose) <= 0.03
     assert rotation_error_deg(result.final_pose, result.goal_pose) <= 15.0
     assert result.pushes and result.stats.sim_steps > 0
-    assert len(result.tree["poses"]) == result.stats.nodes or not PLANNERS[name].draws_n  # OMPL: its own tree
+    assert len(result.tree.poses) == result.stats.nodes or not PLANNERS[name].draws_n  # OMPL: its own tree
     again = replay(result)
     assert all(np.array_equal(a, p.pose) for a, p in zip(again.poses, result.pushes, strict=True))
 
@@ -129,7 +129,7 @@ def test_greedy_only_ever_takes_pushes_that_bring_the_object_closer():
     distances = [rho(p.pose, result.goal_pose, result.problem.scene.diameter) for p in result.pushes]
     start = rho(result.start_pose, result.goal_pose, result.problem.scene.diameter)
     assert len(distances) >= 2 and np.all(np.diff([start, *distances]) < 0)
-    assert result.tree["parents"] == list(range(-1, len(result.pushes)))
+    assert result.tree.parents == list(range(-1, len(result.pushes)))
 
 
 def test_bench_runs_resumes_and_writes_a_table_a_plot_and_ompl_logs(tmp_path):
@@ -222,10 +222,10 @@ def test_the_default_planners_first_solution_is_greedys_chain_and_its_plan_is_th
     n = len(greedy.pushes)
     assert [parent for _, parent in added[:n]] == list(range(n))
     assert np.array_equal([pose for pose, _ in added[:n]], [p.pose for p in greedy.pushes])
-    assert np.array_equal([pose for pose, _ in added], ours.tree["poses"][1:])
-    assert [parent for _, parent in added] == ours.tree["parents"][1:]
+    assert np.array_equal([pose for pose, _ in added], ours.tree.poses[1:])
+    assert [parent for _, parent in added] == ours.tree.parents[1:]
     assert ours.path == [0] + [k + n for k in tree.path[1:]] and ours.pushes[-1].node == ours.path[-1]
-    assert told[-1].phase == "done" and told[-1].nodes == ours.stats.nodes == len(ours.tree["poses"])
+    assert told[-1].phase == "done" and told[-1].nodes == ours.stats.nodes == len(ours.tree.poses)
     assert [p.phase for p in told[:-1]] == ["greedy"] * greedy.stats.iterations + ["tree"] * tree.stats.iterations
     assert all(b.best_rho <= a.best_rho for a, b in itertools.pairwise(told[:-1]))  # the best of both, never worse
     # Stopped before the tree reaches the goal (at its first report, after greedy's one a round), the chain is the plan.
@@ -237,7 +237,7 @@ def test_the_default_planners_first_solution_is_greedys_chain_and_its_plan_is_th
 
     early = PLANNERS["two-level"](problem, progress=interrupt).solve(stop)
     assert early.success and pushes(early) == pushes(greedy) and early.stats.stop_reason == "interrupted"
-    assert early.stats.nodes == len(early.tree["poses"]) >= len(greedy.pushes) + 1  # the chain, then the tree's
+    assert early.stats.nodes == len(early.tree.poses) >= len(greedy.pushes) + 1  # the chain, then the tree's
 
 
 def test_ctrl_c_while_greedy_runs_stops_the_default_planner_without_the_tree(monkeypatch):

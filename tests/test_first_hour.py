@@ -435,7 +435,7 @@ def test_the_viewer_says_the_face_and_frames_every_tree_node(easy_plan):
             az = math.degrees(math.atan2(offset[1], offset[0]))
             el = math.degrees(math.asin(offset[2] / distance))
             seen = CameraConfig(azimuth=az, elevation=el, distance=distance, lookat=tuple(look_at))
-            nodes = np.asarray(easy_plan.tree["poses"])[:, :3] + [0.0, 0.0, TREE_LIFT]
+            nodes = np.asarray(easy_plan.tree.poses)[:, :3] + [0.0, 0.0, TREE_LIFT]
             assert in_view(nodes, seen, math.degrees(camera.fov), PAGE_ASPECT)
         finally:
             page.close()

@@ -80,9 +80,9 @@ def test_improvement_shortens_a_plan_that_still_reaches_the_goal_and_replays_exa
     assert all(np.array_equal(a, p.pose) for a, p in zip(again.poses, better.pushes, strict=True))
     # The improved pushes are grafted onto the tree: the path is still the plan's route through it.
     tree, path = better.tree, better.path
-    assert path[0] == 0 and all(tree["parents"][b] == a for a, b in itertools.pairwise(path))
-    assert [p.node for p in better.pushes][-1] == path[-1] and len(tree["poses"]) == better.stats.nodes
-    assert np.allclose(tree["poses"][path[-1]], better.final_pose)
+    assert path[0] == 0 and all(tree.parents[b] == a for a, b in itertools.pairwise(path))
+    assert [p.node for p in better.pushes][-1] == path[-1] and len(tree.poses) == better.stats.nodes
+    assert np.allclose(tree.poses[path[-1]], better.final_pose)
 
 
 def test_pushes_rerun_after_a_change_move_with_the_object_from_the_pose_they_were_planned_from(flip_plans):

@@ -184,7 +184,7 @@ def test_budget_exhausted_returns_the_best_plan_so_far():
     problem = easy_problem(seed=1, max_iterations=5, greedy_start=0)  # greedy's chain alone may reach it in 5
     result = plan(problem)
     assert not result.success and result.stats.stop_reason == "max_iterations"
-    distances = rho(np.array(result.tree["poses"]), result.goal_pose, problem.scene.diameter)
+    distances = rho(np.array(result.tree.poses), result.goal_pose, problem.scene.diameter)
     assert result.goal_distance == pytest.approx(distances.min())
     assert replay(result).agrees
 

@@ -139,14 +139,14 @@ def test_the_live_page_grows_the_planners_tree_and_then_shows_the_plan(server):
     problem = easy_problem(seed=2)
     live = LivePage(server, problem)
     result = TwoLevelRRT(problem, progress=live.progress, workers=1).plan()
-    assert live._parents == result.tree["parents"]
-    np.testing.assert_allclose(np.array(live._poses)[1:], np.array(result.tree["poses"])[1:])
+    assert live._parents == result.tree.parents
+    np.testing.assert_allclose(np.array(live._poses)[1:], np.array(result.tree.poses)[1:])
     time.sleep(0.6)  # the page's thread draws what it heard
-    assert len(live.nodes.points) == len(result.tree["poses"])
+    assert len(live.nodes.points) == len(result.tree.poses)
     page = live.finish(result)
     try:
         assert page.n == len(result.pushes)
-        assert len(page.nodes.points) == len(result.tree["poses"])
+        assert len(page.nodes.points) == len(result.tree.poses)
     finally:
         page.close()
 

@@ -11,10 +11,9 @@ import dataclasses
 import math
 import os
 import time
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import StrEnum
-from typing import Any, ClassVar, Protocol
+from typing import ClassVar, Protocol
 
 import numpy as np
 
@@ -29,6 +28,7 @@ from pushplan.geometry.poses import (
     translation_error,
 )
 from pushplan.result.plan import Plan, PlannedPush, PlanStats
+from pushplan.result.tree import Tree
 from pushplan.sim.world import World
 
 
@@ -118,51 +118,6 @@ class TerminationCondition:
         if self.elapsed() >= self.time_limit:
             return StopReason.TIME_LIMIT
         return None
-
-
-@dataclass
-class Tree:
-    """The nodes a planner grew: object poses, each node's parent (the root's: -1), and the iteration and time
-    [s] at which it was added. Node 0 is the root (the start)."""
-
-    poses: list[Pose] = field(default_factory=list)
-    parents: list[int] = field(default_factory=list)
-    iterations: list[int] = field(default_factory=list)
-    times: list[float] = field(default_factory=list)
-
-    def __len__(self) -> int:
-        return len(self.poses)
-
-    def add(self, pose: Pose, parent: int, iteration: int, time_s: float) -> int:
-        """Add a node; its index."""
-        self.poses.append(pose)
-        self.parents.append(parent)
-        self.iterations.append(iteration)
-        self.times.append(time_s)
-        return len(self.poses) - 1
-
-    def nearest(
-        self, target: Pose, distance: Callable[[np.ndarray, Pose], np.ndarray], allowed: np.ndarray | None = None
-    ) -> int:
-        """The node nearest `target` by `distance(poses (n, 7), target) -> (n,)`, among the `allowed` `(n,)` ones."""
-        d = distance(np.array(self.poses), target)
-        return int(np.argmin(d if allowed is None else np.where(allowed, d, np.inf)))
-
-    def path_to(self, node: int) -> list[int]:
-        """The nodes from the root to `node`."""
-        path = [node]
-        while self.parents[path[-1]] != -1:
-            path.append(self.parents[path[-1]])
-        return path[::-1]
-
-    def to_dict(self) -> dict[str, Any]:
-        """The tree as `Plan.tree` keeps it (and plan.json writes it)."""
-        return {
-            "poses": [p.tolist() for p in self.poses],
-            "parents": self.parents,
-            "iterations": self.iterations,
-            "time_s": self.times,
-        }
 
 
 @dataclass(frozen=True)
@@ -268,4 +223,4 @@ def chain_plan(
         sim_steps_per_s=stats.sim_steps / wall if wall > 0 else 0.0,
         stop_reason=StopReason.GOAL if success else stop_reason,
     )
-    return Plan(problem, start, goal, planned, success, tree.to_dict(), list(range(len(chain) + 1)), stats)
+    return Plan(problem, start, goal, planned, success, tree, list(range(len(chain) + 1)), stats)

@@ -322,16 +322,12 @@ def _grafted(plan: Plan, pushes: list[PlannedPush], stats: PlanStats) -> Plan:
         keep -= 1  # a push in the middle of an edge: its node is the edge's end, which changed
     if keep == len(old) == len(pushes):
         return dataclasses.replace(plan, stats=stats)
-    tree = {key: list(values) for key, values in plan.tree.items()}
+    tree = plan.tree.copy()
     path = list(plan.path[: 1 + len({p.node for p in old[:keep]})])
     grafted = list(pushes[:keep])
     found = stats.wall_time_s + (stats.improve_s or 0.0)
     for p in pushes[keep:]:
-        node = len(tree["poses"])
-        tree["poses"].append(p.pose.tolist())
-        tree["parents"].append(path[-1])
-        tree["iterations"].append(stats.iterations)
-        tree["time_s"].append(found)
+        node = tree.add(p.pose, path[-1], stats.iterations, found)
         path.append(node)
         grafted.append(dataclasses.replace(p, node=node))
     stats = dataclasses.replace(stats, nodes=stats.nodes + len(pushes) - keep)

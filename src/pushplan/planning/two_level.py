@@ -21,11 +21,12 @@ from pushplan.geometry.poses import (
     translation_error,
     yaw_quat,
 )
-from pushplan.planning.base import Progress, StopReason, TerminationCondition, Tree, default_workers
+from pushplan.planning.base import Progress, StopReason, TerminationCondition, default_workers
 from pushplan.planning.greedy import Greedy
 from pushplan.planning.local import LocalPushPlanner
 from pushplan.planning.simulate import Outcome
 from pushplan.result.plan import Plan, PlannedPush, PlanStats, obstacle_prediction
+from pushplan.result.tree import Tree
 from pushplan.sim.world import World
 
 UNIFORM_HEIGHT = 0.2
@@ -138,7 +139,7 @@ class TwoLevelRRT:
             planner="two-level",
         ).ended(termination.elapsed(), stop_reason)
         success = stop_reason == StopReason.GOAL
-        return Plan(problem, start, self.goal, planned, success, tree.to_dict(), path, stats)
+        return Plan(problem, start, self.goal, planned, success, tree, path, stats)
 
     def settled_start(self) -> Pose:
         """The object placed where the search starts (the problem's start, or `start_pose` and the like), settled."""
@@ -267,7 +268,7 @@ class TwoLevel(TwoLevelRRT):
         first = {"first_solution_s": chain.stats.wall_time_s, "first_solution_sim_steps": chain.stats.sim_steps}
         s = result.stats  # its iterations, stop reason and planner: the tree's, or the chain's
         summed = tree.stats.adding(chain.stats.cost(), chain.stats.pushes_simulated)  # greedy times no physics
-        nodes = len(result.tree["poses"])  # as told: both searches' nodes, one start
+        nodes = len(result.tree)  # as told: both searches' nodes, one start
         summed = dataclasses.replace(
             summed, iterations=s.iterations, planner=s.planner, nodes=nodes, **(first if chain.success else {})
         )
@@ -279,13 +280,16 @@ class TwoLevel(TwoLevelRRT):
 def _joined(chain: Plan, tree: Plan, trees: bool) -> Plan:
     """The tree's plan (`trees`) or the chain's, its tree both searches' nodes as `progress` told them: the
     chain's, then the tree's after the start, numbered after them."""
-    n = len(chain.tree["poses"]) - 1
+    n = len(chain.tree) - 1
 
     def moved(node: int) -> int:
         return node + n if node > 0 else node
 
-    joined = {key: chain.tree[key] + tree.tree[key][1:] for key in chain.tree}
-    joined["parents"] = chain.tree["parents"] + [moved(k) for k in tree.tree["parents"][1:]]
+    c, t = chain.tree, tree.tree
+    parents = c.parents + [moved(k) for k in t.parents[1:]]
+    joined = Tree(
+        c.poses + t.poses[1:], parents, c.iterations + t.iterations[1:], (c.times or []) + (t.times or [])[1:]
+    )
     if not trees:
         return dataclasses.replace(chain, tree=joined)
     pushes = [dataclasses.replace(p, node=moved(p.node)) for p in tree.pushes]

@@ -111,8 +111,8 @@ def plot_figures(rows: list[dict[str, Any]], folder: Path) -> list[Path]:
 def plot_tree(plan: Plan, path: Path) -> Path:
     """Top view of a plan's RRT: object positions, tree edges, the solution path, start and goal, obstacles."""
     plt = _pyplot()
-    poses = np.array(plan.tree["poses"])
-    parents = plan.tree["parents"]
+    poses = np.array(plan.tree.poses)
+    parents = plan.tree.parents
     fig, ax = plt.subplots(figsize=(6, 6))
     obstacles = plan.problem.scene.obstacles
     for obstacle in obstacles:

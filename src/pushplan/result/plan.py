@@ -38,6 +38,7 @@ from pushplan.result.schema import (
     bundled,
     file_sha256,
 )
+from pushplan.result.tree import Tree
 from pushplan.robots.base import Robot
 from pushplan.robots.registry import robot_for
 from pushplan.sim.kinds import make_object
@@ -253,8 +254,8 @@ class Plan:
     goal_pose: Pose
     pushes: list[PlannedPush]
     success: bool
-    tree: dict[str, list] = field(default_factory=dict)
-    """`poses` (n, 7), `parents` (root: -1), `iterations`, `time_s` of every tree node."""
+    tree: Tree = field(default_factory=Tree)
+    """The nodes the planner grew (plan.json's `tree`)."""
     path: list[int] = field(default_factory=list)
     """Tree nodes from the root to the plan's last node."""
     stats: PlanStats = field(default_factory=PlanStats)
@@ -317,7 +318,7 @@ class Plan:
             **({"file_sha256": files} if files else {}),
             "robot": robot.describe(),
             "path": self.path,
-            "tree": self.tree,
+            "tree": self.tree.to_dict(),
             "stats": self.stats.to_dict(),
         }
 
@@ -374,7 +375,7 @@ class Plan:
                 goal_pose=as_pose(data["goal_pose"], "goal_pose"),
                 pushes=read,
                 success=_boolean(data["success"], "success"),
-                tree=_tree(data.get("tree", {}), path),
+                tree=Tree.from_dict(_tree(data.get("tree", {}), path)),
                 path=path,
                 stats=PlanStats.from_dict(_table(data.get("stats", {}), "stats")),
                 written=_written(data),

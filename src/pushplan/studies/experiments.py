@@ -120,7 +120,7 @@ def run_trial(key: str, n: int, trial: int, problem: Problem, plans_dir: str) ->
         raise KeyboardInterrupt  # an interrupted trial is no result: a rerun plans it again
     result.save(Path(plans_dir) / f"{key}.json")
     tree = result.tree
-    poses = np.array(tree["poses"])[result.path]
+    poses = np.array(tree.poses)[result.path]
     goal = result.goal_pose
     trans = np.linalg.norm(poses[:, :3] - goal[:3], axis=1)
     rot = rotation_distance(poses[:, 3:], goal[3:])
@@ -132,7 +132,7 @@ def run_trial(key: str, n: int, trial: int, problem: Problem, plans_dir: str) ->
             "rotation_error": float(r),
             "rotation_error_deg": float(np.degrees(r * np.pi)),
             "translation_error_m": float(t),
-            "time_s": float(tree["time_s"][node]),
+            "time_s": float(tree.times[node]),
         }
         for node, r, t in zip(result.path, rot, trans, strict=True)
     ]

@@ -146,7 +146,7 @@ class PlanPage:
         self.scene = SceneNodes(server, world.model, recording.frames[0])
         add_phantom(server, world.model, plan.goal_pose)
         self._draw_tree()
-        tree = np.asarray(plan.tree.get("poses", []), dtype=float).reshape(-1, 7)[:, :3] + [0.0, 0.0, TREE_LIFT]
+        tree = np.asarray(plan.tree.poses, dtype=float).reshape(-1, 7)[:, :3] + [0.0, 0.0, TREE_LIFT]
         frame_camera(server, world, np.concatenate([tree, [plan.start_pose[:3], plan.goal_pose[:3]]]))
         self._lock = threading.RLock()
         self._playing = threading.Event()
@@ -285,14 +285,14 @@ class PlanPage:
     # --- the rest ----------------------------------------------------------------------------
     def _draw_tree(self) -> None:
         tree = self.plan.tree
-        poses = np.asarray(tree.get("poses", []), dtype=float).reshape(-1, 7)
+        poses = np.asarray(tree.poses, dtype=float).reshape(-1, 7)
         self.tree = self.server.scene.add_frame("/tree", show_axes=False)
         self.nodes = None
         if len(poses):
             self.nodes = draw_tree(
                 self.server,
                 poses,
-                list(tree["parents"]),
+                list(tree.parents),
                 self.plan.goal_pose,
                 self.diameter,
                 self.plan.path,
@@ -304,7 +304,7 @@ class PlanPage:
         word = "reached the goal" if p.success else f"did not reach the goal ({s.stop_reason or '?'})"
         self.server.gui.add_markdown(
             f"**{word}**: {p.translation_error_m * 100:.2f} cm and {p.rotation_error_deg:.1f} deg from it "
-            f"(rho {p.goal_distance:.4f}); {self.n} pushes, {s.nodes or len(p.tree.get('poses', []))} nodes, "
+            f"(rho {p.goal_distance:.4f}); {self.n} pushes, {s.nodes or len(p.tree)} nodes, "
             f"{p.problem.scene.robot}, {p.problem.scene.object}, seed {p.problem.seed}.  \n"
             "Tree: node colour is rho to the goal (yellow near, purple far); red: the solution path."
         )
