@@ -95,3 +95,21 @@ def test_random_rotations_are_uniform():
     z = rotate(q, np.array([0, 0, 1.0]))
     assert np.allclose(z.mean(axis=0), 0.0, atol=0.02)
     assert np.allclose((z**2).mean(axis=0), 1 / 3, atol=0.02)
+
+
+def test_a_goal_region_holds_the_poses_within_both_tolerances_and_its_symmetry():
+    from pushplan.geometry.poses import GoalRegion, yaw_quat
+
+    centre = np.array([0.1, 0.2, 0.03, 1.0, 0.0, 0.0, 0.0])
+    region = GoalRegion(centre, 0.01, 5.0)
+    moved, turned = centre.copy(), centre.copy()
+    moved[0] += 0.009
+    turned[3:] = yaw_quat(np.radians(4.9))
+    assert centre in region and moved in region and turned in region
+    moved[0] += 0.002
+    assert moved not in region
+    half_turn = centre.copy()
+    half_turn[3:] = yaw_quat(np.pi)
+    assert half_turn not in region and half_turn in GoalRegion(centre, 0.01, 5.0, "box")
+    half_turn[3:] *= -1  # q and -q are one rotation
+    assert half_turn in GoalRegion(centre, 0.01, 5.0, "box")
