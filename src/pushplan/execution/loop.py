@@ -37,6 +37,7 @@ from pushplan.errors import PushplanError
 from pushplan.execution.protocol import RemoteRobot
 from pushplan.execution.robot_io import Guarded, Observation, Record, RobotFailure, RobotIO, SimulatedRobot
 from pushplan.geometry.poses import GoalRegion, Pose, rotation_error_deg, translation_error
+from pushplan.planning.base import StopReason
 from pushplan.planning.local import LocalPushPlanner
 from pushplan.planning.two_level import TwoLevelRRT
 from pushplan.result.plan import Plan, PlannedPush, obstacle_prediction
@@ -345,7 +346,7 @@ def execute_live(
                 start_configuration=seen.configuration,
                 start_obstacles=seen.obstacles,
             ).plan()
-            if fresh.stats.stop_reason == "interrupted":
+            if fresh.stats.stop_reason == StopReason.INTERRUPTED:
                 raise KeyboardInterrupt
             replan_time += time.perf_counter() - clock
             replans += 1

@@ -57,7 +57,7 @@ class StopReason(StrEnum):
     INTERRUPTED = "interrupted"
     LOCAL_MINIMUM = "local_minimum"
     """Greedy: `patience` rounds in a row found no push that lowers rho."""
-    # OMPL's own verdicts (`ompl.base.PlannerStatus`, lower case, "_" for " "), where the condition did not stop it.
+    # OMPL's verdicts (`ompl.base.PlannerStatus` as text, lower case, "_" for " "), where the condition did not stop it.
     UNKNOWN_STATUS = "unknown_status"
     INVALID_START = "invalid_start"
     INVALID_GOAL = "invalid_goal"
@@ -65,9 +65,14 @@ class StopReason(StrEnum):
     TIMEOUT = "timeout"
     APPROXIMATE_SOLUTION = "approximate_solution"
     EXACT_SOLUTION = "exact_solution"
-    CRASHED = "crashed"
+    CRASH = "crash"
     ABORTED = "aborted"
     INFEASIBLE = "infeasible"
+
+    @classmethod
+    def of_ompl(cls, status: object) -> StopReason:
+        """OMPL's verdict `status` (a `PlannerStatus`)."""
+        return cls(str(status).lower().replace(" ", "_"))
 
 
 @dataclass

@@ -33,7 +33,7 @@ from pushplan.actions import pushes as push_ops
 from pushplan.actions.pushes import PUSH_UNIFORMS, Push
 from pushplan.config.problem import Problem
 from pushplan.geometry.poses import GoalRegion, Pose, rho_to
-from pushplan.planning.base import Link, Progress, TerminationCondition, chain_plan
+from pushplan.planning.base import Link, Progress, StopReason, TerminationCondition, chain_plan
 from pushplan.planning.simulate import moved_pose
 from pushplan.planning.two_level import UNIFORM_HEIGHT
 from pushplan.result.plan import Plan, PlanStats, obstacle_prediction
@@ -114,11 +114,12 @@ class OmplControl:
                 return termination.reason(counts["propagations"], len(known))
 
             try:
-                status = str(setup.solve(ob.PlannerTerminationCondition(lambda: reason() is not None)))
+                status = setup.solve(ob.PlannerTerminationCondition(lambda: reason() is not None))
                 # Where the condition did not stop it, OMPL's own verdict (e.g. invalid_start).
-                stop_reason = "goal" if setup.haveExactSolutionPath() else reason() or status.lower().replace(" ", "_")
+                exact = setup.haveExactSolutionPath()
+                stop_reason = StopReason.GOAL if exact else reason() or StopReason.of_ompl(status)
             except KeyboardInterrupt:
-                stop_reason = "interrupted"
+                stop_reason = StopReason.INTERRUPTED
             chain: list[Link] = []
             if setup.haveSolutionPath():
                 path = setup.getSolutionPath()

@@ -30,7 +30,7 @@ from typing import Any, Literal
 from pushplan.config.planner import PlannerConfig
 from pushplan.config.problem import Problem
 from pushplan.errors import PushplanError, did_you_mean
-from pushplan.planning.base import Planner, Progress, TerminationCondition, default_workers
+from pushplan.planning.base import Planner, Progress, StopReason, TerminationCondition, default_workers
 from pushplan.planning.greedy import Greedy
 from pushplan.planning.improve import improve
 from pushplan.planning.ompl import OmplEST, OmplKPIECE, OmplRRT
@@ -107,7 +107,7 @@ def plan_with(
         first_solution_s=s.first_solution_s if found else wall if result.success else None,
         first_solution_sim_steps=s.first_solution_sim_steps if found else s.sim_steps,
     )
-    if kind.improves and s.stop_reason != "interrupted":
+    if kind.improves and s.stop_reason != StopReason.INTERRUPTED:
         budget_s = problem.planner.time_limit - wall
         result = improve(result, workers=workers, budget_s=budget_s, termination=termination, progress=progress)
         result.stats = dataclasses.replace(result.stats, wall_time_s=wall + (result.stats.improve_s or 0.0))

@@ -159,8 +159,8 @@ class PlanStats:
     """Candidate pushes simulated, search and improvement."""
     settle_cap_hits: int = 0
     stop_reason: str = ""
-    """"goal", "time_limit", "max_nodes", "max_iterations", "interrupted" (`TerminationCondition.reason`), or a
-    planner's own: greedy's "local_minimum", OMPL's verdict such as "invalid_start"."""
+    """A `pushplan.planning.base.StopReason` (plan.json: its text, such as "goal" or "time_limit"); read from a
+    file, the text as written."""
     workers: int = 1
     planner: str | None = None
     """The `pushplan.planning.registry.PLANNERS` name it was planned with."""
