@@ -36,7 +36,8 @@ from pushplan.errors import PushplanError
 from pushplan.execution.protocol import RemoteRobot
 from pushplan.execution.report import ExecutionReport, TrialResult
 from pushplan.execution.robot_io import Guarded, Observation, Record, RobotFailure, RobotIO, SimulatedRobot
-from pushplan.geometry.poses import Pose, rotation_error_deg, translation_error, within_tolerance
+from pushplan.geometry.poses import GoalRegion, Pose, rotation_error_deg, translation_error
+from pushplan.planning.base import StopReason
 from pushplan.planning.local import LocalPushPlanner
 from pushplan.planning.two_level import TwoLevelRRT
 from pushplan.result.plan import Plan, PlannedPush, obstacle_prediction
@@ -191,19 +192,12 @@ def still_reaches(
         push_ops.run_planned(
             model, push_ops.closed_loop(model, planned.push, before, cfg.dt), planned.periods, cfg.dt, cfg.settle_time
         )
-    return within_tolerance(model.object_pose(), goal, cfg, model.symmetry)
+    return model.object_pose() in GoalRegion.of(goal, cfg, model.symmetry)
 
 
 def befores_of(start: Pose, pushes: list[PlannedPush]) -> list[Pose]:
     """The pose each push is planned from: `start`, then each push's predicted outcome."""
     return [start, *(p.pose for p in pushes)][: len(pushes)]
-
-
-def near(pose: Pose, predicted: Pose, cfg: ExecutionConfig) -> bool:
-    """Within the closed loop's drift tolerance of `predicted`: no more than `drift_m` and `drift_deg` away."""
-    return bool(
-        translation_error(pose, predicted) <= cfg.drift_m and rotation_error_deg(pose, predicted) <= cfg.drift_deg
-    )
 
 
 def repair(
@@ -217,7 +211,7 @@ def repair(
     """Pushes planned on the nominal `model`, from where the object was `seen`, back to the `missed` prediction.
 
     One edge of the local push planner (scoring on the model alone) towards the missed
-    pose, stopping once it is `near` it by `tolerance` (not at the planner's epsilon,
+    pose, stopping once it is within `tolerance`'s drift of it (not at the planner's epsilon,
     which is coarser), with REPAIR_WIDTH times the pushes per iteration and the failures
     allowed; [] if it does not get there. Its goal is that pose within the drift tolerance,
     its orientation too (the plan's later pushes were planned from it), whatever the
@@ -233,14 +227,10 @@ def repair(
         goal_tolerance_m=tolerance.drift_m,
         goal_tolerance_deg=tolerance.drift_deg,
     )
-    local = LocalPushPlanner(model, wide, rng)
-    try:
-        chain = local.extend(
-            model.snapshot(), model.object_pose(), missed.pose, done=lambda p: near(p, missed.pose, tolerance)
-        )
-    finally:
-        local.close()
-    if not chain or not near(chain[-1].pose, missed.pose, tolerance):
+    there = GoalRegion(missed.pose, tolerance.drift_m, tolerance.drift_deg)
+    with LocalPushPlanner(model, wide, rng) as local:
+        chain = local.extend(model.snapshot(), model.object_pose(), missed.pose, done=there.__contains__)
+    if not chain or chain[-1].pose not in there:
         return []
     return [
         PlannedPush(
@@ -301,7 +291,7 @@ class _Run:
         self.seen: Observation | None = None
 
     def reached(self, pose: Pose) -> bool:
-        return within_tolerance(pose, self.plan.goal_pose, self.pcfg, self.plan.problem.symmetry)
+        return pose in GoalRegion.of(self.plan.goal_pose, self.pcfg, self.plan.problem.symmetry)
 
     def go(self) -> None:
         """Push, observe, correct and replan until the goal, the plan's end or the replans' limit."""
@@ -346,10 +336,10 @@ class _Run:
         observed, pushes, i, cfg = self.seen.pose, self.pushes, self.i, self.cfg
         if self.reached(observed):
             return "goal"
-        if near(observed, pushes[i - 1].pose, cfg):
+        if observed in GoalRegion(pushes[i - 1].pose, cfg.drift_m, cfg.drift_deg):
             return "on"
         # Reuse the plan where it still fits: a later node the object has landed near,
-        later = [j for j in range(i, len(pushes)) if near(observed, pushes[j].pose, cfg)]
+        later = [j for j in range(i, len(pushes)) if observed in GoalRegion(pushes[j].pose, cfg.drift_m, cfg.drift_deg)]
         if later:
             self.i = later[-1] + 1
             return "on"
@@ -382,7 +372,7 @@ class _Run:
             start_configuration=seen.configuration,
             start_obstacles=seen.obstacles,
         ).plan()
-        if fresh.stats.stop_reason == "interrupted":
+        if fresh.stats.stop_reason == StopReason.INTERRUPTED:
             raise KeyboardInterrupt
         self.replan_time += time.perf_counter() - clock
         self.replans += 1

@@ -38,6 +38,7 @@ from pushplan.result.schema import (
     bundled,
     file_sha256,
 )
+from pushplan.result.tree import Tree
 from pushplan.robots.base import Robot
 from pushplan.robots.registry import robot_for
 from pushplan.sim.kinds import make_object
@@ -109,6 +110,30 @@ class PlannedPush:
 
 
 @dataclass(frozen=True)
+class SimCost:
+    """What simulating cost: physics steps, settle caps hit, and time [s] in MuJoCo's stepping, the arm's IK and its
+    approach planning (OMPL). Costs add and subtract (`after - before`: what happened in between)."""
+
+    steps: int = 0
+    caps: int = 0
+    physics_s: float = 0.0
+    ik_s: float = 0.0
+    ompl_s: float = 0.0
+
+    def __add__(self, other: SimCost) -> SimCost:
+        return SimCost(*(a + b for a, b in zip(dataclasses.astuple(self), dataclasses.astuple(other), strict=True)))
+
+    def __sub__(self, other: SimCost) -> SimCost:
+        return SimCost(*(a - b for a, b in zip(dataclasses.astuple(self), dataclasses.astuple(other), strict=True)))
+
+    @classmethod
+    def of(cls, world: World) -> SimCost:
+        """What `world` has simulated since it was made."""
+        robot = world.driver.times()
+        return cls(world.sim_steps, world.settle_cap_hits, world.physics_s, robot["ik"], robot["ompl"])
+
+
+@dataclass(frozen=True)
 class PlanStats:
     """What planning a plan took: plan.json's `stats` (docs/plan-json.md), one record for every planner.
 
@@ -133,8 +158,8 @@ class PlanStats:
     """Candidate pushes simulated, search and improvement."""
     settle_cap_hits: int = 0
     stop_reason: str = ""
-    """"goal", "time_limit", "max_nodes", "max_iterations", "interrupted" (`TerminationCondition.reason`), or a
-    planner's own: greedy's "local_minimum", OMPL's verdict such as "invalid_start"."""
+    """A `pushplan.planning.base.StopReason` (plan.json: its text, such as "goal" or "time_limit"); read from a
+    file, the text as written."""
     workers: int = 1
     planner: str | None = None
     """The `pushplan.planning.registry.PLANNERS` name it was planned with."""
@@ -151,6 +176,35 @@ class PlanStats:
     pushes_before_improve: int | None = None
     extra: dict[str, Any] = field(default_factory=dict)
     """What a plan.json's stats hold that no field names (none of the planners here writes any)."""
+
+    @classmethod
+    def of_search(cls, cost: SimCost, pushes: int, *, timed: bool, **fields: Any) -> PlanStats:
+        """A search's stats: what its candidates `cost`, `pushes` of them, the times too where it is `timed`,
+        and the other `fields`."""
+        times = {"physics_s": cost.physics_s, "ik_s": cost.ik_s, "ompl_s": cost.ompl_s} if timed else {}
+        return cls(sim_steps=cost.steps, settle_cap_hits=cost.caps, pushes_simulated=pushes, **times, **fields)
+
+    def cost(self) -> SimCost:
+        """What was simulated, as a `SimCost` (a time not recorded: 0)."""
+        return SimCost(
+            self.sim_steps, self.settle_cap_hits, self.physics_s or 0.0, self.ik_s or 0.0, self.ompl_s or 0.0
+        )
+
+    def adding(self, cost: SimCost, pushes: int) -> PlanStats:
+        """These stats with `cost` and `pushes` candidates more simulated; its times only where these record them."""
+        times = {}
+        if self.physics_s is not None:
+            times = {"physics_s": self.physics_s + cost.physics_s, "ik_s": (self.ik_s or 0.0) + cost.ik_s}
+            times["ompl_s"] = (self.ompl_s or 0.0) + cost.ompl_s
+        steps, caps = self.sim_steps + cost.steps, self.settle_cap_hits + cost.caps
+        return dataclasses.replace(
+            self, sim_steps=steps, settle_cap_hits=caps, pushes_simulated=self.pushes_simulated + pushes, **times
+        )
+
+    def ended(self, wall: float, stop_reason: str) -> PlanStats:
+        """These stats of a search that stopped for `stop_reason` after `wall` [s]."""
+        per_s = self.sim_steps / wall if wall > 0 else 0.0
+        return dataclasses.replace(self, wall_time_s=wall, sim_steps_per_s=per_s, stop_reason=stop_reason)
 
     def to_dict(self) -> dict[str, Any]:
         """plan.json's form: the fields in order, those not recorded left out, then `extra`."""
@@ -199,8 +253,8 @@ class Plan:
     goal_pose: Pose
     pushes: list[PlannedPush]
     success: bool
-    tree: dict[str, list] = field(default_factory=dict)
-    """`poses` (n, 7), `parents` (root: -1), `iterations`, `time_s` of every tree node."""
+    tree: Tree = field(default_factory=Tree)
+    """The nodes the planner grew (plan.json's `tree`)."""
     path: list[int] = field(default_factory=list)
     """Tree nodes from the root to the plan's last node."""
     stats: PlanStats = field(default_factory=PlanStats)
@@ -263,7 +317,7 @@ class Plan:
             **({"file_sha256": files} if files else {}),
             "robot": robot.describe(),
             "path": self.path,
-            "tree": self.tree,
+            "tree": self.tree.to_dict(),
             "stats": self.stats.to_dict(),
         }
 
@@ -322,7 +376,7 @@ class Plan:
                 goal_pose=as_pose(data["goal_pose"], "goal_pose"),
                 pushes=read,
                 success=_boolean(data["success"], "success"),
-                tree=_tree(data["tree"], path),
+                tree=Tree.from_dict(_tree(data["tree"], path)),
                 path=path,
                 stats=PlanStats.from_dict(_table(data["stats"], "stats")),
                 written=_written(data),
