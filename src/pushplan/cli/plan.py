@@ -23,6 +23,7 @@ from pushplan.config.problem import Problem, parse_placement
 from pushplan.config.scene import SceneConfig
 from pushplan.errors import PushplanError
 from pushplan.geometry.poses import Symmetry
+from pushplan.planning.base import StopReason
 from pushplan.planning.registry import PLANNERS, PlannerName
 
 SHORT_FLAGS = {
@@ -190,7 +191,7 @@ def _report_plan(result: Any, target: Path) -> int:
     motion = f", arm motion {cost['arm_motion_s']:.1f} s" if cost["arm_motion_s"] is not None else ""
     first = s.first_solution_s
     timing = f"{s.wall_time_s:.1f} s" if first is None else f"first solution {first:.1f} s, {s.wall_time_s:.1f} s"
-    if s.stop_reason == "interrupted":
+    if s.stop_reason == StopReason.INTERRUPTED:
         word = f"interrupted: {word}" if result.success else word
     print(
         f"{word} (rho {result.goal_distance:.4f}); {len(result.pushes)} pushes (finger path "

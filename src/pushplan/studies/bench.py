@@ -25,6 +25,7 @@ import numpy as np
 
 from pushplan.config.problem import Problem
 from pushplan.errors import PushplanError, did_you_mean
+from pushplan.planning.base import StopReason
 from pushplan.planning.registry import PLANNERS, plan_with
 from pushplan.render.markdown import markdown_table
 from pushplan.result.replay import replay
@@ -134,7 +135,7 @@ def run_one(key: str, planner: str, problem_name: str, repeat: int, problem: Pro
     """One run: plan on one thread, check the plan by replaying it on a fresh World; its results row."""
     result = plan_with(planner, problem, workers=1)
     s = result.stats
-    if s.stop_reason == "interrupted":
+    if s.stop_reason == StopReason.INTERRUPTED:
         raise KeyboardInterrupt  # no result: a rerun plans it again
     result.save(Path(plans_dir) / f"{key}.json")
     return {

@@ -26,7 +26,7 @@ from pushplan.config.problem import Placement, Problem
 from pushplan.config.scene import SceneConfig
 from pushplan.errors import PushplanError
 from pushplan.geometry.poses import rho, rotation_distance
-from pushplan.planning.base import default_workers
+from pushplan.planning.base import StopReason, default_workers
 from pushplan.planning.registry import plan_with
 from pushplan.robots.registry import RobotName, robot_for
 from pushplan.sim.world import rest_configurations
@@ -116,7 +116,7 @@ def random_placements(scene: SceneConfig, rng: np.random.Generator) -> tuple[Pla
 def run_trial(key: str, n: int, trial: int, problem: Problem, plans_dir: str) -> dict[str, Any]:
     """Plan one trial (one thread) and return its results line; its plan goes to `plans_dir`."""
     result = plan_with("two-level-paper", problem, workers=1)  # the paper's planner as published: no improvement
-    if result.stats.stop_reason == "interrupted":
+    if result.stats.stop_reason == StopReason.INTERRUPTED:
         raise KeyboardInterrupt  # an interrupted trial is no result: a rerun plans it again
     result.save(Path(plans_dir) / f"{key}.json")
     tree = result.tree
