@@ -61,6 +61,7 @@ def _default(f: dataclasses.Field) -> str:
 
 def _tables() -> list[tuple[str, type | None, tuple[str, ...]]]:
     """(table as a problem file writes it, its dataclass, the fields it does not take) for every table."""
+    from pushplan.config.model import ModelConfig
     from pushplan.config.planner import PlannerConfig
     from pushplan.config.problem import Placement
     from pushplan.config.scene import SceneConfig
@@ -72,6 +73,7 @@ def _tables() -> list[tuple[str, type | None, tuple[str, ...]]]:
         ("[goal]", Placement, ()),
         ("[planner]", PlannerConfig, ()),
         ("[[obstacle]]", Obstacle, ()),
+        ("[model]", ModelConfig, ()),
     ]
 
 
@@ -104,7 +106,7 @@ def _top_level() -> tuple[type, tuple[str, ...]]:
     """The keys outside every table: the `Problem` fields that are not tables."""
     from pushplan.config.problem import Problem
 
-    return Problem, ("scene", "start", "goal", "planner")
+    return Problem, ("scene", "start", "goal", "planner", "model")
 
 
 def problem_keys() -> list[tuple[str, str]]:

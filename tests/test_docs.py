@@ -63,7 +63,7 @@ def documented_keys(markdown: str) -> dict[str, set[str]]:
 
 def test_the_problem_key_reference_lists_every_key_a_problem_file_takes_and_no_other():
     documented = documented_keys(_hooks().problem_keys_markdown())
-    tables = {"[scene]", "[start]", "[goal]", "[planner]", "[[obstacle]]"}
+    tables = {"[scene]", "[start]", "[goal]", "[planner]", "[[obstacle]]", "[model]"}
     assert set(documented) == {"", *tables}
     top = accepted_keys("")
     assert {t.strip("[]") for t in tables} <= top  # every table is a key of the top level

@@ -11,12 +11,13 @@ import pytest
 pytest.importorskip("gym_pusht")
 from shapely.geometry import LineString, Point
 
+from pushplan import Plan, replay
 from pushplan.cli import main
 from pushplan.execution.protocol import serving
 from pushplan.planar.calibrate import StrokeRecord, fit
 from pushplan.planar.episodes import run_episode
 from pushplan.planar.model import PlanarModel, PlanarParams
-from pushplan.planar.planner import execute, wrap
+from pushplan.planar.planner import Stroke, execute, wrap
 from pushplan.planar.pusht import (
     AGENT_RADIUS_M,
     GOAL,
@@ -261,3 +262,78 @@ def test_without_gym_pusht_one_line_with_the_install_hint(monkeypatch: pytest.Mo
     assert main(["pusht", "--episodes", "1", "--out", "/nonexistent/never-written"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "pip install 'pushplan[pusht]'" in err[0]
+
+
+@pytest.fixture(scope="module")
+def pusht_plan(tmp_path_factory):
+    """`pushplan plan --problem pusht`, as a user runs it: the shipped Push-T problem on the planar model."""
+    out = tmp_path_factory.mktemp("pusht-plan")
+    assert main(["plan", "--problem", "pusht", "--out", str(out), "--workers", "1"]) == 0
+    return Plan.load(out / "plan.json")
+
+
+def test_the_shipped_pusht_problem_plans_to_gym_pushts_goal_and_replays_exactly(pusht_plan) -> None:
+    from pushplan.planar.plans import PlanarSetup
+
+    setup = PlanarSetup.of(pusht_plan.problem)
+    # The T as gym-pusht builds it: its convex pieces exactly (6300 mm^2), its centre of gravity at (0, 45) mm of
+    # its body frame, which gym-pusht's goal pose (256, 256) px, 45 deg, puts at the table's (-31.8, 31.8) mm.
+    assert setup.footprint.outline.area == pytest.approx(0.0063, abs=1e-12)
+    assert setup.footprint.gyration == pytest.approx(math.sqrt(3000.0) * 1e-3, abs=1e-6)
+    assert setup.goal == pytest.approx([-0.0318198, 0.0318198, math.pi / 4], abs=1e-7)
+    assert pusht_plan.success and pusht_plan.pushes
+    assert setup.footprint.coverage(_planar(pusht_plan.final_pose), setup.goal) > 0.95
+    assert replay(pusht_plan).agrees
+    assert pusht_plan.cost()["travel_m"] > 0.0  # the disc's way round the T counts in the plan's cost
+
+
+def test_a_planar_plans_travel_goes_round_the_object_never_through_it(pusht_plan) -> None:
+    from pushplan.planar.plans import PlanarSetup
+
+    setup = PlanarSetup.of(pusht_plan.problem)
+    before = setup.start
+    for push in pusht_plan.pushes:
+        body = setup.footprint.placed(before)
+        way = LineString(push.travel) if len(push.travel) > 1 else Point(push.travel[0])
+        assert way.distance(body) >= setup.model.radius - 1e-9  # the disc's edge never inside the T
+        assert push.travel[-1] == pytest.approx(push.push.start[:2])  # it ends where the push's line starts
+        before = _planar(push.pose)
+
+
+def test_the_planar_plan_performed_on_gym_pusht_open_loop_reaches_its_success(pusht_plan) -> None:
+    table = PushTTable.reset(pusht_plan.problem.seed)  # env.reset(seed=0): the problem's start
+    for push in pusht_plan.pushes:
+        table.perform(Stroke(push.travel, push.push.start[:2], push.push.end[:2], _planar(push.pose)))
+    assert table.succeeded  # gym-pusht's own is_success: more than 95% of its goal covered
+
+
+def test_an_edited_planar_plan_does_not_replay_as_it_says(pusht_plan, tmp_path) -> None:
+    import json
+
+    pusht_plan.save(tmp_path / "plan.json")
+    data = json.loads((tmp_path / "plan.json").read_text())
+    data["pushes"][0]["end"][0] += 0.01
+    (tmp_path / "plan.json").write_text(json.dumps(data))
+    assert not replay(Plan.load(tmp_path / "plan.json")).agrees
+
+
+def test_a_planar_problem_refuses_mujocos_planners_and_mujoco_refuses_a_coverage_goal(capsys) -> None:
+    import dataclasses
+
+    from pushplan import PlannerConfig, Problem
+    from pushplan.errors import PushplanError
+    from pushplan.planning.registry import plan_with
+
+    planar = Problem.load("pusht")
+    with pytest.raises(PushplanError, match="the greedy planner plans with the mujoco model, this problem's is planar"):
+        plan_with("greedy", planar)
+    with pytest.raises(PushplanError, match="goal_coverage is a planar model's goal test"):
+        Problem(planner=PlannerConfig(goal_coverage=0.95)).validated()
+    with pytest.raises(PushplanError, match=r"model\.radius must be a number above 0"):
+        dataclasses.replace(planar, model=dataclasses.replace(planar.model, radius=-1.0)).validated()
+
+
+def _planar(pose) -> np.ndarray:
+    from pushplan.planar.shape import pose2d
+
+    return pose2d(np.asarray(pose))

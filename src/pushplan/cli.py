@@ -30,6 +30,7 @@ from tyro.constructors import ConstructorRegistry, PrimitiveConstructorSpec, Pri
 
 from pushplan.actions import pushes as push_ops
 from pushplan.config.files import file_key, files_resolved, problem_path, read_problem_file, write_json_atomic
+from pushplan.config.model import ModelConfig
 from pushplan.config.planner import PlannerConfig
 from pushplan.config.problem import Placement, Problem, parse_placement
 from pushplan.config.scene import SceneConfig
@@ -38,7 +39,7 @@ from pushplan.execution.loop import ExecutionConfig
 from pushplan.geometry.poses import Symmetry, rotation_error_deg, translation_error
 from pushplan.planar.commands import pusht, pusht_sim
 from pushplan.planning.base import Progress, TerminationCondition, default_workers
-from pushplan.planning.registry import PLANNERS, PlannerName, plan_with
+from pushplan.planning.registry import DEFAULT_PLANNERS, PLANNERS, PlannerName, plan_with
 from pushplan.render.frames import CameraConfig
 from pushplan.result.plan import Plan
 from pushplan.result.replay import replay
@@ -86,9 +87,11 @@ class PlanCommand:
     workers: int = 0
     """Workers simulating candidate pushes (this process and worker processes); 0: all cores.
     The plan does not depend on it."""
-    planner: PlannerName = "two-level"
-    """Which planner: the two-level RRT, its plan then shortened (`two-level-paper`: the paper's as published), or a
-    baseline (see `pushplan bench`)."""
+    planner: Annotated[
+        PlannerName | None, tyro.conf.arg(help_behavior_hint="(default: two-level; planar for a planar problem)")
+    ] = None
+    """Which planner: the two-level RRT, its plan then shortened (`two-level-paper`: the paper's as published), a
+    baseline (see `pushplan bench`), or `planar` (the planar model's, for a problem with [model] kind = planar)."""
     seed: int = 0
     """Seed of every random draw."""
     view: bool = False
@@ -117,7 +120,8 @@ class PlanCommand:
             loaded = Problem.from_dict(tables, str(self.problem))
             start = start or (loaded.start if "start" in tables else None)
             goal = goal or (loaded.goal if "goal" in tables else None)
-        problem = Problem(scene=self.scene, start=start, goal=goal, planner=self.settings, seed=self.seed)
+        model = loaded.model if self.problem is not None else ModelConfig()
+        problem = Problem(scene=self.scene, start=start, goal=goal, planner=self.settings, seed=self.seed, model=model)
         if self.symmetry is None:
             return problem
         return dataclasses.replace(problem, goal=dataclasses.replace(problem.goal, symmetry=self.symmetry))
@@ -146,8 +150,9 @@ def plan(args: list[str], heard: list[int] | None = None) -> int:
     prob = _validated(command.problem_of(tables), flags, command.problem)
     if command.workers < 0:
         raise PushplanError(f"--workers must be 0 (all cores) or more, got {command.workers}")
-    if command.view and not PLANNERS[command.planner].reports_progress:
-        raise PushplanError(f"--view cannot watch the {command.planner} planner; view its plan with `pushplan view`")
+    planner = command.planner or DEFAULT_PLANNERS[prob.model.kind]
+    if command.view and not PLANNERS[planner].reports_progress:
+        raise PushplanError(f"--view cannot watch the {planner} planner; view its plan with `pushplan view`")
     # Some settings are found bad only once the model is built (an obstacle over the start): named the same way.
     with _output_folder(command.out) as out, _naming(flags, command.problem):
         return _plan(command, prob, out / "plan.json", heard)
@@ -161,7 +166,10 @@ def _plan(command: PlanCommand, prob: Problem, target: Path, heard: list[int] | 
     """
     workers = command.workers or None
     termination = TerminationCondition.of(prob.planner)
-    with console.status(f"planning with {command.planner} ...") as status, _interrupting(termination, heard):
+    with (
+        console.status(f"planning with {command.planner or DEFAULT_PLANNERS[prob.model.kind]} ...") as status,
+        _interrupting(termination, heard),
+    ):
 
         def show(p: Progress) -> None:
             status.update(f"{p.news()}, {p.elapsed_s:.0f} s")
@@ -204,6 +212,8 @@ def _report_plan(result: Plan, target: Path) -> int:
     result.save(target)
     s, cfg = result.stats, result.problem.planner
     distance = f"{result.translation_error_m * 100:.2f} cm and {result.rotation_error_deg:.2f} deg from it"
+    if cfg.goal_coverage is not None:
+        distance += f", goal {cfg.goal_coverage:.0%} covered or more"
     if result.success:
         word = f"reached the goal: {distance}"
     else:

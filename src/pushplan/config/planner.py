@@ -51,6 +51,10 @@ class PlannerConfig:
     """The goal is reached within this translation [m] ..."""
     goal_tolerance_deg: float = 10.0
     """... and this rotation [deg]."""
+    goal_coverage: float | None = None
+    """A goal of overlap, not distance: the goal is reached when the object's footprint covers more than this share
+    of the goal's (gym-pusht's Push-T: 0.95), and the tolerances above do not apply; None: they do.
+    The planar model's goal test (`[model] kind = "planar"`)."""
     time_limit: float = 300.0
     """Wall-clock budget [s]."""
     max_nodes: int = 20_000
@@ -112,6 +116,8 @@ def validate_planner(cfg: PlannerConfig) -> None:
     _positive("planner.epsilon", cfg.epsilon, upper=1.0)
     _positive("planner.goal_tolerance_m", cfg.goal_tolerance_m, upper=1.0)
     _positive("planner.goal_tolerance_deg", cfg.goal_tolerance_deg, upper=180.0)
+    if cfg.goal_coverage is not None and not (_number(cfg.goal_coverage) and 0.0 < cfg.goal_coverage < 1.0):
+        raise InvalidSetting("planner.goal_coverage", f"must be a share above 0 and below 1, got {cfg.goal_coverage!r}")
     _positive("planner.time_limit", cfg.time_limit, upper=1e7)
     _positive("planner.settle_time", cfg.settle_time, upper=60.0)
     _positive("planner.goal_bias", cfg.goal_bias, upper=1.0, allow_zero=True)

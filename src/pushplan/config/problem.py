@@ -16,6 +16,7 @@ import tomli_w
 
 from pushplan.config.checks import _build, _check_keys, _drop_none
 from pushplan.config.files import FILE_KEYS, file_key, files_resolved, problem_path, read_problem_file, relative_path
+from pushplan.config.model import ModelConfig, validate_model
 from pushplan.config.planner import PlannerConfig, validate_planner
 from pushplan.config.scene import SceneConfig, validate_scene
 from pushplan.errors import InvalidSetting, PushplanError
@@ -69,6 +70,8 @@ class Problem:
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     seed: int = 0
     """Seed of every random draw (a non-negative integer): the same problem and seed give the same plan."""
+    model: ModelConfig = field(default_factory=ModelConfig)
+    """What predicts a push (`[model]`): MuJoCo, or the planar model of a world where nothing lifts."""
 
     def __post_init__(self) -> None:
         faces = DEFAULT_FACES.get(self.scene.object, (None, None))
@@ -85,6 +88,9 @@ class Problem:
         """Check every field; return self, or raise PushplanError naming the bad one."""
         validate_scene(self.scene)
         validate_planner(self.planner)
+        validate_model(self.model)
+        if self.planner.goal_coverage is not None and self.model.kind != "planar":
+            raise InvalidSetting("planner.goal_coverage", "is a planar model's goal test: set [model] kind = 'planar'")
         shape = make_object(self.scene)
         for name, place in (("start", self.start), ("goal", self.goal)):
             _check_placement(name, place, self.scene, shape)
@@ -104,6 +110,8 @@ class Problem:
         """
         data = _drop_none(dataclasses.asdict(self))
         obstacles = data["scene"].pop("obstacles")
+        if self.model == ModelConfig():
+            del data["model"]  # the default model: a problem file need not say it
         if obstacles:
             data["obstacle"] = [_drop_none(o) for o in obstacles]
         if folder is not None:
@@ -117,7 +125,7 @@ class Problem:
         """Build from the nested dict form, naming unknown keys and wrong types."""
         if not isinstance(data, dict):
             raise PushplanError(f"{source}: expected a table of settings")
-        _check_keys(data, {"scene", "start", "goal", "planner", "seed", "obstacle"}, source)
+        _check_keys(data, {"scene", "start", "goal", "planner", "seed", "obstacle", "model"}, source)
         if isinstance(data.get("scene"), dict) and "obstacles" in data["scene"]:
             raise PushplanError(f"{source}: [scene]: write obstacles as [[obstacle]] tables, not scene.obstacles")
         kwargs: dict[str, Any] = {}
@@ -126,6 +134,7 @@ class Problem:
             ("start", Placement),
             ("goal", Placement),
             ("planner", PlannerConfig),
+            ("model", ModelConfig),
         ):
             if key in data:
                 kwargs[key] = _build(kind, data[key], f"{source}: [{key}]")

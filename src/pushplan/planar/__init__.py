@@ -15,3 +15,11 @@ def require_pusht() -> None:
         import shapely  # noqa: F401
     except ImportError as err:
         raise PushplanError(INSTALL_HINT) from err
+
+
+def require_shapely() -> None:
+    """Import shapely (the planar model's geometry), or say in one line how to install it."""
+    try:
+        import shapely  # noqa: F401
+    except ImportError as err:
+        raise PushplanError("the planar model needs shapely: pip install 'pushplan[pusht]'") from err

@@ -40,6 +40,8 @@ class Planner(Protocol):
     """It draws N candidate pushes at a time (so robust push scoring applies, and `workers` speed it up)."""
     reports_progress: ClassVar[bool]
     """It tells `progress` after every iteration (so `--view` can watch it)."""
+    model: ClassVar[str]
+    """The forward model it plans with (`[model] kind`): `mujoco`, or `planar`."""
 
     def solve(self, termination: TerminationCondition) -> Plan:
         """Plan until `termination` says stop; the best plan found so far."""

@@ -46,6 +46,7 @@ class Greedy:
     improves: ClassVar[bool] = True
     draws_n: ClassVar[bool] = True
     reports_progress: ClassVar[bool] = True
+    model: ClassVar[str] = "mujoco"
 
     def __init__(
         self,

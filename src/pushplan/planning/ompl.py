@@ -51,6 +51,7 @@ class OmplControl:
     improves: ClassVar[bool] = True
     draws_n: ClassVar[bool] = False
     reports_progress: ClassVar[bool] = False
+    model: ClassVar[str] = "mujoco"
 
     def __init__(self, problem: Problem, progress: Callable[[Progress], None] | None = None, workers: int = 1) -> None:
         self.problem = problem

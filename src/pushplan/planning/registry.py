@@ -30,6 +30,7 @@ from typing import Any, Literal
 from pushplan.config.planner import PlannerConfig
 from pushplan.config.problem import Problem
 from pushplan.errors import PushplanError, did_you_mean
+from pushplan.planar.plans import PlanarPushPlanner
 from pushplan.planning.base import Planner, Progress, TerminationCondition, default_workers
 from pushplan.planning.greedy import Greedy
 from pushplan.planning.improve import improve
@@ -43,11 +44,12 @@ def plan(
     progress: Callable[[Progress], None] | None = None,
     workers: int | None = None,
     *,
-    planner: str = "two-level",
+    planner: str | None = None,
     seed: int | None = None,
     **settings: Any,
 ) -> Plan:
-    """Plan pushes for `problem` with `planner` (default `two-level`), `workers` simulating candidates (all cores).
+    """Plan pushes for `problem` with `planner` (default: its model's, `two-level` on MuJoCo), `workers` simulating
+    candidates (all cores).
 
     `seed` replaces the problem's seed, and each of `settings` the `PlannerConfig` setting of its name
     (`pushplan.plan(problem, planner="greedy", time_limit=30, pushes=12, seed=3)`), as the flags of
@@ -63,14 +65,15 @@ def plan(
 
 
 def plan_with(
-    name: str,
+    name: str | None,
     problem: Problem,
     budget: float | None = None,
     workers: int | None = 1,
     progress: Callable[[Progress], None] | None = None,
     termination: TerminationCondition | None = None,
 ) -> Plan:
-    """Plan `problem` with the planner called `name` within `budget` seconds (default: the problem's time limit).
+    """Plan `problem` with the planner called `name` (None: its model's, `DEFAULT_PLANNERS`) within `budget` seconds
+    (default: the problem's time limit).
 
     `workers` workers (None: all cores) simulate candidate pushes for the planners that
     draw N at a time (the plan does not depend on it); OMPL's planners run on one.
@@ -85,11 +88,17 @@ def plan_with(
     search is not improved. The last report to `progress` (phase "done") has the plan's own counts.
     """
     workers = default_workers() if workers is None else workers
+    name = DEFAULT_PLANNERS[problem.model.kind] if name is None else name
     if name not in PLANNERS:
         raise PushplanError(
             f"unknown planner {name!r}{did_you_mean(name, PLANNERS)}; choose from {', '.join(PLANNERS)}"
         )
     kind = PLANNERS[name]
+    if kind.model != problem.model.kind:
+        raise PushplanError(
+            f"the {name} planner plans with the {kind.model} model, this problem's is {problem.model.kind} "
+            f"([model] kind): plan it with --planner {DEFAULT_PLANNERS[problem.model.kind]}"
+        )
     if budget is not None:
         problem = dataclasses.replace(problem, planner=dataclasses.replace(problem.planner, time_limit=budget))
     problem = problem.validated()
@@ -124,6 +133,9 @@ PLANNERS: dict[str, type[Planner]] = {
     "ompl-rrt": OmplRRT,
     "ompl-kpiece": OmplKPIECE,
     "ompl-est": OmplEST,
+    "planar": PlanarPushPlanner,
 }
 """Every planner by name: one class with the `Planner` interface each."""
+DEFAULT_PLANNERS = {"mujoco": "two-level", "planar": "planar"}
+"""The planner a problem gets when none is named, by its model (`[model] kind`)."""
 PlannerName = Literal[tuple(PLANNERS)]  # type: ignore[valid-type]

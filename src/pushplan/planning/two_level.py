@@ -98,6 +98,7 @@ class TwoLevelRRT:
     improves: ClassVar[bool] = True
     draws_n: ClassVar[bool] = True
     reports_progress: ClassVar[bool] = True
+    model: ClassVar[str] = "mujoco"
 
     def plan(self) -> Plan:
         """BUILD RRT until the goal is reached or the planner settings' budget is spent (see `solve`)."""

@@ -60,6 +60,9 @@ class PlannedPush:
     obstacles: np.ndarray | None = None
     """Predicted settled poses of the movable obstacles after the push, `(m, 7)`; None when there are none
     (plan.json's `obstacle_poses`, also by that name)."""
+    travel: np.ndarray | None = None
+    """Where the pusher goes before the push, `(n, 2)` [m] in the plane, its way round the object to the line's
+    start (the planar model, whose pusher cannot lift); None: it lifts over (MuJoCo's finger and arms)."""
 
     @property
     def resting_face(self) -> str | None:
@@ -83,6 +86,8 @@ class PlannedPush:
         }
         if self.obstacles is not None:
             data["obstacle_poses"] = self.obstacles.tolist()
+        if self.travel is not None:
+            data["travel"] = self.travel.tolist()
         return data
 
     @classmethod
@@ -106,7 +111,8 @@ class PlannedPush:
         face = data["resting_face"]
         if face is not None and not isinstance(face, str):
             raise ValueError(f"resting_face must be a face's name or null, got {short(face)}")
-        return cls(push, periods, as_pose(data["pose"]), face, node, obstacles)
+        travel = None if "travel" not in data else finite_numbers(data["travel"], (-1, 2), "travel", "rows of x, y")
+        return cls(push, periods, as_pose(data["pose"]), face, node, obstacles, travel)
 
 
 @dataclass(frozen=True)
@@ -371,13 +377,20 @@ def _written(data: dict[str, Any]) -> Outcome | None:
 def cost_of(pushes: list[PlannedPush], problem: Problem) -> dict[str, Any]:
     """What `pushes` cost to execute: `pushes`; `finger_path_m`, the distance the finger travels along its
     lines while pushing (control periods x dt x speed, summed); with an arm `arm_motion_s`, the duration of
-    every push's approach, push and retreat trajectories, summed [s] (None without an arm)."""
+    every push's approach, push and retreat trajectories, summed [s] (None without an arm); where the pusher
+    travels in the plane between pushes (the planar model), `travel_m`, the length of its ways [m]."""
     dt, robot = problem.planner.dt, robot_for(problem.scene)
     times = [robot.motion_time(p.push.motion, p.periods) for p in pushes]
+    travels = [p.travel for p in pushes if p.travel is not None]
     return {
         "pushes": len(pushes),
         "finger_path_m": sum(p.periods * dt * p.push.speed for p in pushes),
         "arm_motion_s": None if None in times else sum(times),
+        **(
+            {"travel_m": sum(float(np.sum(np.linalg.norm(np.diff(w, axis=0), axis=1))) for w in travels)}
+            if travels
+            else {}
+        ),
     }
 
 

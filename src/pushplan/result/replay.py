@@ -69,7 +69,12 @@ class Replay:
 
 
 def replay(plan: Plan) -> Replay:
-    """Execute the plan's pushes open loop on a fresh World built from the plan alone; compare with `plan.claimed`."""
+    """Execute the plan's pushes open loop on a fresh model built from the plan alone (a World; the planar model
+    for a planar problem); compare with `plan.claimed`."""
+    if plan.problem.model.kind == "planar":
+        from pushplan.planar.plans import replay as planar_replay
+
+        return planar_replay(plan)
     cfg = plan.problem.planner
     world = World(plan.problem.scene)
     pose = world.place_at_rest(plan.problem.start, cfg.settle_time)

@@ -121,10 +121,14 @@ def _stamp(path: str) -> tuple[int, int]:
 
 
 def _decomposition(mesh: Any, key: str) -> tuple[np.ndarray, ...]:
-    """The convex parts' vertices: from the cache, or made by CoACD (the mesh itself if it is convex) and cached."""
+    """The convex parts' vertices: the mesh itself if it is convex, its pieces if it is convex pieces side by side
+    (exactly), else from the cache, or made by CoACD and cached."""
     global last_decomposition_s
     if mesh.is_convex:
         return (np.asarray(mesh.vertices, float),)
+    pieces = mesh.split(only_watertight=True)
+    if len(pieces) > 1 and all(p.is_convex for p in pieces) and sum(p.volume for p in pieces) >= mesh.volume - 1e-12:
+        return tuple(np.asarray(p.vertices, float) for p in pieces)  # convex pieces side by side: exact parts
     cached = cache_dir() / f"{key}.npz"
     if cached.is_file():
         with np.load(cached) as stored:
