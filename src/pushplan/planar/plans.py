@@ -170,25 +170,22 @@ def planar_pose(place: Placement) -> np.ndarray:
     return np.array([place.x, place.y, math.radians(place.yaw_deg)])
 
 
-def replay(plan: Plan):
-    """The plan's pushes on a fresh planar model, from its start: each line from the pose the last left."""
-    from pushplan.geometry.poses import rho, rotation_error_deg, translation_error
-    from pushplan.result.replay import Replay
+class PlanarForward:
+    """The planar model as a problem's forward model (`sim.forward.ForwardModel`): each push's line from where
+    the last left the object, as the planner predicted it."""
 
-    setup = PlanarSetup.of(plan.problem)
-    pose, poses = setup.start.copy(), []
-    for planned in plan.pushes:
-        line = np.stack([planned.push.start[:2], planned.push.end[:2]])
-        pose = setup.model.push(pose, line)
-        poses.append(setup.pose3d(pose))
-    final = setup.pose3d(pose)
-    claimed = plan.claimed
-    return Replay(
-        poses=poses,
-        final_pose=final,
-        translation_diff_m=float(translation_error(final, claimed.final_pose)),
-        rotation_diff_deg=float(rotation_error_deg(final, claimed.final_pose)),
-        planned=claimed,
-        success=setup.reached(pose),
-        goal_distance=float(rho(final, plan.goal_pose, plan.problem.scene.diameter, plan.problem.symmetry)),
-    )
+    def __init__(self, problem: Problem) -> None:
+        self.setup = PlanarSetup.of(problem)
+        self.now = self.setup.start.copy()
+
+    def pose(self) -> Pose:
+        return self.setup.pose3d(self.now)
+
+    def obstacle_poses(self) -> np.ndarray:
+        return np.zeros((0, 7))
+
+    def push(self, push: Push, periods: int) -> None:
+        self.now = self.setup.model.push(self.now, np.stack([push.start[:2], push.end[:2]]))
+
+    def reached(self) -> bool:
+        return self.setup.reached(self.now)

@@ -1,4 +1,4 @@
-"""Plan: the result of planning, its JSON form (plan.json), and `replay` on a fresh World."""
+"""`replay`: a plan's pushes executed again on a fresh forward model, beside what the plan says."""
 
 from __future__ import annotations
 
@@ -7,16 +7,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pushplan.actions import pushes as push_ops
 from pushplan.geometry.poses import (
     Pose,
     rho,
     rotation_error_deg,
     translation_error,
-    within_tolerance,
 )
 from pushplan.result.plan import Outcome, Plan
-from pushplan.sim.world import World
+from pushplan.sim.forward import forward_model
 
 
 @dataclass(frozen=True)
@@ -69,22 +67,16 @@ class Replay:
 
 
 def replay(plan: Plan) -> Replay:
-    """Execute the plan's pushes open loop on a fresh model built from the plan alone (a World; the planar model
-    for a planar problem); compare with `plan.claimed`."""
-    if plan.problem.model.kind == "planar":
-        from pushplan.planar.plans import replay as planar_replay
-
-        return planar_replay(plan)
-    cfg = plan.problem.planner
-    world = World(plan.problem.scene)
-    pose = world.place_at_rest(plan.problem.start, cfg.settle_time)
-    poses = []
+    """Execute the plan's pushes open loop on a fresh forward model built from the plan alone (its problem's:
+    MuJoCo's World, or the planar model); compare with `plan.claimed`."""
+    model = forward_model(plan.problem)
+    pose, poses = model.pose(), []
     for planned in plan.pushes:
-        push_ops.execute(world, planned.push, planned.periods, cfg.dt, cfg.settle_time)
-        pose = world.object_pose()
+        model.push(planned.push, planned.periods)
+        pose = model.pose()
         poses.append(pose)
     claimed = plan.claimed
-    obstacles, expected = world.obstacle_poses(), plan.final_obstacle_poses
+    obstacles, expected = model.obstacle_poses(), plan.final_obstacle_poses
     if expected is None or not len(expected):
         expected = obstacles
     return Replay(
@@ -96,6 +88,6 @@ def replay(plan: Plan) -> Replay:
         obstacle_diff_m=float(np.max(translation_error(obstacles, expected), initial=0.0)),
         obstacle_diff_deg=float(np.max(rotation_error_deg(obstacles, expected), initial=0.0)),
         planned=claimed,
-        success=within_tolerance(pose, plan.goal_pose, cfg, plan.problem.symmetry),
+        success=model.reached(),
         goal_distance=float(rho(pose, plan.goal_pose, plan.problem.scene.diameter, plan.problem.symmetry)),
     )
