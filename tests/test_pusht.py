@@ -337,3 +337,19 @@ def _planar(pose) -> np.ndarray:
     from pushplan.planar.shape import pose2d
 
     return pose2d(np.asarray(pose))
+
+
+def test_a_planar_box_reaches_a_pose_goal_within_its_tolerances_and_replays(tmp_path) -> None:
+    from pathlib import Path
+
+    from pushplan import Problem
+    from pushplan.planning.registry import plan_with
+
+    problem = Problem.load(Path(__file__).resolve().parents[1] / "examples" / "planar_box.toml")
+    result = plan_with(None, problem)
+    assert result.stats.planner == "planar" and result.success
+    assert result.translation_error_m <= problem.planner.goal_tolerance_m
+    assert result.rotation_error_deg <= problem.planner.goal_tolerance_deg
+    assert all(p.travel is not None and len(p.travel) >= 1 for p in result.pushes)
+    result.save(tmp_path / "plan.json")
+    assert replay(Plan.load(tmp_path / "plan.json")).agrees
