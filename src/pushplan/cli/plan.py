@@ -18,13 +18,14 @@ from tyro.constructors import ConstructorRegistry, StructTypeInfo
 from pushplan.cli.common import console, naming, output_folder, pool_size, validated
 from pushplan.cli.flags import REGISTRY, parse, stepping_aside
 from pushplan.config.files import files_resolved, problem_path, read_problem_file
+from pushplan.config.model import ModelConfig
 from pushplan.config.planner import PlannerConfig
 from pushplan.config.problem import Problem, parse_placement
 from pushplan.config.scene import SceneConfig
 from pushplan.errors import PushplanError
 from pushplan.geometry.poses import Symmetry
 from pushplan.planning.base import StopReason
-from pushplan.planning.registry import PLANNERS, PlannerName
+from pushplan.planning.registry import DEFAULT_PLANNERS, PLANNERS, PlannerName
 
 SHORT_FLAGS = {
     "--pushes": "planner.pushes",
@@ -67,9 +68,11 @@ class PlanCommand:
     workers: int = 0
     """Workers simulating candidate pushes (this process and worker processes); 0: all cores.
     The plan does not depend on it."""
-    planner: PlannerName = "two-level"
-    """Which planner: the two-level RRT, its plan then shortened (`two-level-paper`: the paper's as published), or a
-    baseline (see `pushplan bench`)."""
+    planner: Annotated[
+        PlannerName | None, tyro.conf.arg(help_behavior_hint="(default: two-level; planar for a planar problem)")
+    ] = None
+    """Which planner: the two-level RRT, its plan then shortened (`two-level-paper`: the paper's as published), a
+    baseline (see `pushplan bench`), or `planar` (the planar model's, for a problem with [model] kind = planar)."""
     seed: int = 0
     """Seed of every random draw."""
     view: bool = False
@@ -91,6 +94,7 @@ class PlanCommand:
             command = parse(cls, args, "pushplan plan", default=defaults)
         flags = _typed_flags(args)
         prob = validated(command.problem_of(tables), flags, command.problem)
+        command = dataclasses.replace(command, planner=command.planner or DEFAULT_PLANNERS[prob.model.kind])
         workers = pool_size(command.workers)
         if command.view and not PLANNERS[command.planner].reports_progress:
             raise PushplanError(
@@ -120,7 +124,8 @@ class PlanCommand:
             loaded = Problem.from_dict(tables, str(self.problem))
             start = start or (loaded.start if "start" in tables else None)
             goal = goal or (loaded.goal if "goal" in tables else None)
-        problem = Problem(scene=self.scene, start=start, goal=goal, planner=self.settings, seed=self.seed)
+        model = loaded.model if self.problem is not None else ModelConfig()
+        problem = Problem(scene=self.scene, start=start, goal=goal, planner=self.settings, seed=self.seed, model=model)
         if self.symmetry is None:
             return problem
         return dataclasses.replace(problem, goal=dataclasses.replace(problem.goal, symmetry=self.symmetry))
@@ -180,6 +185,8 @@ def _report_plan(result: Any, target: Path) -> int:
     result.save(target)
     s, cfg = result.stats, result.problem.planner
     distance = f"{result.translation_error_m * 100:.2f} cm and {result.rotation_error_deg:.2f} deg from it"
+    if cfg.goal_coverage is not None:
+        distance += f", goal {cfg.goal_coverage:.0%} covered or more"
     if result.success:
         word = f"reached the goal: {distance}"
     else:
