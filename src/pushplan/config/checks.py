@@ -1,8 +1,5 @@
-"""What to solve: the scene, the start and goal placements, the planner's settings and the seed.
-
-A `Problem` is plain data: it can be built, validated, saved to TOML and loaded again
-without planning. Defaults are the paper's set-up (section III) where it gives one.
-"""
+"""Checks shared by the config tables: numbers in range, known keys (with "did you mean"), tables built from
+TOML or JSON dicts."""
 
 from __future__ import annotations
 

@@ -1,8 +1,5 @@
-"""What to solve: the scene, the start and goal placements, the planner's settings and the seed.
-
-A `Problem` is plain data: it can be built, validated, saved to TOML and loaded again
-without planning. Defaults are the paper's set-up (section III) where it gives one.
-"""
+"""Problem files and plan files on disk: the shipped problems, TOML reading, paths relative to a file, digests,
+and writes that leave whole files or none."""
 
 from __future__ import annotations
 

@@ -1,8 +1,5 @@
-"""What to solve: the scene, the start and goal placements, the planner's settings and the seed.
-
-A `Problem` is plain data: it can be built, validated, saved to TOML and loaded again
-without planning. Defaults are the paper's set-up (section III) where it gives one.
-"""
+"""The planner's settings (`[planner]`): the paper's N, d, epsilon and budgets, the goal test, improvement and
+robust scoring, and their checks."""
 
 from __future__ import annotations
 

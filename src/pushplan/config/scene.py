@@ -1,8 +1,4 @@
-"""What to solve: the scene, the start and goal placements, the planner's settings and the seed.
-
-A `Problem` is plain data: it can be built, validated, saved to TOML and loaded again
-without planning. Defaults are the paper's set-up (section III) where it gives one.
-"""
+"""The scene of a problem (`[scene]`): the table, the object, the robot and the obstacles, and their checks."""
 
 from __future__ import annotations
 

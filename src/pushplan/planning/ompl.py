@@ -1,25 +1,9 @@
-"""Every planner behind one interface, `plan_with(name, problem, budget) -> Plan`, on the same push action space.
+"""OMPL's control-based planners as baselines: `ompl-rrt`, `ompl-kpiece`, `ompl-est`.
 
-- `two-level`: greedy's chain first (`greedy_start`: where greedy reaches the goal, the first
-  solution; not where a fixture crosses the straight way), then the paper's planner
-  (`pushplan.planning.two_level`), whose plan replaces the chain; then shortened (`pushplan.planning.improve`), as
-  every planner's plan here is unless `improve` is 0.
-- `two-level-paper`: the paper's planner as published: no improvement.
-- `single-level`: the same RRT with one best-of-N push per edge (the paper's section
-  II-B: without the local search the tree clusters near what it has explored).
-- `greedy`: no tree; take the best of N pushes towards the goal while rho falls, and
-  stop when GREEDY_PATIENCE rounds in a row find no push that lowers it (a local minimum).
-- `ompl-rrt`, `ompl-kpiece`, `ompl-est`: OMPL's control-based planners. The OMPL state
-  is the object's pose (SE(3)); the simulator state that goes with it is kept beside,
-  keyed by the pose, so that a propagation restores it exactly. The control is a
-  vector of PUSH_UNIFORMS numbers in [0, 1] that `pushes.push_at_inplace` maps to a
-  push line, the same map the two-level planner's sampler draws through; one
-  propagation simulates that whole push, then withdraws the finger and settles.
-
-All planners share the World, the settling rule, the goal tolerance and the budget
-(`planner.time_limit`, which `budget` overrides), and each is deterministic from the
-problem's seed.
-"""
+The OMPL state is the object's pose (SE(3)); the simulator state that goes with it is kept beside, keyed by the
+pose, so that a propagation restores it exactly. The control is a vector of PUSH_UNIFORMS numbers in [0, 1] that
+`pushes.push_at_inplace` maps to a push line, the same map the two-level planner's sampler draws through; one
+propagation simulates that whole push, then withdraws the finger and settles."""
 
 from __future__ import annotations
 

@@ -1,14 +1,5 @@
-"""The local push planner: Algorithms 2-4 of the paper (LOCAL PUSH PLANNER, SELECT ACTION, SIMULATE ACTION).
-
-From a tree node it chains pushes towards a target pose: each iteration samples N
-random pushes, simulates each while rho to the target keeps falling, keeps the best
-settled outcome, and carries on from there (a randomised depth-first search).
-
-Candidate i of an iteration draws its push from its own generator, seeded by (a number
-the iteration draws from the planner's generator, i): the N candidates are independent,
-so they can be sampled and simulated in any order, by any number of worker processes,
-and the plan stays the same.
-"""
+"""SIMULATE ACTION (the paper's Algorithm 4): one push simulated while rho to the target falls, then the finger
+withdrawn and the object settled; the outcome a candidate is judged by."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Plan: the result of planning, its JSON form (plan.json), and `replay` on a fresh World."""
+"""`Plan`: the result of planning, its pushes and what each is predicted to do, and its JSON form (plan.json)."""
 
 from __future__ import annotations
 

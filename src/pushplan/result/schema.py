@@ -1,4 +1,5 @@
-"""Plan: the result of planning, its JSON form (plan.json), and `replay` on a fresh World."""
+"""plan.json's schema: its version, the checks of each key as a plan file is read (one line naming the bad key),
+and the files a plan bundles beside itself."""
 
 from __future__ import annotations
 
