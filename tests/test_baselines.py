@@ -15,6 +15,7 @@ import pytest
 
 from pushplan import Placement, PlannerConfig, Problem, replay
 from pushplan.cli import main
+from pushplan.config.model import ModelConfig
 from pushplan.geometry.poses import rho, rotation_error_deg, translation_error
 from pushplan.planning import ompl
 from pushplan.planning.base import Progress, TerminationCondition
@@ -33,11 +34,13 @@ def slide(seed: int = 3, dy: float = 0.04) -> Problem:
 @pytest.mark.parametrize("name", PLANNERS)
 def test_every_registered_planner_solves_a_short_slide_through_one_interface_and_its_plan_replays_exactly(name):
     problem = slide()
+    if PLANNERS[name].model == "planar":  # the planar model's planner: the same slide where nothing lifts
+        problem = dataclasses.replace(problem, model=ModelConfig(kind="planar"))
     result = PLANNERS[name](problem, workers=1).solve(TerminationCondition(time_limit=60))
     assert result.success and result.stats.stop_reason == "goal"
     assert translation_error(result.final_pose, result.goal_pose) <= 0.03
     assert rotation_error_deg(result.final_pose, result.goal_pose) <= 15.0
-    assert result.pushes and result.stats.sim_steps > 0
+    assert result.pushes and (result.stats.sim_steps > 0 or PLANNERS[name].model == "planar")  # planar: no MuJoCo
     assert len(result.tree.poses) == result.stats.nodes or not PLANNERS[name].draws_n  # OMPL: its own tree
     again = replay(result)
     assert all(np.array_equal(a, p.pose) for a, p in zip(again.poses, result.pushes, strict=True))

@@ -50,7 +50,8 @@ class PlanCommand:
     """
 
     problem: Annotated[Path | None, tyro.conf.arg(help_behavior_hint="(default: the paper's flip problem)")] = None
-    """TOML problem file, or the name of one shipped with pushplan: default, box, cylinder, clutter, mjcf_panda."""
+    """TOML problem file, or the name of one shipped with pushplan: default, box, cylinder, clutter, mjcf_panda,
+    pusht."""
     start: Annotated[
         str | None, tyro.conf.arg(metavar="X,Y,YAW_DEG[,FACE]", help_behavior_hint="(default: the problem's)")
     ] = None

@@ -38,6 +38,10 @@ class PlanarPushPlanner:
         from pushplan.planar import require_shapely
 
         require_shapely()
+        if problem.model.kind != "planar":
+            raise PushplanError(
+                f"the planar planner plans a problem with [model] kind = 'planar', not {problem.model.kind}"
+            )
         self.problem = problem
         self.setup = PlanarSetup.of(problem)
 
