@@ -14,6 +14,7 @@ import pytest
 
 from conftest import easy_problem, hear_ctrl_c
 from inprocess import pushplan as run
+from pushplan.cli import COMMANDS
 
 
 @pytest.fixture(scope="module")
@@ -177,12 +178,15 @@ def test_the_overview_loads_no_command():
     code = (
         "import os, sys\nfrom pushplan.cli import main\nsys.stdout = open(os.devnull, 'w')\n"
         "try:\n    main(['--help'])\nexcept SystemExit:\n    pass\n"
-        "print(*sorted(m for m in sys.modules if m.split('.')[0] in ('pushplan', 'mujoco', 'mink', 'scipy', 'numpy')),"
-        " file=sys.__stdout__)"
+        "print(*sorted(m for m in sys.modules if m.split('.')[0] in ('pushplan', 'mujoco', 'mink', 'scipy', 'numpy',"
+        " 'tyro')), file=sys.__stdout__)"
     )
     child = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert child.returncode == 0, child.stderr
-    assert set(child.stdout.split()) <= {"pushplan", "pushplan.cli", "pushplan.cli.flags", "pushplan.errors"}
+    assert set(child.stdout.split()) <= {"pushplan", "pushplan.cli", "pushplan.errors"}  # not even tyro
+    # ... and it names every command with what it does.
+    overview = run("--help").stdout
+    assert all(f"  {name} " in overview for name in COMMANDS) and "Plan pushes from start to goal" in overview
 
 
 def test_a_replay_that_disagrees_exits_1(easy_file, tmp_path):

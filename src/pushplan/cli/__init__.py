@@ -86,6 +86,9 @@ def _run(name: str, args: list[str], heard: list[int] | None) -> int:
 
 def _overview(args: list[str]) -> int:
     """`pushplan` with no command: the overview for --help, else the one-line error for what `args` has instead."""
+    if args in (["--help"], ["-h"]):
+        print(overview())
+        return 0
     import tyro
 
     from pushplan.cli.flags import REGISTRY, one_line_errors
@@ -95,6 +98,25 @@ def _overview(args: list[str]) -> int:
             {name: _described(name) for name in COMMANDS}, args=args, prog="pushplan", registry=REGISTRY
         )
     return 2
+
+
+def overview() -> str:
+    """`pushplan --help`: every command with the first line of its docstring (plain text: no flags to show, so
+    tyro, a fifth of a second to load, is not needed)."""
+    width = max(map(len, COMMANDS)) + 2
+    firsts = {name: " ".join(_described(name).__doc__.split("\n\n")[0].split()) for name in COMMANDS}
+    lines = [f"  {name.ljust(width)}{first}" for name, first in firsts.items()]
+    return "\n".join(
+        [
+            f"usage: pushplan {{{','.join(COMMANDS)}}} [OPTIONS]",
+            "",
+            "Plan robot pushes that carry an object to a goal pose, with a physics simulator as the model.",
+            "`pushplan COMMAND --help` shows a command's options.",
+            "",
+            "commands:",
+            *lines,
+        ]
+    )
 
 
 def _described(name: str) -> Callable[[], int]:
