@@ -307,6 +307,13 @@ def test_the_planar_plan_performed_on_gym_pusht_open_loop_reaches_its_success(pu
     assert table.succeeded  # gym-pusht's own is_success: more than 95% of its goal covered
 
 
+def test_a_planar_plan_is_not_executed_on_mujocos_worlds(pusht_plan, tmp_path, capsys) -> None:
+    pusht_plan.save(tmp_path / "plan.json")
+    assert main(["execute", str(tmp_path / "plan.json"), "--trials", "1"]) == 2
+    assert "is a plan on the planar model: it executes on a planar table" in capsys.readouterr().err
+    assert not (tmp_path / "execution-open.json").exists()
+
+
 def test_an_edited_planar_plan_does_not_replay_as_it_says(pusht_plan, tmp_path) -> None:
     import json
 

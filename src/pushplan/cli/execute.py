@@ -58,6 +58,11 @@ def execute(
     from pushplan.sim.perturb import Perturbation
 
     loaded = Plan.load(plan)
+    if loaded.problem.model.kind != "mujoco":  # its pushes need a pusher that travels round the object, not lifts
+        raise PushplanError(
+            f"{plan} is a plan on the {loaded.problem.model.kind} model: it executes on a planar table "
+            "(`pushplan pusht`, in process or --robot-address), not on MuJoCo's worlds"
+        )
     perturbation = Perturbation.parse(perturb)
     pool = pool_size(workers) or default_workers()
     if trials is None:
