@@ -29,7 +29,7 @@ class TrialResult:
     rotation_error_deg: float
     """Rotation of the final pose from the goal, its symmetry allowed [deg]."""
     final_pose: list[float]
-    """The last pose observed, `(7,)` [x y z qw qx qy qz] [m]."""
+    """The last pose observed, `(7,)`: x, y, z [m] and the quaternion qw, qx, qy, qz."""
     pushes_executed: int
     """Pushes the robot performed."""
     pushes_skipped: int
