@@ -183,7 +183,12 @@ def test_the_overview_loads_no_command():
     )
     child = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert child.returncode == 0, child.stderr
-    assert set(child.stdout.split()) <= {"pushplan", "pushplan.cli", "pushplan.errors"}  # not even tyro
+    assert set(child.stdout.split()) <= {
+        "pushplan",
+        "pushplan.cli",
+        "pushplan.cli.commands",
+        "pushplan.errors",
+    }  # no tyro
     # ... and it names every command with what it does.
     overview = run("--help").stdout
     assert all(f"  {name} " in overview for name in COMMANDS) and "Plan pushes from start to goal" in overview

@@ -15,28 +15,9 @@ import signal
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
+from pushplan.cli.commands import COMMANDS, command
 from pushplan.errors import PushplanError
-
-COMMANDS = {
-    "plan": "pushplan.cli.plan:PlanCommand",
-    "replay": "pushplan.cli.replay:replay_plan",
-    "view": "pushplan.cli.view:view",
-    "simulate": "pushplan.cli.simulate:simulate",
-    "faces": "pushplan.cli.faces:faces",
-    "execute": "pushplan.cli.execute:execute",
-    "robot-sim": "pushplan.cli.robot_sim:robot_sim",
-    "calibrate": "pushplan.cli.calibrate:calibrate",
-    "experiment": "pushplan.cli.experiment:experiment",
-    "bench": "pushplan.cli.bench:bench",
-    "plots": "pushplan.cli.plots:plots",
-    "plot2d": "pushplan.cli.plot2d:plot2d",
-    "pusht": "pushplan.cli.pusht:pusht",
-    "pusht-sim": "pushplan.cli.pusht_sim:pusht_sim",
-}
-"""Every command, as `module:name` of what tyro reads for it: a function whose parameters are its flags, or a
-class with a `run(args, heard)` of its own that reads them (`plan`)."""
 
 
 def main(argv: list[str] | None = None, heard: list[int] | None = None) -> int:
@@ -66,12 +47,6 @@ def main(argv: list[str] | None = None, heard: list[int] | None = None) -> int:
     except BrokenPipeError:  # `pushplan plan --help | head`: the reader has gone, nothing is lost
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error at exit
         return 141
-
-
-def command(name: str) -> Any:
-    """What tyro reads for command `name`, its module loaded now."""
-    module, _, attribute = COMMANDS[name].partition(":")
-    return getattr(importlib.import_module(module), attribute)
 
 
 def _run(name: str, args: list[str], heard: list[int] | None) -> int:

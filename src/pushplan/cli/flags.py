@@ -126,7 +126,7 @@ def one_line_errors(args: list[str]) -> Iterator[None]:
 
 def _parse_error(event: Any, args: list[str]) -> None:
     """Raise the PushplanError that says what tyro's parse `event` is, in the words the user typed."""
-    from pushplan.cli import COMMANDS
+    from pushplan.cli.commands import COMMANDS
 
     kind, prog = type(event).__name__, getattr(event, "prog", "pushplan")
     try:
@@ -160,7 +160,7 @@ def _parse_error(event: Any, args: list[str]) -> None:
 
 def _flags_of(prog: str) -> list[str]:
     """Every flag of command `prog` (`pushplan plan`), for a "did you mean"; none where tyro cannot say."""
-    from pushplan.cli import COMMANDS, command
+    from pushplan.cli.commands import COMMANDS, command
 
     name = prog.removeprefix("pushplan").strip()
     if name not in COMMANDS:
