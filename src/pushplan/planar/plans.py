@@ -122,14 +122,10 @@ class PlanarSetup:
         from pushplan.planar.planner import PlanarConfig, PlanarPlanner
         from pushplan.planar.travel import Travel
 
-        cfg = self.problem.planner
-        config = PlanarConfig(coverage=self.coverage, plan_coverage=self.coverage)
+        share = self.problem.planner.goal_coverage  # a coverage goal: the planner's own stops there too
+        config = PlanarConfig() if share is None else PlanarConfig(coverage=share, plan_coverage=share)
         travel = Travel(self.footprint, self.model.radius, self.arena)
-        return PlanarPlanner(self.model, travel, self.goal.copy(), config if cfg.goal_coverage else PlanarConfig())
-
-    @property
-    def coverage(self) -> float:
-        return self.problem.planner.goal_coverage or 0.0
+        return PlanarPlanner(self.model, travel, self.goal.copy(), config)
 
     def reached(self, pose: np.ndarray) -> bool:
         """The problem's goal test: the coverage above `goal_coverage`, else within the pose tolerances."""
